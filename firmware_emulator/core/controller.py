@@ -1,0 +1,337 @@
+"""The composite 100 Hz control tick: sensors -> baro/trigger -> state machine -> PD -> PWM.
+
+``core_step(cfg, state, inputs, ref)`` is a pure function; the firmware "system" (UARTs, HIL
+I/O, params, telemetry) calls it once per tick with sensors already converted at the driver
+edge (``firmware_emulator.core.driver``) and the active reference (``ref_view``) or ``None``.
+
+Order inside one tick:
+
+1. A fresh sensor sample replaces the held one (pitch, pitch rate, x-acceleration) and
+   feeds the baro filter; a stale tick only counts ``stale_ticks``.
+2. In ARMED, once the baro zero is taken, a fresh sample feeds the launch trigger.
+3. Conditions are evaluated and the transition table applied (``state_machine.py``).
+   Entry actions: ARMED starts the baro zeroing and re-arms the trigger; FLYING stores the
+   trigger time and restarts the PD's climb difference; ABORT latches a ``B2_FAULT`` bit;
+   a clear request (from DONE/ABORT) clears the latched bits.
+4. Outputs by the new state:
+
+   * FLYING: reference sample ``index = (flight_ticks * tick_us) // sample_period_us``
+     (the trigger tick is flight tick 0), PD loop, throttle from the reference.
+   * ARMED: open loop, the tail pre-positioned at the reference's first sample; throttle off.
+   * every other state: servos at neutral + trim, throttle off (the throttle cut at the end
+     of the reference and on abort).
+
+Reference finished: the index reaches ``n_samples`` (each sample was used for one sample
+period); that tick is already DONE.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from firmware_emulator.core.baro import (
+    BaroConfig,
+    BaroState,
+    baro_init,
+    baro_start_zeroing,
+    baro_step,
+)
+from firmware_emulator.core.fixedpoint import iabs_sat, qsub, u32
+from firmware_emulator.core.pd import (
+    MixOutputs,
+    PdConfig,
+    PdInputs,
+    PdState,
+    mix,
+    pd_init,
+    pd_reset,
+    pd_step,
+)
+from firmware_emulator.core.prearm import prearm_checks
+from firmware_emulator.core.reference import RefView
+from firmware_emulator.core.servo import THROTTLE_FULL_US, THROTTLE_OFF_US, throttle_to_pulse_us
+from firmware_emulator.core.state_machine import COND_BIT, FcState, Reason, next_state_mask
+from firmware_emulator.core.trigger import TriggerConfig, TriggerState, trigger_init, trigger_step
+
+B2_FAULT_PITCH_LIMIT = 1
+B2_FAULT_SENSOR_TIMEOUT = 2
+B2_FAULT_DISARMED_IN_FLIGHT = 16
+_FAULT_OF_REASON = {
+    Reason.PITCH_LIMIT: B2_FAULT_PITCH_LIMIT,
+    Reason.SENSOR_TIMEOUT: B2_FAULT_SENSOR_TIMEOUT,
+    Reason.DISARMED_IN_FLIGHT: B2_FAULT_DISARMED_IN_FLIGHT,
+}
+_STALE_CAP = 0xFFFF
+
+
+@dataclass(frozen=True, slots=True)
+class CoreConfig:
+    pd: PdConfig = field(default_factory=PdConfig)
+    trigger: TriggerConfig = field(default_factory=TriggerConfig)
+    baro: BaroConfig = field(default_factory=BaroConfig)
+    pitch_abort_limit: int = 68629  # Q16.16 rad, |pitch| above this in FLYING aborts (60 deg)
+    sensor_timeout_ticks: int = 10  # consecutive stale ticks -> sensor timeout (100 ms)
+    prearm_pitch_window: int = 0  # Q16.16 rad around the launch pitch; 0 = check off
+    throttle_max_us: int = THROTTLE_FULL_US
+    tick_us: int = 10_000
+
+
+@dataclass(frozen=True, slots=True)
+class CoreState:
+    fc_state: int = int(FcState.BOOT)
+    ticks: int = 0  # core_step calls since init
+    flight_ticks: int = 0  # ticks since the trigger (FLYING), next one to run
+    stale_ticks: int = 0  # consecutive ticks without a fresh sensor sample
+    have_sensors: bool = False  # at least one fresh sample since init
+    pitch: int = 0  # held VN-100 pitch, Q16.16 rad
+    pitch_rate: int = 0  # held gyro pitch rate, Q16.16 rad/s
+    acc_x: int = 0  # held body x specific force, Q16.16 m/s^2
+    baro: BaroState = field(default_factory=BaroState)
+    trigger: TriggerState = field(default_factory=TriggerState)
+    pd: PdState = field(default_factory=PdState)
+    faults: int = 0  # latched B2_FAULT bits owned by the core
+    trigger_time_us: int = 0  # board time of the launch trigger (0 before)
+
+
+@dataclass(frozen=True, slots=True)
+class TickInputs:
+    time_us: int  # board time of this tick (HIL time_usec in lockstep)
+    sensor_fresh: bool = False  # a new HIL_SENSOR/attitude sample arrived for this tick
+    pitch: int = 0  # Q16.16 rad (VN-100 pitch, FRD, nose up positive)
+    pitch_rate: int = 0  # Q16.16 rad/s (ygyro)
+    acc_x: int = 0  # Q16.16 m/s^2 (xacc, body forward)
+    pressure: int = 0  # Q12.20 hPa
+    arm_request: bool = False
+    disarm_request: bool = False
+    clear_request: bool = False
+    boot_done: bool = True
+
+
+@dataclass(frozen=True, slots=True)
+class TickOutputs:
+    state: int  # FcState value after this tick
+    prev_state: int
+    reason: int  # Reason value of this tick's transition (0: none)
+    faults: int  # latched core B2_FAULT bits
+    prearm_failures: tuple[int, ...]  # PrearmFailure values when an arm request was refused
+    armed: bool  # ARMED or FLYING (HEARTBEAT / HIL mode flag)
+    servo_left_us: int
+    servo_right_us: int
+    throttle_us: int
+    ccr_left: int  # TIM3 CH1
+    ccr_right: int  # TIM3 CH2
+    ccr_throttle: int  # TIM3 CH3
+    t_ref_ms: int  # B2_CONTROL fields from here on
+    ref_index: int
+    pitch_meas: int
+    pitch_ref: int
+    alt_meas: int
+    alt_ref: int
+    pitch_err: int
+    alt_err: int
+    tail_cmd: int
+    tail_rot_cmd: int
+    saturated: int  # 0 / 1
+    trigger_time_us: int
+    trigger_time_ms: int  # uint32, for B2_FC_STATUS
+    climb_meas: int  # Q16.16 m/s (FLYING only, else 0)
+    baro_zeroed: bool
+
+
+def core_init(cfg: CoreConfig) -> CoreState:
+    """Power-on state (BOOT); validates the configuration (ValueError naming the field)."""
+    if cfg.tick_us <= 0:
+        raise ValueError(f"tick_us must be positive, got {cfg.tick_us}")
+    if cfg.sensor_timeout_ticks < 1:
+        raise ValueError(f"sensor_timeout_ticks must be >= 1, got {cfg.sensor_timeout_ticks}")
+    if cfg.pitch_abort_limit <= 0:
+        raise ValueError(f"pitch_abort_limit must be positive, got {cfg.pitch_abort_limit}")
+    if not THROTTLE_OFF_US <= cfg.throttle_max_us <= THROTTLE_FULL_US:
+        raise ValueError(f"throttle_max_us {cfg.throttle_max_us} outside 1000..2000")
+    return CoreState(
+        baro=baro_init(cfg.baro), trigger=trigger_init(cfg.trigger), pd=pd_init(cfg.pd)
+    )
+
+
+def core_reset(cfg: CoreConfig) -> CoreState:
+    """Same as a reboot: back to BOOT with every block reset."""
+    return core_init(cfg)
+
+
+def core_reconfigure(cfg: CoreConfig, st: CoreState) -> CoreState:
+    """Adopt a new configuration (params changed) keeping the state machine's state.
+
+    Resets the blocks whose state depends on their configuration (the baro filter when its
+    window changed). The system should only change params outside ARMED / FLYING.
+    """
+    core_init(cfg)  # validate
+    baro = st.baro if len(st.baro.buf) == cfg.baro.window else baro_init(cfg.baro)
+    return _replace_baro(st, baro)
+
+
+def _replace_baro(st: CoreState, baro: BaroState) -> CoreState:
+    return CoreState(
+        st.fc_state, st.ticks, st.flight_ticks, st.stale_ticks, st.have_sensors, st.pitch,
+        st.pitch_rate, st.acc_x, baro, st.trigger, st.pd, st.faults, st.trigger_time_us,
+    )  # fmt: skip
+
+
+_B_BOOT = COND_BIT["boot_done"]
+_B_REF = COND_BIT["reference_valid"]
+_B_ARM = COND_BIT["arm_requested"]
+_B_PREARM = COND_BIT["prearm_ok"]
+_B_DISARM = COND_BIT["disarm_requested"]
+_B_TRIG = COND_BIT["triggered"]
+_B_FIN = COND_BIT["reference_finished"]
+_B_PITCH = COND_BIT["pitch_limit"]
+_B_TIMEOUT = COND_BIT["sensor_timeout"]
+_B_CLEAR = COND_BIT["clear_requested"]
+_ARMED = int(FcState.ARMED)
+_FLYING = int(FcState.FLYING)
+_RL = int(FcState.REFERENCE_LOADED)
+_NEUTRAL_CACHE: dict[PdConfig, MixOutputs] = {}
+
+
+def _neutral(cfg: PdConfig) -> MixOutputs:
+    m = _NEUTRAL_CACHE.get(cfg)
+    if m is None:
+        m = _NEUTRAL_CACHE[cfg] = mix(cfg, 0, 0)
+    return m
+
+
+def core_step(
+    cfg: CoreConfig, st: CoreState, inp: TickInputs, ref: RefView | None
+) -> tuple[CoreState, TickOutputs]:
+    """One control tick. Pure: same (cfg, st, inp, ref) -> same result."""
+    state = st.fc_state
+    fresh = inp.sensor_fresh
+    baro = st.baro
+    if fresh:
+        pitch, pitch_rate, acc_x = inp.pitch, inp.pitch_rate, inp.acc_x
+        baro, _ = baro_step(cfg.baro, baro, inp.pressure)
+        stale = 0
+        have = True
+    else:
+        pitch, pitch_rate, acc_x = st.pitch, st.pitch_rate, st.acc_x
+        stale = st.stale_ticks + 1 if st.stale_ticks < _STALE_CAP else _STALE_CAP
+        have = st.have_sensors
+    alt = baro.alt
+
+    trig = st.trigger
+    if state == _ARMED and fresh and baro.zeroed:
+        trig, _ = trigger_step(cfg.trigger, trig, acc_x, inp.time_us)
+
+    mask = 0
+    if inp.boot_done:
+        mask |= _B_BOOT
+    if ref is not None:
+        mask |= _B_REF
+    if inp.disarm_request:
+        mask |= _B_DISARM
+    if trig.fired:
+        mask |= _B_TRIG
+    if inp.clear_request:
+        mask |= _B_CLEAR
+    sensors_ok = have and stale < cfg.sensor_timeout_ticks
+    if not sensors_ok:
+        mask |= _B_TIMEOUT
+    if iabs_sat(pitch) > cfg.pitch_abort_limit:
+        mask |= _B_PITCH
+    if (
+        state == _FLYING
+        and ref is not None
+        and (st.flight_ticks * cfg.tick_us) // ref.sample_period_us >= ref.n_samples
+    ):
+        mask |= _B_FIN
+    failures: tuple[int, ...] = ()
+    if inp.arm_request:
+        mask |= _B_ARM
+        if state not in (_ARMED, _FLYING):
+            failures = tuple(
+                int(f)
+                for f in prearm_checks(
+                    in_reference_loaded=state == _RL,
+                    reference_valid=ref is not None,
+                    sensors_ok=sensors_ok,
+                    baro_in_range=baro.in_range,
+                    acc_x=acc_x,
+                    trigger_threshold=cfg.trigger.threshold,
+                    pitch=pitch,
+                    launch_pitch=ref.pitch[0] if ref is not None else 0,
+                    pitch_window=cfg.prearm_pitch_window,
+                )
+            )
+            if not failures:
+                mask |= _B_PREARM
+
+    new_state, reason = next_state_mask(state, mask)
+    new = int(new_state)
+    faults = st.faults
+    flight_ticks = st.flight_ticks
+    trigger_time_us = st.trigger_time_us
+    pd_state = st.pd
+    if reason:
+        if new == _ARMED:
+            baro = baro_start_zeroing(cfg.baro, baro)
+            trig = trigger_init(cfg.trigger)
+            trigger_time_us = 0
+            flight_ticks = 0
+        elif new == _FLYING:
+            trigger_time_us = trig.fire_time_us
+            flight_ticks = 0
+            pd_state = pd_reset(cfg.pd, alt)
+        elif reason == Reason.CLEARED:
+            faults = 0
+        faults |= _FAULT_OF_REASON.get(reason, 0)
+
+    pitch_ref = alt_ref = pitch_err = alt_err = climb = 0
+    t_ref_ms = index = 0
+    throttle = THROTTLE_OFF_US
+    if new == _FLYING and ref is not None:
+        k = flight_ticks
+        index = (k * cfg.tick_us) // ref.sample_period_us
+        if index >= ref.n_samples:
+            index = ref.n_samples - 1
+        t_ref_ms = (k * cfg.tick_us) // 1000
+        pitch_ref = ref.pitch[index]
+        alt_ref = ref.alt[index]
+        pd_state, pdo = pd_step(
+            cfg.pd,
+            pd_state,
+            PdInputs(
+                pitch_ref,
+                alt_ref,
+                ref.tail[index],
+                pitch,
+                pitch_rate,
+                alt,
+                ref.pitch_rate[index],
+                ref.climb[index],
+                ref.tail_rot[index],
+            ),
+        )
+        m = pdo.mix
+        pitch_err, alt_err, climb = pdo.pitch_err, pdo.alt_err, pdo.climb
+        throttle = throttle_to_pulse_us(ref.throttle[index], cfg.throttle_max_us)
+        flight_ticks = k + 1
+    elif new == _ARMED and ref is not None:
+        pitch_ref = ref.pitch[0]
+        alt_ref = ref.alt[0]
+        pitch_err = qsub(pitch_ref, pitch)
+        alt_err = qsub(alt_ref, alt)
+        m = mix(cfg.pd, ref.tail[0], ref.tail_rot[0])
+    else:
+        m = _neutral(cfg.pd)
+
+    new_st = CoreState(
+        new, st.ticks + 1, flight_ticks, stale, have, pitch, pitch_rate, acc_x,
+        baro, trig, pd_state, faults, trigger_time_us,
+    )  # fmt: skip
+    out = TickOutputs(
+        new, state, int(reason), faults, failures, new in (_ARMED, _FLYING),
+        m.servo_left_us, m.servo_right_us, throttle, m.ccr_left, m.ccr_right, throttle,
+        t_ref_ms, index, pitch, pitch_ref, alt, alt_ref, pitch_err, alt_err,
+        m.tail_cmd, m.tail_rot_cmd, 1 if m.saturated else 0,
+        trigger_time_us, u32(trigger_time_us // 1000), climb, baro.zeroed,
+    )  # fmt: skip
+    return new_st, out

@@ -1,0 +1,80 @@
+"""The active reference table as the control loop reads it: raw Q16.16 int32 columns.
+
+Built once per activation from a decoded :class:`protocols.b2r.ReferenceTable` (that is the
+reference store's job, not the tick's). Channels stored with other fractional bits are
+requantized to Q16.16 at load time (ASR / saturating LSL). Optional channels the table lacks
+(``pitch_rate``, ``climb``, ``tail_rot``) are columns of zeros, which makes the D terms
+``-Kd * measured_rate`` and the tail rotation 0.
+
+Indexing uses integer time only: sample ``(ticks * tick_us) // sample_period_us`` where
+``ticks`` counts control ticks since the launch trigger; past the end the last sample is held
+and the reference is *finished* once that index reaches ``n_samples``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from firmware_emulator.core.fixedpoint import requantize
+from protocols.b2r import REQUIRED_CHANNELS, ReferenceTable
+from protocols.errors import ReferenceFormatError
+
+Q = 16
+OPTIONAL_CHANNELS = ("pitch_rate", "climb", "tail_rot")
+
+
+@dataclass(frozen=True, slots=True)
+class RefView:
+    ref_id: int
+    sample_period_us: int
+    n_samples: int
+    pitch: tuple[int, ...]
+    alt: tuple[int, ...]
+    tail: tuple[int, ...]
+    throttle: tuple[int, ...]
+    pitch_rate: tuple[int, ...]
+    climb: tuple[int, ...]
+    tail_rot: tuple[int, ...]
+    has_pitch_rate: bool = False
+    has_climb: bool = False
+    has_tail_rot: bool = False
+
+
+def ref_view(table: ReferenceTable) -> RefView:
+    """Columns of ``table`` for the core; raises ReferenceFormatError without a required one."""
+    names = {c.name for c in table.channels}
+    missing = [c for c in REQUIRED_CHANNELS if c not in names]
+    if missing:
+        raise ReferenceFormatError(f"reference lacks required channels {missing}")
+    if table.n_samples < 1:
+        raise ReferenceFormatError("reference has no samples")
+    if table.sample_period_us <= 0:
+        raise ReferenceFormatError(f"sample period {table.sample_period_us} us is not positive")
+
+    def col(name: str) -> tuple[int, ...]:
+        if name not in names:
+            return (0,) * table.n_samples
+        i = table.channel_index(name)
+        fb = table.channels[i].fmt.frac_bits
+        return tuple(requantize(row[i], fb, Q) for row in table.raw)
+
+    return RefView(
+        ref_id=table.ref_id,
+        sample_period_us=table.sample_period_us,
+        n_samples=table.n_samples,
+        pitch=col("pitch"),
+        alt=col("alt"),
+        tail=col("tail"),
+        throttle=col("throttle"),
+        pitch_rate=col("pitch_rate"),
+        climb=col("climb"),
+        tail_rot=col("tail_rot"),
+        has_pitch_rate="pitch_rate" in names,
+        has_climb="climb" in names,
+        has_tail_rot="tail_rot" in names,
+    )
+
+
+def ref_index(ticks: int, tick_us: int, sample_period_us: int) -> int:
+    """Sample index reached after ``ticks`` control ticks (integer floor, not clamped)."""
+    return (ticks * tick_us) // sample_period_us
