@@ -21,10 +21,12 @@ Per candidate at a 0xFD byte:
 
 Failures in 1-3 resync (the 0xFD byte is dropped); frames refused in 4 have valid framing
 and are consumed whole. A 0xFE byte starts a MAVLink 1 candidate: when its CRC checks it is
-counted as ``mavlink1`` and skipped whole, otherwise its 0xFE byte is dropped. Every byte
-fed ends up in exactly one of: a frame (``frames_ok``, ``bad_signature``,
-``unsigned_refused``, ``replayed``, ``mavlink1``), ``dropped_bytes``, or :attr:`pending`.
-Garbage between frames is skipped with ``bytearray.find``, not a Python loop per byte.
+counted as ``mavlink1`` and skipped whole, otherwise its 0xFE byte is dropped.
+
+``dropped_bytes`` counts every byte fed that did not end up in a delivered frame: garbage,
+resynced candidates, refused and MAVLink 1 frames. So at any time
+``bytes fed == sum(len(frame.raw)) + dropped_bytes + pending``. Garbage between frames is
+skipped with ``bytearray.find``, not a Python loop per byte.
 """
 
 from __future__ import annotations
@@ -173,6 +175,7 @@ class Parser:
                 rev += spec.crc_extra_rev
                 if crc16_reflected_input(rev) == _U16.unpack_from(buf, end)[0]:
                     c[7] += 1
+                    c[6] += end + 2 - i
                     i = end + 2
                 else:
                     c[6] += 1
@@ -226,15 +229,18 @@ class Parser:
                         if not sg.check_stream(sysid, compid, link_id, timestamp):
                             if not sg.allow_unsigned(msgid):
                                 c[4] += 1
+                                c[6] += total
                                 continue
                             signed = False
                     elif sg.allow_unsigned(msgid):
                         signed = False
                     else:
                         c[2] += 1
+                        c[6] += total
                         continue
                 elif sg.require_signed and not sg.allow_unsigned(msgid):
                     c[3] += 1
+                    c[6] += total
                     continue
             size = spec.wire_length
             if plen >= size:
