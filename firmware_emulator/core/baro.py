@@ -14,7 +14,7 @@ Altitude: linear interpolation in :data:`TABLE` (``baro_table.py``, 1 hPa steps,
     h = T[i] + ((T[i+1] - T[i]) * f + 2**19) >> 20       (SMULL, round half up)
 
 Worst error against the float formula over 900..1100 hPa, measured on a dense sweep in
-``tests/firmware_core/test_baro.py``: about 1.1 mm (interpolation error h''*step^2/8 is
+``tests/firmware_core/test_baro.py``: 1.04 mm at 900.5 hPa (interpolation error h''*step^2/8 is
 1.04 mm at 900 hPa, plus under 1 LSB of rounding).
 
 Zeroing: :func:`baro_start_zeroing` (on arming) makes the next ``zero_samples`` readings

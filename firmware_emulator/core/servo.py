@@ -9,7 +9,7 @@ hindlimb servo, CH2 right hindlimb servo, CH3 flapping-motor ESC.
 Angle to pulse: ``pulse = SERVO_NEUTRAL_US + dir * round(angle * SERVO_US_PER_RAD) + trim``
 with ``angle`` Q16.16 rad. The product is one ``SMMULR`` (rounding high word of a
 Q16.16 x Q16.16 product is an integer number of microseconds) by
-:data:`SERVO_US_PER_RAD_Q16` = round(protocols.hil.SERVO_US_PER_RAD * 2**16) = 31_291_437
+:data:`SERVO_US_PER_RAD_Q16` = round(protocols.hil.SERVO_US_PER_RAD * 2**16) = 31_291_135
 (477.4648 us/rad = 500 us per 60 degrees). In C it is a ``#define``; a test checks it
 against ``protocols.hil``.
 """
@@ -30,7 +30,7 @@ SERVO_MAX_US = 2000
 THROTTLE_OFF_US = 1000
 THROTTLE_FULL_US = 2000
 #: round(500 / (pi / 3) * 65536): servo microseconds per radian, Q16.16.
-SERVO_US_PER_RAD_Q16 = 31_291_437
+SERVO_US_PER_RAD_Q16 = 31_291_135
 #: 1000 us of ESC travel per unit throttle, as a Q16.16 factor for SMMULR (1000 << 16).
 THROTTLE_US_PER_UNIT_Q16 = 1000 << 16
 Q16_ONE = 1 << 16
