@@ -2,58 +2,105 @@
 
 States and controls live at ``N`` uniformly spaced knots (``h = (tf - t0) / (N - 1)``, ``tf``
 a decision variable when free). Per interval, the midpoint state is eq. 5, the midpoint control
-the average, and the defect eq. 7 ``zeta = f_mid - xdot_mid`` must vanish. The per-interval
-functions are built once in SX and ``map``-ped over the intervals; see :class:`HermiteSimpson`.
+the average, and the defect eq. 7 ``zeta = f_mid - xdot_mid`` must vanish. The NLP vector is
+stage-wise ``[x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, (tf)]``.
+
+One SX function per interval, one per knot and one for the boundary are built once (with their
+local exact Jacobian and Hessian, see :mod:`groundstation.planning.sparse_nlp`) and ``map``-ped;
+the solver gets the assembled sparse derivatives and never differentiates the whole graph.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
+from groundstation.errors import ParameterError, PlanInfeasible
+from groundstation.planning import sparse_nlp
+from groundstation.planning.guesses import ArrayGuess, Guess, LinearGuess, knot_guess
+from groundstation.planning.jitcache import compile_functions
+from groundstation.planning.layout import Layout, build_layout
 from groundstation.planning.ocp import OptimalControlProblem
-from groundstation.planning.result import Progress, Result
+from groundstation.planning.result import ConstraintViolation, Progress, Result
 
+__all__ = ["ArrayGuess", "Guess", "HermiteSimpson", "LinearGuess", "ProgressFn"]
 
-@dataclass(frozen=True)
-class LinearGuess:
-    """Initial guess by linear interpolation from ``x0`` to ``xf``; controls constant ``u``
-    (scalar or ``nu`` values); ``tf`` defaults to the problem's guess."""
-
-    x0: Sequence[float]
-    xf: Sequence[float]
-    u: float | Sequence[float] = 0.0
-    tf: float | None = None
-
-
-@dataclass(frozen=True)
-class ArrayGuess:
-    """Initial guess from samples: ``t`` (M,), ``x`` (M, nx), ``u`` (M, nu), resampled linearly
-    onto the knots (``t`` is rescaled to the new horizon when ``tf`` differs)."""
-
-    t: Sequence[float] | np.ndarray
-    x: Sequence[Sequence[float]] | np.ndarray
-    u: Sequence[Sequence[float]] | np.ndarray
-    tf: float | None = None
-
-
-Guess = LinearGuess | ArrayGuess | Result
 ProgressFn = Callable[[Progress], Any]
+SOLVERS = ("ipopt", "fatrop")
+HESSIANS = ("exact", "limited-memory")
+
+
+class _IterationCallback(ca.Callback):  # type: ignore[misc]
+    """Turns CasADi's per-iteration call into a :class:`Progress` for the user's callable."""
+
+    def __init__(self, layout: Layout, fn: ProgressFn) -> None:
+        ca.Callback.__init__(self)
+        self._nw, self._ng = layout.nw, layout.ng
+        self._layout = layout
+        self._fn = fn
+        self.iteration = 0
+        self.construct("b2gs_progress", {})
+
+    def get_n_in(self) -> int:
+        return int(ca.nlpsol_n_out())
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return str(ca.nlpsol_out(i))
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self._nw)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self._ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg: list[ca.DM]) -> list[ca.DM]:
+        names = [ca.nlpsol_out(i) for i in range(self.get_n_in())]
+        vals = dict(zip(names, arg, strict=True))
+        w = np.asarray(vals["x"]).ravel()
+        g = np.asarray(vals["g"]).ravel()
+        inf_pr = self._layout.max_violation(w, g)
+        self._fn(Progress(self.iteration, float(vals["f"]), inf_pr))
+        self.iteration += 1
+        return [ca.DM(0)]
+
+
+@dataclass
+class _Built:
+    version: int
+    layout: Layout
+    solver: ca.Function
+    report: ca.Function
+    g_fn: ca.Function
+    callback: _IterationCallback | None
+    build_seconds: float
 
 
 class HermiteSimpson:
     """Hermite-Simpson transcription and solve.
 
-    ``knots``: number of knots N (N-1 intervals). ``solver``: ``"ipopt"`` (default) or
-    ``"fatrop"``. ``solver_options``: passed to the solver plugin (IPOPT options without the
-    ``ipopt.`` prefix, e.g. ``{"max_iter": 500, "tol": 1e-8}``). ``hessian``: ``"exact"`` or
-    ``"limited-memory"``. ``jit``: compile the per-interval functions with the system C compiler
-    (cached under ``~/.cache/b2gs/jit`` keyed by a hash of the generated code).
-    ``progress``: called with a :class:`Progress` each iteration. ``violation_tol``: a group is
-    reported as violated when it exceeds this.
+    ``knots``: number of knots N (N-1 intervals). ``solver``: ``"ipopt"`` (default, MUMPS) or
+    ``"fatrop"`` (not supported: see :meth:`solve`). ``solver_options``: for the plugin; keys
+    that are not generic ``nlpsol`` options get the plugin prefix (``{"max_iter": 500}`` means
+    ``ipopt.max_iter``). ``hessian``: ``"exact"`` (assembled from per-interval symbolic
+    Hessians) or ``"limited-memory"`` (L-BFGS). ``jit``: compile the per-interval functions with
+    gcc (cached under ``~/.cache/b2gs/jit``). ``parallel``: evaluate mapped instances on that
+    many threads. ``progress``: called with a :class:`Progress` each iteration.
+    ``violation_tol``: a group is reported as violated when it exceeds this.
     """
 
     def __init__(
@@ -64,22 +111,173 @@ class HermiteSimpson:
         solver_options: Mapping[str, Any] | None = None,
         hessian: str = "exact",
         jit: bool = False,
+        parallel: int = 1,
         progress: ProgressFn | None = None,
         violation_tol: float = 1e-6,
     ) -> None:
-        self.knots = knots
+        if knots < 2:
+            raise ParameterError(f"Hermite-Simpson needs at least 2 knots, got {knots}")
+        if solver not in SOLVERS:
+            raise ParameterError(f"solver must be one of {SOLVERS}, not {solver!r}")
+        if hessian not in HESSIANS:
+            raise ParameterError(f"hessian must be one of {HESSIANS}, not {hessian!r}")
+        self.knots = int(knots)
         self.solver = solver
         self.solver_options = dict(solver_options or {})
         self.hessian = hessian
         self.jit = jit
+        self.parallel = max(1, int(parallel))
         self.progress = progress
-        self.violation_tol = violation_tol
+        self.violation_tol = float(violation_tol)
+        self._cache: dict[int, _Built] = {}
 
+    # ----------------------------------------------------------------- build
+    def _map(self, fn: ca.Function, m: int) -> ca.Function:
+        if self.parallel > 1 and m > 1:
+            return fn.map(m, "thread", self.parallel)
+        return fn.map(m, "serial")
+
+    def build(self, ocp: OptimalControlProblem) -> _Built:
+        """Transcribe ``ocp`` (cached per problem object until it is modified)."""
+        cached = self._cache.get(id(ocp))
+        if cached is not None and cached.version == ocp.version:
+            return cached
+        if self.solver == "fatrop":
+            raise ParameterError(
+                "solver='fatrop' is not supported: FATROP needs explicit stage dynamics "
+                "x[k+1] = F(x[k], u[k]), while the Hermite-Simpson defect is implicit in x[k+1] "
+                "(it contains f(x[k+1])); use solver='ipopt'"
+            )
+        start = time.perf_counter()
+        layout = build_layout(ocp, self.knots)
+        derived = [sparse_nlp.derive(b.fn, self.hessian == "exact") for b in layout.blocks]
+        if self.jit:
+            derived = [_compiled(d) for d in derived]
+        nlp = sparse_nlp.assemble(
+            layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map
+        )
+        opts = self._solver_options(layout)
+        opts["grad_f"] = nlp.grad_f
+        opts["jac_g"] = nlp.jac_g
+        if nlp.hess_lag is not None:
+            opts["hess_lag"] = nlp.hess_lag
+        callback = None
+        if self.progress is not None:
+            callback = _IterationCallback(layout, self.progress)
+            opts["iteration_callback"] = callback
+        solver = ca.nlpsol("hermite_simpson", self.solver, {"x": nlp.w, "f": nlp.f, "g": nlp.g}, opts)
+        g_fn = ca.Function("g", [nlp.w], [nlp.g])
+        report = layout.report_function(self._map)
+        built = _Built(
+            ocp.version, layout, solver, report, g_fn, callback, time.perf_counter() - start
+        )
+        self._cache[id(ocp)] = built
+        return built
+
+    def _solver_options(self, layout: Layout) -> dict[str, Any]:
+        generic = set(ca.nlpsol_options(self.solver))
+        opts: dict[str, Any] = {"print_time": False}
+        plugin: dict[str, Any] = {}
+        if self.solver == "ipopt":
+            plugin = {"print_level": 0, "sb": "yes", "linear_solver": "mumps"}
+            if self.hessian == "limited-memory":
+                plugin["hessian_approximation"] = "limited-memory"
+        for key, val in self.solver_options.items():
+            if key in generic:
+                opts[key] = val
+            else:
+                plugin[key.removeprefix(f"{self.solver}.")] = val
+        opts[self.solver] = plugin
+        return opts
+
+    # ----------------------------------------------------------------- solve
     def solve(
         self, ocp: OptimalControlProblem, guess: Guess | None = None, *, check: bool = False
     ) -> Result:
-        """Transcribe (or reuse the cached transcription of) ``ocp`` and solve from ``guess``
-        (a :class:`LinearGuess`, an :class:`ArrayGuess`, an earlier :class:`Result` as a warm
-        start, or ``None``: states at the midpoint of their bounds or 0, controls 0).
-        With ``check``, a failed solve raises :class:`groundstation.errors.PlanInfeasible`."""
-        raise NotImplementedError
+        """Transcribe (or reuse the cached transcription of) ``ocp`` and solve from ``guess``:
+        a :class:`LinearGuess`, an :class:`ArrayGuess`, an earlier :class:`Result` (warm start,
+        resampled on the new knots, ``tf`` included), or ``None`` (states mid-bounds or 0,
+        controls 0). With ``check``, a failed solve raises :class:`PlanInfeasible`."""
+        built = self.build(ocp)
+        layout = built.layout
+        x0, u0, tf0 = knot_guess(ocp, self.knots, guess)
+        w0 = layout.pack(x0, u0, tf0)
+        if built.callback is not None:
+            built.callback.iteration = 0
+        start = time.perf_counter()
+        sol = built.solver(x0=w0, lbx=layout.lbx, ubx=layout.ubx, lbg=layout.lbg, ubg=layout.ubg)
+        solve_seconds = time.perf_counter() - start
+        stats = built.solver.stats()
+        w = np.asarray(sol["x"]).ravel()
+        g = np.asarray(built.g_fn(w)).ravel()
+        violations = tuple(layout.violations(w, g, self.violation_tol))
+        x, u, tf = layout.unpack(w)
+        x_mid, u_mid, zeta, xdot = layout.report(built.report, w)
+        status = str(stats.get("return_status", "unknown"))
+        success = bool(stats.get("success", False))
+        history = _history(stats)
+        result = Result(
+            success=success,
+            status=status,
+            message=_message(status, violations),
+            iterations=int(stats.get("iter_count", len(history))),
+            cost=float(sol["f"]),
+            t=layout.times(tf),
+            x=x,
+            u=u,
+            xdot=xdot,
+            x_mid=x_mid,
+            u_mid=u_mid,
+            defects=np.max(np.abs(zeta), axis=1) if zeta.size else np.zeros(0),
+            tf=tf,
+            state_names=tuple(ocp.state_names),
+            control_names=tuple(ocp.control_names),
+            violations=violations,
+            build_seconds=built.build_seconds,
+            solve_seconds=solve_seconds,
+            solver=self.solver,
+            history=history,
+        )
+        if check and not result.success:
+            raise PlanInfeasible(result.explain())
+        return result
+
+
+def _compiled(d: sparse_nlp.BlockFunctions) -> sparse_nlp.BlockFunctions:
+    """Compile the derivative functions; the value function stays SX so that CasADi can still
+    differentiate ``f`` and ``g`` where it wants to (final multipliers)."""
+    fns = [d.jac] + ([d.hess] if d.hess is not None else [])
+    out = compile_functions(fns)
+    return sparse_nlp.BlockFunctions(
+        d.value, out[0], out[1] if d.hess is not None else None, d.jac_sp, d.grad_sp, d.hess_sp
+    )
+
+
+def _history(stats: Mapping[str, Any]) -> tuple[Progress, ...]:
+    it = stats.get("iterations")
+    if not it:
+        return ()
+    cost, inf_pr, inf_du = it.get("obj", []), it.get("inf_pr", []), it.get("inf_du", [])
+    return tuple(
+        Progress(i, float(c), float(p), float(d))
+        for i, (c, p, d) in enumerate(zip(cost, inf_pr, inf_du, strict=False))
+    )
+
+
+_STATUS_WORDS = {
+    "Solve_Succeeded": "optimal solution found",
+    "Solved_To_Acceptable_Level": "solved to an acceptable level (not the requested tolerance)",
+    "Infeasible_Problem_Detected": "the constraints look infeasible",
+    "Maximum_Iterations_Exceeded": "the iteration limit was reached",
+    "Restoration_Failed": "the feasibility restoration failed (the constraints may be infeasible)",
+    "Maximum_CpuTime_Exceeded": "the time limit was reached",
+    "Invalid_Number_Detected": "a function returned NaN or inf",
+}
+
+
+def _message(status: str, violations: tuple[ConstraintViolation, ...]) -> str:
+    words = _STATUS_WORDS.get(status, status)
+    if not violations:
+        return words
+    worst = ", ".join(f"{v.name} ({v.max_violation:.3g})" for v in violations[:3])
+    return f"{words}; violated: {worst}"

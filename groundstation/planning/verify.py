@@ -13,8 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
+from scipy.integrate import solve_ivp
 
+from groundstation.errors import ParameterError, PlanInfeasible
 from groundstation.planning.ocp import OptimalControlProblem
 from groundstation.planning.result import Result
 
@@ -56,7 +59,22 @@ class Verification:
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, Any]:
-        raise NotImplementedError
+        """A JSON-ready summary (no trajectories)."""
+        return {
+            "integrator": self.integrator,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "max_defect": self.max_defect,
+            "max_deviation": self.max_deviation,
+            "max_segment_error": self.max_segment_error,
+            "deviations": [
+                {"name": d.name, "max_abs": d.max_abs, "at_time": d.at_time}
+                for d in self.deviations
+            ],
+            "worst_segment": int(np.argmax(np.max(self.segment_error, axis=1)))
+            if self.segment_error.size
+            else None,
+        }
 
 
 def verify(
@@ -68,5 +86,70 @@ def verify(
     atol: float = 1e-10,
     samples: int = 20,
 ) -> Verification:
-    """Re-simulate ``result`` under ``ocp.dynamics``; ``samples`` output points per interval."""
-    raise NotImplementedError
+    """Re-simulate ``result`` under ``ocp.dynamics``; ``samples`` output points per interval.
+
+    The control is the plan's piecewise-linear interpolant, so each interval is integrated on
+    its own (continuing from the simulated state) to keep the integrator off the control's
+    kinks. ``segment_error[k, i]`` is the integral over interval ``k`` of
+    ``|d/dt x_spline_i - f_i(x_spline, u, t)|`` (7-point Gauss-Legendre)."""
+    if result.x.shape[1] != ocp.nx or result.u.shape[1] != ocp.nu:
+        raise ParameterError("the result does not belong to this problem (state/control sizes)")
+    f = ocp.f
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return np.asarray(f(x, result.control(t), t)).ravel()
+
+    jac_fn = ca.Function("jac_x", [f.mx_in(0), f.mx_in(1), f.mx_in(2)], [
+        ca.jacobian(f(f.mx_in(0), f.mx_in(1), f.mx_in(2)), f.mx_in(0))
+    ])
+
+    def jac(t: float, x: np.ndarray) -> np.ndarray:
+        return np.asarray(jac_fn(x, result.control(t), t))
+
+    times: list[np.ndarray] = [result.t[:1]]
+    states: list[np.ndarray] = [result.x[:1]]
+    x = np.array(result.x[0], dtype=float)
+    for k in range(result.knots - 1):
+        ta, tb = float(result.t[k]), float(result.t[k + 1])
+        t_eval = np.linspace(ta, tb, samples + 1)[1:]
+        kwargs: dict[str, Any] = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
+        sol = solve_ivp(rhs, (ta, tb), x, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                        **kwargs)
+        if not sol.success:
+            raise PlanInfeasible(
+                f"re-simulation failed in interval {k} (t={ta:.4g} s): {sol.message}"
+            )
+        times.append(sol.t)
+        states.append(sol.y.T)
+        x = sol.y[:, -1]
+    t_all = np.concatenate(times)
+    x_sim = np.vstack(states)
+    err = np.abs(x_sim - result.state(t_all))
+    worst = np.argmax(err, axis=0)
+    deviations = tuple(
+        StateDeviation(name, float(err[worst[i], i]), float(t_all[worst[i]]))
+        for i, name in enumerate(result.state_names)
+    )
+    return Verification(
+        integrator=method,
+        rtol=rtol,
+        atol=atol,
+        max_defect=result.max_defect,
+        deviations=deviations,
+        segment_error=segment_errors(result, ocp),
+        t=t_all,
+        x_sim=x_sim,
+    )
+
+
+def segment_errors(result: Result, ocp: OptimalControlProblem, points: int = 7) -> np.ndarray:
+    """``(N-1, nx)``: per interval, the integral of the interpolant's dynamics residual."""
+    nodes, weights = np.polynomial.legendre.leggauss(points)
+    ta, tb = result.t[:-1], result.t[1:]
+    half = 0.5 * (tb - ta)
+    tq = (0.5 * (ta + tb))[:, None] + half[:, None] * nodes[None, :]
+    flat = tq.ravel()
+    f_map = ocp.f.map(flat.size)
+    fx = np.asarray(f_map(result.state(flat).T, result.control(flat).T, flat[None, :])).T
+    resid = np.abs(result.state_derivative(flat) - fx).reshape(tq.shape[0], points, -1)
+    return np.einsum("kpi,p->ki", resid, weights) * half[:, None]

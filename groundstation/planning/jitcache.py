@@ -1,0 +1,58 @@
+"""Compile CasADi functions to a shared library once, cached by a hash of the generated C.
+
+The cache lives in ``<b2gs cache dir>/jit/<hash>.so`` (``$B2GS_CACHE_DIR`` or
+``~/.cache/b2gs``). A second build of the same problem loads the compiled library instead of
+calling the compiler again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import casadi as ca
+
+from groundstation.errors import ParameterError
+from protocols.dialect import cache_dir
+
+COMPILER_FLAGS: tuple[str, ...] = ("-O1", "-fPIC", "-shared")
+
+
+def jit_dir() -> Path:
+    return cache_dir() / "jit"
+
+
+def compile_functions(functions: Sequence[ca.Function], compiler: str = "gcc") -> list[ca.Function]:
+    """Return ``functions`` as compiled ``casadi.external`` functions (same names, same I/O)."""
+    cc = shutil.which(compiler)
+    if cc is None:
+        raise ParameterError(f"jit=True needs a C compiler; {compiler!r} is not on PATH")
+    gen = ca.CodeGenerator("b2gs_jit", {"with_header": False})
+    for fn in functions:
+        gen.add(fn)
+    source = gen.dump()
+    key = hashlib.sha256((source + " ".join(COMPILER_FLAGS) + ca.__version__).encode())
+    target = jit_dir() / f"{key.hexdigest()[:24]}.so"
+    if not target.exists():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+            src = Path(tmp) / "b2gs_jit.c"
+            src.write_text(source)
+            out = Path(tmp) / "lib.so"
+            proc = subprocess.run(
+                [cc, *COMPILER_FLAGS, str(src), "-o", str(out), "-lm"],
+                capture_output=True,
+                text=True,
+                check=False,
+            )
+            if proc.returncode != 0:
+                raise ParameterError(
+                    f"compiling the collocation functions failed: {proc.stderr.strip()[:500]}"
+                )
+            os.replace(out, target)
+    return [ca.external(fn.name(), str(target)) for fn in functions]
