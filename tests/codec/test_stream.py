@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import random
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -177,3 +179,14 @@ def test_valid_frames_survive_any_garbage_between_them(gaps: list[bytes], size: 
     if all(clean(b"\x00" + g) for g in gaps):
         assert c.dropped_bytes == sum(map(len, gaps)) + MAX_FRAME_LEN
         assert c == ParserCounters(frames_ok=8, dropped_bytes=c.dropped_bytes)
+
+
+def test_frames_and_counters_are_immutable() -> None:
+    p = Parser(DIALECT)
+    (f,) = p.feed(valid_frames(1)[0])
+    with pytest.raises(TypeError):
+        f.fields["type"] = 3  # type: ignore[index]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.counters.frames_ok = 0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        f.seq = 1  # type: ignore[misc]
