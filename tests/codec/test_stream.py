@@ -9,7 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from firmware_emulator.mavlink import MAX_FRAME_LEN, Frame, Parser, ParserCounters, Serializer
+from firmware_emulator.mavlink import (
+    MAX_FRAME_LEN,
+    Frame,
+    Parser,
+    ParserCounters,
+    Serializer,
+    SigningConfig,
+)
 from firmware_emulator.mavlink.crc import crc16
 from tests.codec.peer import DIALECT, MAV, pymav_pack
 
@@ -190,3 +197,34 @@ def test_frames_and_counters_are_immutable() -> None:
         p.counters.frames_ok = 0  # type: ignore[misc]
     with pytest.raises(dataclasses.FrozenInstanceError):
         f.seq = 1  # type: ignore[misc]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    flips=st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 7)), max_size=12),
+    size=st.integers(1, 300),
+    require=st.booleans(),
+)
+def test_damaged_signed_stream_never_raises(
+    flips: list[tuple[int, int]], size: int, require: bool
+) -> None:
+    """Signed and unsigned frames with random bit flips through a signing parser."""
+    key = bytes(range(32))
+    signer = Serializer(DIALECT, 255, 190, signing=SigningConfig(key, 0, 1000))
+    plain = Serializer(DIALECT, 255, 190)
+    stream = bytearray()
+    for k, raw in enumerate(valid_frames(12)):
+        ser = signer if k % 3 else plain
+        stream += ser.pack("COMMAND_LONG", command=400 + k, param1=1.0, confirmation=k)
+        stream += raw
+    for pos, bit in flips:
+        stream[pos % len(stream)] ^= 1 << bit
+    p = Parser(DIALECT, signing=SigningConfig(key, 0, 0, require_signed=require))
+    frames = []
+    for i in range(0, len(stream), size):
+        frames += p.feed(bytes(stream[i : i + size]))
+    assert sum(len(f.raw) for f in frames) + p.counters.dropped_bytes + p.pending == len(stream)
+    if not flips:
+        signed = [f for f in frames if f.signed]
+        assert len(signed) == 8 and all(f.name == "COMMAND_LONG" for f in signed)
+        assert len(frames) == (8 if require else 24)
