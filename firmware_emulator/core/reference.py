@@ -21,6 +21,7 @@ from protocols.errors import ReferenceFormatError
 
 Q = 16
 OPTIONAL_CHANNELS = ("pitch_rate", "climb", "tail_rot")
+MAX_SAMPLES = 65_536  # indices 0..65535 fit B2_CONTROL.ref_index
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +49,11 @@ def ref_view(table: ReferenceTable) -> RefView:
         raise ReferenceFormatError(f"reference lacks required channels {missing}")
     if table.n_samples < 1:
         raise ReferenceFormatError("reference has no samples")
+    if table.n_samples > MAX_SAMPLES:
+        raise ReferenceFormatError(
+            f"reference has {table.n_samples} samples; B2_CONTROL.ref_index (uint16) allows "
+            f"{MAX_SAMPLES}"
+        )
     if table.sample_period_us <= 0:
         raise ReferenceFormatError(f"sample period {table.sample_period_us} us is not positive")
 

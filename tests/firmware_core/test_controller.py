@@ -254,3 +254,7 @@ def test_ref_view_requantizes_and_refuses_incomplete_tables() -> None:
     bare = b2r.ReferenceTable(10_000, (Channel("pitch"),), ((0,),))
     with pytest.raises(ReferenceFormatError, match="required"):
         ref_view(bare)
+    chans = tuple(Channel(n) for n in ("pitch", "alt", "tail", "throttle"))
+    huge = b2r.ReferenceTable(10_000, chans, ((0, 0, 0, 0),) * 65_537)
+    with pytest.raises(ReferenceFormatError, match="uint16"):
+        ref_view(huge)

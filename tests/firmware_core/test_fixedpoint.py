@@ -150,7 +150,7 @@ def test_division_matches_c_definition(a: int, b: int) -> None:
     assert a == q * b + r
     assert abs(r) < abs(b)
     assert r == 0 or (r < 0) == (a < 0)
-    assert q == int(np.fix(np.float64(a) / np.float64(b))) or abs(a) > 2**52
+    assert q == int(np.fix(np.float64(a) / np.float64(b)))  # float64 is exact enough here
 
 
 @SET
