@@ -17,7 +17,7 @@ from protocols.hil import TICK_US
 
 
 def main() -> None:
-    n_ref = 100_000
+    n_ref = 65_536
     table = b2r.from_columns(
         {
             "pitch": [0.35] * n_ref,
@@ -32,7 +32,7 @@ def main() -> None:
     ref = ref_view(table)
     cfg = CoreConfig()
     rng = random.Random(1)
-    n_ticks = 60_000
+    n_ticks = 60_000  # fewer than n_ref: FLYING all along
     inputs = []
     for k in range(n_ticks):
         acc = 30.0 if 50 <= k < 60 else rng.gauss(0.0, 0.5)
