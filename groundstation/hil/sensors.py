@@ -1,0 +1,209 @@
+"""The VN-100 as the flight computer sees it: attitude, IMU and barometer at 100 Hz.
+
+The paper's B2 reads a VectorNav VN-100 (section IV): pitch from its EKF used directly as
+``q_y``, and altitude from its barometer through ``h_b = 44330 (1 - (p / p0)^0.1903)`` with
+``p0 = 1013.25`` hPa. The plant inverts that formula, ``p = p0 (1 - h / 44330)^(1 / 0.1903)``,
+so the flight computer recovers the true altitude up to noise and quantization.
+
+Figures (the VN-100 datasheet's typical values where we have them; each one an option):
+
+===================  ======================  ===============================================
+attitude pitch       0.5 deg RMS             datasheet "pitch/roll dynamic accuracy 0.5 deg
+                                             RMS"; split here into a per-flight bias
+                                             (sd 0.3 deg) and white noise (sd 0.4 deg),
+                                             sqrt(0.3^2 + 0.4^2) = 0.5 deg
+accelerometer        0.14 mg/sqrt(Hz)        datasheet noise density; white noise at the
+                                             100 Hz output (50 Hz bandwidth):
+                                             0.14e-3 * 9.80665 * sqrt(50) = 0.0097 m/s^2;
+                                             bias sd 0.04 m/s^2 (assumed, ~4 mg turn-on)
+gyroscope            0.0035 deg/s/sqrt(Hz)   datasheet noise density -> 4.3e-4 rad/s at
+                                             50 Hz bandwidth; bias sd 0.002 rad/s (assumed)
+barometer            0.012 hPa RMS noise     assumed (an MS5611-class sensor at its highest
+                     0.01 hPa resolution     oversampling; 10 cm); the compensated output
+                                             counts in 0.01 hPa
+site                 222 m above sea level   assumed: Champaign-Urbana, where the paper flew
+===================  ======================  ===============================================
+
+The IMU is taken to sit at the body CoM. The accelerometer reports specific force in body FRD
+axes (gravity reaction included: at rest level it reads ``zacc = -g``), averaged over the
+sample interval (the VN-100 samples at 800 Hz and filters to its output rate; a single
+instant inside a wingbeat would alias); the gyro reports the pitch rate at the sample time.
+Noise is drawn from a seeded ``numpy.random.Generator`` in blocks (same seed, same samples).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from groundstation.hil.plant import Truth
+from groundstation.hil.vehicle import specific_force_body
+from groundstation.link.messages import HilSensor, HilStateQuaternion
+
+P0_HPA = 1013.25
+BARO_EXPONENT = 0.1903
+BARO_SCALE_M = 44330.0
+G_MAVLINK = 9.80665  # HIL_STATE_QUATERNION accelerations are in mG
+
+#: HIL_SENSOR_UPDATED_FLAGS: accel xyz, gyro xyz, abs_pressure, temperature
+FIELDS_UPDATED = 0x1 | 0x2 | 0x4 | 0x8 | 0x10 | 0x20 | 0x200 | 0x1000
+_BLOCK = 512
+
+
+def pressure_from_altitude(h_m: float, p0_hpa: float = P0_HPA) -> float:
+    """Inverse of the paper's barometric formula: pressure (hPa) at altitude ``h_m``."""
+    ratio = 1.0 - h_m / BARO_SCALE_M
+    if ratio <= 0:
+        raise ValueError(f"altitude {h_m} m is beyond the barometric formula's range")
+    return p0_hpa * ratio ** (1.0 / BARO_EXPONENT)
+
+
+def altitude_from_pressure(p_hpa: float, p0_hpa: float = P0_HPA) -> float:
+    """The paper's formula, ``h_b = 44330 (1 - (p / p0)^0.1903)``."""
+    return BARO_SCALE_M * (1.0 - (p_hpa / p0_hpa) ** BARO_EXPONENT)
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    pitch_noise_deg: float = 0.4
+    pitch_bias_sd_deg: float = 0.3
+    accel_noise_ms2: float = 0.14e-3 * G_MAVLINK * math.sqrt(50.0)
+    accel_bias_sd_ms2: float = 0.04
+    gyro_noise_rads: float = math.radians(0.0035) * math.sqrt(50.0)
+    gyro_bias_sd_rads: float = 0.002
+    baro_noise_hpa: float = 0.012
+    baro_resolution_hpa: float = 0.01
+    p0_hpa: float = P0_HPA
+    site_altitude_m: float = 222.0
+    temperature_c: float = 20.0
+    latitude_deg: float = 40.1164  # site position, for HIL_STATE_QUATERNION only
+    longitude_deg: float = -88.2434
+
+    def __post_init__(self) -> None:
+        for name in (
+            "pitch_noise_deg",
+            "pitch_bias_sd_deg",
+            "accel_noise_ms2",
+            "accel_bias_sd_ms2",
+            "gyro_noise_rads",
+            "gyro_bias_sd_rads",
+            "baro_noise_hpa",
+            "baro_resolution_hpa",
+        ):
+            if getattr(self, name) < 0:
+                raise ValueError(f"sensor {name} must be >= 0, got {getattr(self, name)}")
+
+    @classmethod
+    def ideal(cls) -> SensorParams:
+        """No noise, no bias, no quantization (for tests that need exact values)."""
+        return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class SensorSample:
+    """One 100 Hz sample as sent on the HIL link (FRD body axes, SI units, hPa)."""
+
+    time_usec: int
+    xacc: float
+    zacc: float
+    ygyro: float
+    abs_pressure: float
+    pitch_meas: float  # the VN-100 EKF's pitch (rad)
+    truth: Truth
+
+    def hil_sensor(self, temperature_c: float) -> HilSensor:
+        return HilSensor(
+            time_usec=self.time_usec,
+            xacc=self.xacc,
+            yacc=0.0,
+            zacc=self.zacc,
+            xgyro=0.0,
+            ygyro=self.ygyro,
+            zgyro=0.0,
+            xmag=0.0,
+            ymag=0.0,
+            zmag=0.0,
+            abs_pressure=self.abs_pressure,
+            diff_pressure=0.0,
+            pressure_alt=0.0,
+            temperature=temperature_c,
+            fields_updated=FIELDS_UPDATED,
+            id=0,
+        )
+
+    def hil_state(self, p: SensorParams) -> HilStateQuaternion:
+        half = 0.5 * self.pitch_meas
+        tr = self.truth
+        speed_cms = round(math.hypot(tr.vx, tr.vz) * 100)
+        alt_mm = round((p.site_altitude_m + tr.pz) * 1000)
+        return HilStateQuaternion(
+            time_usec=self.time_usec,
+            attitude_quaternion=(math.cos(half), 0.0, math.sin(half), 0.0),
+            rollspeed=0.0,
+            pitchspeed=self.ygyro,
+            yawspeed=0.0,
+            lat=round(p.latitude_deg * 1e7),
+            lon=round(p.longitude_deg * 1e7),
+            alt=alt_mm,
+            vx=round(tr.vx * 100),
+            vy=0,
+            vz=round(-tr.vz * 100),
+            ind_airspeed=speed_cms,
+            true_airspeed=speed_cms,
+            xacc=round(self.xacc / G_MAVLINK * 1000),
+            yacc=0,
+            zacc=round(self.zacc / G_MAVLINK * 1000),
+        )
+
+
+class SensorModel:
+    """Draws the per-flight biases at construction, then one sample per call."""
+
+    def __init__(
+        self,
+        params: SensorParams,
+        rng: np.random.Generator,
+        *,
+        gravity: float = 9.81,
+        release_height_m: float = 1.5,
+    ) -> None:
+        self.p = params
+        self.rng = rng
+        self.gravity = gravity
+        self.base_altitude_m = params.site_altitude_m + release_height_m
+        b = rng.standard_normal(4)
+        self.pitch_bias = math.radians(params.pitch_bias_sd_deg) * b[0]
+        self.accel_bias = params.accel_bias_sd_ms2 * b[1:3]
+        self.gyro_bias = params.gyro_bias_sd_rads * b[3]
+        self._noise = np.empty((0, 5))
+        self._k = 0
+
+    def _next_noise(self) -> np.ndarray:
+        if self._k >= len(self._noise):
+            self._noise = self.rng.standard_normal((_BLOCK, 5))
+            self._k = 0
+        row = self._noise[self._k]
+        self._k += 1
+        return row
+
+    def pressure(self, pz: float, noise: float = 0.0) -> float:
+        p = pressure_from_altitude(self.base_altitude_m + pz, self.p.p0_hpa)
+        p += self.p.baro_noise_hpa * noise
+        res = self.p.baro_resolution_hpa
+        return round(p / res) * res if res > 0 else p
+
+    def sample(self, time_usec: int, truth: Truth) -> SensorSample:
+        n = self._next_noise()
+        p = self.p
+        fx, fz = specific_force_body(truth, self.gravity)
+        return SensorSample(
+            time_usec=time_usec,
+            xacc=fx + self.accel_bias[0] + p.accel_noise_ms2 * n[0],
+            zacc=fz + self.accel_bias[1] + p.accel_noise_ms2 * n[1],
+            ygyro=truth.pitch_rate + self.gyro_bias + p.gyro_noise_rads * n[2],
+            abs_pressure=self.pressure(truth.pz, n[3]),
+            pitch_meas=truth.pitch + self.pitch_bias + math.radians(p.pitch_noise_deg) * n[4],
+            truth=truth,
+        )
