@@ -1,0 +1,157 @@
+"""``b2fc``: run the emulated B2 flight computer on two serial links.
+
+``b2fc --pty --hil-pty --lockstep --flash DIR`` makes two pseudo-terminals and prints, one
+per line and flushed::
+
+    telemetry: /dev/pts/N
+    hil: /dev/pts/M
+
+then serves them until SIGINT or SIGTERM (exit 0; flash is always consistent because every
+flash write is atomic). ``--port PATH`` / ``--hil-port PATH`` use existing devices instead.
+Bad arguments: one line on stderr, exit 2. Runtime failures: one line, exit 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import select
+import signal
+import sys
+import termios
+import tty
+from collections.abc import Sequence
+from pathlib import Path
+from types import FrameType
+from typing import NoReturn
+
+from firmware_emulator.board.flash import FlashStore
+from firmware_emulator.board.hostport import FdPort, HostPort, NullPort
+from firmware_emulator.firmware import Firmware, FirmwareConfig
+from protocols.errors import DialectError, ProtocolError
+from protocols.hil import HIL_BAUD, TELEMETRY_BAUD
+from protocols.vlink import PtyPair, open_pty_pair
+
+_BAUD_CONSTANTS = {
+    b: getattr(termios, f"B{b}")
+    for b in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1000000, 2000000)
+    if hasattr(termios, f"B{b}")
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def default_flash_dir() -> Path:
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "b2fc" / "flash"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="b2fc", description="Emulated STM32F429 flight computer of B2 (Bat Bot).")
+    tel = p.add_mutually_exclusive_group()
+    tel.add_argument("--pty", action="store_true", help="make a pty for the telemetry link")
+    tel.add_argument("--port", metavar="PATH", help="telemetry link on an existing device")
+    hil = p.add_mutually_exclusive_group()
+    hil.add_argument("--hil-pty", action="store_true", help="make a pty for the HIL link")
+    hil.add_argument("--hil-port", metavar="PATH", help="HIL link on an existing device")
+    p.add_argument("--baud", type=int, default=TELEMETRY_BAUD, help="telemetry UART baud")
+    p.add_argument("--hil-baud", type=int, default=HIL_BAUD, help="HIL UART baud")
+    p.add_argument("--lockstep", action="store_true", help="board clock follows HIL time_usec")
+    p.add_argument("--flash", type=Path, default=None, help="emulated flash directory")
+    p.add_argument("--sysid", type=int, default=1, help="MAVLink system id (1..254)")
+    return p
+
+
+def _open_device(path: str, baud: int) -> int:
+    fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    if os.isatty(fd):
+        tty.setraw(fd)
+        speed = _BAUD_CONSTANTS.get(baud)
+        if speed is not None:
+            attrs = termios.tcgetattr(fd)
+            attrs[4] = attrs[5] = speed
+            termios.tcsetattr(fd, termios.TCSANOW, attrs)
+    return fd
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not (args.pty or args.port):
+        parser.error("give the telemetry link: --pty or --port PATH")
+    for name in ("baud", "hil_baud"):
+        if getattr(args, name) <= 0:
+            parser.error(f"--{name.replace('_', '-')} must be positive")
+    if not 1 <= args.sysid <= 254:
+        parser.error(f"--sysid must be 1..254, got {args.sysid}")
+    try:
+        return _run(args)
+    except (OSError, ProtocolError, DialectError) as exc:
+        print(f"b2fc: error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _run(args: argparse.Namespace) -> int:
+    flash = FlashStore(args.flash or default_flash_dir())
+    ptys: list[PtyPair] = []
+    devices: list[int] = []
+
+    def link(use_pty: bool, path: str | None, baud: int, label: str) -> FdPort | None:
+        if use_pty:
+            ptys.append(open_pty_pair())
+            print(f"{label}: {ptys[-1].slave_path}")
+            return FdPort(ptys[-1].master_fd)
+        if path:
+            devices.append(_open_device(path, baud))
+            return FdPort(devices[-1])
+        return None
+
+    try:
+        telem = link(args.pty, args.port, args.baud, "telemetry")
+        hil_port = link(args.hil_pty, args.hil_port, args.hil_baud, "hil")
+        sys.stdout.flush()
+        assert telem is not None  # main() checked
+        hil: HostPort = hil_port if hil_port is not None else NullPort()
+        fds = [p.fd for p in (telem, hil_port) if p is not None]
+        cfg = FirmwareConfig(
+            sysid=args.sysid, telem_baud=args.baud, hil_baud=args.hil_baud, lockstep=args.lockstep
+        )
+        fw = Firmware(cfg, flash, telem, hil)
+        _serve(fw, fds)
+        fw.shutdown()
+    finally:
+        for p in ptys:
+            p.close()
+        for fd in devices:
+            os.close(fd)
+    return 0
+
+
+def _serve(fw: Firmware, fds: list[int]) -> None:
+    """Select on the links (and a self-pipe woken by SIGINT/SIGTERM) and step the firmware."""
+    wake_r, wake_w = os.pipe()
+    os.set_blocking(wake_w, False)
+    stop = [False]
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stop[0] = True
+        os.write(wake_w, b"\0")
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        watch = [*fds, wake_r]
+        while not stop[0]:
+            select.select(watch, [], [], fw.wait_hint_s())
+            fw.step()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        os.close(wake_r)
+        os.close(wake_w)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,391 @@
+"""The flight computer's main loop: one :class:`Firmware` owns the board, services and core.
+
+``step()`` brings the board clock up to date (see ``board/clock.py`` for real time and
+lockstep), moves host bytes onto the UARTs' RX pins, and then services the board until that
+time: RX rings drained into the parsers, frames dispatched, control ticks run when due,
+telemetry scheduled, TX bytes handed to the host. Nothing in here sleeps; the caller (the
+``b2fc`` CLI, a test, a benchmark) decides when to call ``step()`` again
+(:meth:`Firmware.wait_hint_s`).
+
+Control ticks run
+
+* in lockstep with an active HIL session: once per HIL pair, at the pair's board time, and
+  answered by exactly one HIL_ACTUATOR_CONTROLS carrying the pair's ``time_usec``;
+* otherwise (real time, or lockstep before/after a session): every 10 ms of board time,
+  with the newest HIL sample if one arrived since the last tick (else the core counts a
+  stale tick). In lockstep mode such ticks send no actuator frames (the plant would not
+  expect them); in real time each tick sends one, stamped with the last sample's time.
+
+While bytes are on a wire the clock moves in steps of at most :data:`SUBSTEP_US`, and the
+RX rings are drained at every step: the firmware's loop services its UARTs every
+millisecond, so a host scheduling hiccup is not mistaken for firmware that failed to drain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from firmware_emulator.board import HIL_TX_QUEUE_BYTES, TELEM_TX_QUEUE_BYTES, UART_RX_DMA_BYTES
+from firmware_emulator.board.clock import BoardClock, HilTimebase, HostClock
+from firmware_emulator.board.flash import FlashStore
+from firmware_emulator.board.hostport import HostPort
+from firmware_emulator.board.pwm import PwmOutputs
+from firmware_emulator.board.uart import Uart
+from firmware_emulator.core import (
+    PREARM_TEXT,
+    REASON_TEXT,
+    CoreConfig,
+    CoreState,
+    PrearmFailure,
+    Reason,
+    TickInputs,
+    TickOutputs,
+    core_init,
+    core_reconfigure,
+    core_step,
+)
+from firmware_emulator.hil_io import HilInput, HilSample, actuator_fields
+from firmware_emulator.mavlink import Dialect, Frame, Parser, Serializer
+from firmware_emulator.services import SEV_ERROR, SEV_INFO, SEV_WARNING, Out, statustexts
+from firmware_emulator.services.commands import CommandService
+from firmware_emulator.services.ftp_server import FtpServer
+from firmware_emulator.services.params import ParamService, ParamTable
+from firmware_emulator.services.refstore import ReferenceStore
+from firmware_emulator.services.signing_store import SigningStore
+from firmware_emulator.services.telemetry import B2_CONTROL, TelemetryScheduler
+from firmware_emulator.services.telemetry_msgs import build_stream, control_fields, status_fields
+from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
+
+SUBSTEP_US = 1000
+B2_FAULT_UART_OVERRUN = 4
+B2_FAULT_TX_DROP = 8
+B2_FAULT_FLASH = 32
+
+
+@dataclass(frozen=True, slots=True)
+class FirmwareConfig:
+    sysid: int = 1
+    compid: int = 1
+    telem_baud: int = TELEMETRY_BAUD
+    hil_baud: int = HIL_BAUD
+    lockstep: bool = False
+
+
+class Firmware:
+    """The emulated flight computer (see module docstring)."""
+
+    def __init__(
+        self,
+        cfg: FirmwareConfig,
+        flash: FlashStore,
+        telem: HostPort,
+        hil: HostPort,
+        host_clock: HostClock | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.flash = flash
+        self.telem_port = telem
+        self.hil_port = hil
+        self.host = host_clock or HostClock()
+        self.clock = BoardClock()
+        self.timebase = HilTimebase()
+        self.telem_uart = Uart(
+            "USART1", cfg.telem_baud, self.clock,
+            rx_buffer=UART_RX_DMA_BYTES, tx_queue_bytes=TELEM_TX_QUEUE_BYTES,
+        )  # fmt: skip
+        self.hil_uart = Uart(
+            "USART2", cfg.hil_baud, self.clock,
+            rx_buffer=UART_RX_DMA_BYTES, tx_queue_bytes=HIL_TX_QUEUE_BYTES,
+        )  # fmt: skip
+        self.dialect = Dialect.load()
+        self.telem_parser = Parser(self.dialect)
+        self.hil_parser = Parser(self.dialect)
+        self.telem_ser = Serializer(self.dialect, cfg.sysid, cfg.compid)
+        self.hil_ser = Serializer(self.dialect, cfg.sysid, cfg.compid)
+        self.pwm = PwmOutputs()
+        self.wrong_target = 0
+        self.boots = 0
+        self._anchor = (0, self.host.now_us())  # (board us, host us) of free running
+        self._boot()
+
+    # --- boot ---------------------------------------------------------------------------
+    def _boot(self) -> None:
+        """Power-on or reboot: everything from flash, core in BOOT (UART queues survive)."""
+        self.boots += 1
+        self.boot_us = self.clock.now_us
+        self.faults = 0
+        self.params = ParamTable(self.flash)
+        problems = self.params.load()
+        self.param_service = ParamService(self.params)
+        self.refstore = ReferenceStore(self.flash)
+        ref_problem = self.refstore.boot_load()
+        if ref_problem:
+            problems.append(ref_problem)
+        self.signing = SigningStore(self.flash)
+        problems += self.signing.load()
+        self._apply_signing()
+        self.ftp = FtpServer(self.flash)
+        self.commands = CommandService(self)
+        self.sched = TelemetryScheduler(
+            self.dialect, self.cfg.telem_baud, TICK_US, self.signing.config is not None
+        )
+        self.hil_in = HilInput()
+        self.core_cfg: CoreConfig = self.params.config()
+        self.core_state: CoreState = core_init(self.core_cfg)
+        self.last_out: TickOutputs | None = None
+        self.latest: HilSample | None = None
+        self._latest_new = False
+        self.ticks = 0
+        self._next_tick_us = self.clock.now_us
+        self._arm = self._disarm = self._clear = False
+        self._reboot = False
+        self._seen_overruns = self.telem_uart.overruns + self.hil_uart.overruns
+        self._seen_drops = self.tx_drops()
+        if problems:
+            self.faults |= B2_FAULT_FLASH
+            for p in problems:
+                self._send_all(statustexts(SEV_WARNING, p))
+
+    def _apply_signing(self) -> None:
+        sc = self.signing.config
+        self.telem_parser.signing = sc
+        self.telem_ser.signing = sc
+
+    # --- CommandTarget ------------------------------------------------------------------
+    def fc_state(self) -> int:
+        return self.core_state.fc_state
+
+    def request_arm(self, arm: bool) -> None:
+        if arm:
+            self._arm = True
+        else:
+            self._disarm = True
+
+    def request_clear(self) -> None:
+        self._clear = True
+        self.faults = 0
+
+    def activate_reference(self, crc32: int) -> str | None:
+        return self.refstore.activate(crc32)
+
+    def schedule_reboot(self) -> None:
+        self._reboot = True
+
+    def set_message_interval(self, msgid: int, interval_us: int) -> bool:
+        return self.sched.set_interval(msgid, interval_us, self.clock.now_us)
+
+    def request_message(self, msgid: int) -> bool:
+        return self.sched.request(msgid)
+
+    # --- main loop ----------------------------------------------------------------------
+    def session_active(self) -> bool:
+        return self.cfg.lockstep and self.timebase.active
+
+    def step(self) -> None:
+        """Bring the board up to the present and service it (never blocks)."""
+        host_now = self.host.now_us()
+        if self.session_active() and self.timebase.expired(host_now):
+            self._anchor = (self.clock.now_us, host_now)
+            self._next_tick_us = self.clock.now_us
+        target = self.clock.now_us
+        if not self.session_active():
+            target = self._anchor[0] + host_now - self._anchor[1]
+        self.telem_uart.line_receive(self.telem_port.read())
+        self.hil_uart.line_receive(self.hil_port.read())
+        clock = self.clock
+        while True:
+            self._service()
+            now = clock.now_us
+            if now >= target:
+                break
+            if self.telem_uart.rx_pending() or self.hil_uart.rx_pending():
+                clock.advance_to(min(target, now + SUBSTEP_US))
+            elif self.session_active():
+                break
+            else:
+                clock.advance_to(min(target, max(self._next_tick_us, now + 1)))
+        if self.session_active():
+            self._wait_for_hil()
+
+    def _wait_for_hil(self) -> None:
+        """Lockstep: the CPU waits on its HIL UART; time passes until the wire is idle."""
+        uart = self.hil_uart
+        while self.session_active():
+            t = uart.rx_wire_done_us()
+            tx = uart.tx_done_us()
+            if tx is not None and (t is None or tx > t):
+                t = tx
+            if t is None or t <= self.clock.now_us:
+                return
+            self.clock.advance_to(t)
+            self._service()
+
+    def wait_hint_s(self) -> float:
+        """How long the caller may wait for input before calling :meth:`step` again."""
+        if self.telem_uart.rx_pending() or not self.telem_uart.tx_idle():
+            return 0.001
+        if self.session_active():
+            return 0.05
+        due = self._next_tick_us - self.clock.now_us
+        return min(max(due, 0) / 1e6, 0.01)
+
+    def _service(self) -> None:
+        data = self.telem_uart.read()
+        if data:
+            for frame in self.telem_parser.feed(data):
+                self._on_telem(frame)
+        data = self.hil_uart.read()
+        if data:
+            for frame in self.hil_parser.feed(data):
+                self._on_hil(frame)
+        if not self.session_active():
+            while self.clock.now_us >= self._next_tick_us:
+                self._next_tick_us += TICK_US
+                sample = self.latest if self._latest_new else None
+                self._latest_new = False
+                self._tick(sample)
+                if not self.cfg.lockstep:
+                    t = self.latest.time_usec if self.latest else 0
+                    self._send_actuators(t)
+        now = self.clock.now_us
+        for mid in self.sched.due(now):
+            self._send_stream(mid)
+        self._check_board_faults()
+        if self.signing.config is not None:
+            self.signing.config.advance_from_board_clock(now)
+        if self._reboot:
+            self._boot()
+        out = self.telem_uart.take_output()
+        if out:
+            self.telem_port.write(out)
+        out = self.hil_uart.take_output()
+        if out:
+            self.hil_port.write(out)
+
+    def tx_drops(self) -> int:
+        t, h = self.telem_uart, self.hil_uart
+        return t.tx_dropped + t.tx_dropped_priority + h.tx_dropped + h.tx_dropped_priority
+
+    def _check_board_faults(self) -> None:
+        ovr = self.telem_uart.overruns + self.hil_uart.overruns
+        if ovr != self._seen_overruns:
+            self._seen_overruns = ovr
+            self.faults |= B2_FAULT_UART_OVERRUN
+            self.telem_uart.clear_ore()
+            self.hil_uart.clear_ore()
+        drops = self.tx_drops()
+        if drops != self._seen_drops:
+            self._seen_drops = drops
+            self.faults |= B2_FAULT_TX_DROP
+
+    # --- control tick -------------------------------------------------------------------
+    def _tick(self, sample: HilSample | None) -> None:
+        s = sample.sensor if sample is not None else None
+        inp = TickInputs(
+            self.clock.now_us - self.boot_us,
+            s is not None and s.fresh,
+            s.pitch if s else 0,
+            s.pitch_rate if s else 0,
+            s.acc_x if s else 0,
+            s.pressure if s else 0,
+            self._arm,
+            self._disarm,
+            self._clear,
+            True,
+        )
+        self._arm = self._disarm = self._clear = False
+        self.core_state, out = core_step(self.core_cfg, self.core_state, inp, self.refstore.active)
+        self.last_out = out
+        self.pwm.write_ccr(out.ccr_left, out.ccr_right, out.ccr_throttle)
+        self.ticks += 1
+        if out.reason:
+            sev = SEV_ERROR if out.state == 6 else SEV_INFO
+            self._send_all(statustexts(sev, REASON_TEXT[Reason(out.reason)]))
+            self._send(Out("B2_FC_STATUS", status_fields(self)))
+        if self.commands.pending:
+            texts = [PREARM_TEXT[PrearmFailure(p)] for p in out.prearm_failures]
+            self._send_all(self.commands.tick_done(out.state, texts))
+        if self.sched.control_due(self.ticks):
+            self._send(Out("B2_CONTROL", control_fields(self, out), priority=False))
+
+    def _send_actuators(self, time_usec: int) -> None:
+        armed = self.last_out.armed if self.last_out else False
+        fields = actuator_fields(time_usec, self.pwm.pulses(), armed, self.cfg.lockstep)
+        self.hil_uart.send(self.hil_ser.pack("HIL_ACTUATOR_CONTROLS", **fields), priority=True)
+
+    # --- dispatch -----------------------------------------------------------------------
+    def _on_hil(self, frame: Frame) -> None:
+        name = frame.name
+        if name == "HIL_SENSOR":
+            self.hil_in.on_sensor(frame.fields)
+        elif name == "HIL_STATE_QUATERNION":
+            sample = self.hil_in.on_state(frame.fields)
+            if sample is None:
+                return
+            self.latest = sample
+            if self.cfg.lockstep:
+                host_now = self.host.now_us()
+                self.clock.advance_to(
+                    self.timebase.on_pair(sample.time_usec, self.clock.now_us, host_now)
+                )
+                self._tick(sample)
+                self._send_actuators(sample.time_usec)
+            else:
+                self._latest_new = True
+
+    def _on_telem(self, frame: Frame) -> None:
+        f = frame.fields
+        ts = f.get("target_system")
+        if ts is not None:
+            tc = f.get("target_component", 0)
+            if ts not in (0, self.cfg.sysid) or tc not in (0, self.cfg.compid):
+                self.wrong_target += 1
+                return
+        name = frame.name
+        if name == "FILE_TRANSFER_PROTOCOL":
+            reply = self.ftp.handle(bytes(f["payload"]))
+            self._send(
+                Out(
+                    "FILE_TRANSFER_PROTOCOL",
+                    {
+                        "target_network": 0,
+                        "target_system": frame.sysid,
+                        "target_component": frame.compid,
+                        "payload": reply,
+                    },
+                )
+            )
+        elif name == "COMMAND_LONG":
+            self._send_all(self.commands.handle(frame))
+        elif name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
+            version = self.params.version
+            self._send_all(self.param_service.handle(frame, self.core_state.fc_state))
+            if self.params.version != version:
+                self.core_cfg = self.params.config()
+                self.core_state = core_reconfigure(self.core_cfg, self.core_state)
+        elif name == "SETUP_SIGNING":
+            outs = self.signing.setup(f, self.clock.now_us)
+            self._apply_signing()
+            self._send_all(outs)
+            self.sched.set_signed(self.signing.config is not None)
+
+    # --- output -------------------------------------------------------------------------
+    def _send(self, out: Out) -> None:
+        frame = self.telem_ser.pack(out.name, **out.fields)
+        self.telem_uart.send(frame, priority=out.priority)
+
+    def _send_all(self, outs: list[Out]) -> None:
+        for o in outs:
+            self._send(o)
+
+    def _send_stream(self, msgid: int) -> None:
+        if msgid == B2_CONTROL:
+            if self.last_out is not None:
+                self._send(Out("B2_CONTROL", control_fields(self, self.last_out), False))
+            return
+        self._send(build_stream(self, msgid))
+
+    def shutdown(self) -> None:
+        """Stop cleanly: close the FTP session, persist the signing timestamp."""
+        self.ftp.close()
+        self.signing.save()

@@ -1,0 +1,81 @@
+"""The reference store: the active table in RAM, its flash copy, and activation.
+
+Flow (``docs/architecture.md``): FTP writes ``/ref/staged.b2r``; the ground checks
+CalcFileCRC32; ``MAV_CMD_B2_ACTIVATE_REFERENCE(crc_lo16, crc_hi16)`` makes the firmware
+
+1. read the staged file (refused when missing or larger than the RAM budget),
+2. compare its file CRC32 (``protocols.b2r.file_crc32``) with the command's,
+3. decode it (``protocols.b2r.decode``: magic, version, sizes, trailer CRC) and check it
+   for flight (``validate_for_flight``, then the core's ``ref_view``),
+4. write it atomically to ``/ref/active.b2r`` and only then swap the RAM copy.
+
+Any failure leaves the previous table active and returns the cause. Reading ``.b2r`` through
+``protocols.b2r`` is the flash loader, not the control path; the control path only ever sees
+the integer columns of :class:`~firmware_emulator.core.RefView`.
+"""
+
+from __future__ import annotations
+
+from firmware_emulator.board import REF_STORE_BYTES
+from firmware_emulator.board.flash import FlashStore
+from firmware_emulator.core import RefView, ref_view
+from protocols.b2r import decode, file_crc32, validate_for_flight
+from protocols.errors import ReferenceFormatError
+
+STAGED = "/ref/staged.b2r"
+ACTIVE = "/ref/active.b2r"
+
+
+class ReferenceStore:
+    def __init__(self, flash: FlashStore, budget: int = REF_STORE_BYTES) -> None:
+        self.flash = flash
+        self.budget = budget
+        self.active: RefView | None = None
+        self.crc32 = 0
+        self.ref_id = 0
+        self.activations = 0
+        self.refusals = 0
+
+    def _check(self, data: bytes | None, what: str) -> RefView:
+        if data is None:
+            raise ReferenceFormatError(f"no {what} reference in flash")
+        if len(data) > self.budget:
+            raise ReferenceFormatError(
+                f"{what} reference is {len(data)} B, RAM budget {self.budget} B"
+            )
+        table = decode(data)
+        validate_for_flight(table)
+        return ref_view(table)
+
+    def boot_load(self) -> str | None:
+        """Load ``/ref/active.b2r`` at boot; returns why a stored table was refused (None
+        when it was loaded or when there is none)."""
+        data = self.flash.read(ACTIVE)
+        if data is None:
+            return None
+        try:
+            view = self._check(data, "active")
+        except ReferenceFormatError as exc:
+            return f"active reference invalid: {exc}"
+        self.active, self.crc32, self.ref_id = view, file_crc32(data), view.ref_id
+        return None
+
+    def activate(self, expected_crc: int) -> str | None:
+        """Validate the staged file and make it active; returns the refusal cause or None."""
+        data = self.flash.read(STAGED)
+        try:
+            if data is not None and len(data) <= self.budget:
+                crc = file_crc32(data)
+                if crc != expected_crc:
+                    raise ReferenceFormatError(
+                        f"CRC mismatch: staged 0x{crc:08x}, expected 0x{expected_crc:08x}"
+                    )
+            view = self._check(data, "staged")
+        except ReferenceFormatError as exc:
+            self.refusals += 1
+            return f"reference refused: {exc}"
+        assert data is not None
+        self.flash.write_atomic(ACTIVE, data)
+        self.active, self.crc32, self.ref_id = view, file_crc32(data), view.ref_id
+        self.activations += 1
+        return None
