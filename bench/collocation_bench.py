@@ -54,7 +54,7 @@ def flapper_dynamics() -> ca.Function:
     x = ca.vertcat(q, qd)
     tsym = t
     energy_t = 0.5 * inertia * qd[0] ** 2
-    energy_v = 0
+    energy_v: Any = 0
     vels = {}
     for i, (m, pos) in enumerate(masses):
         v = ca.jtimes(pos, q, qd) + ca.jacobian(pos, tsym)
@@ -109,8 +109,12 @@ def launch_problem(average_pitch: bool = False) -> OptimalControlProblem:
     ocp.final_near("final vertical speed", "dp_z", 0.0, 0.5)
     if average_pitch:
         ocp.integral_constraint(
-            "pitch over the last flap", lambda x, u, t: x[0], -0.5, 0.5,
-            over=Window.last(0.1), average=True,
+            "pitch over the last flap",
+            lambda x, u, t: x[0],
+            -0.5,
+            0.5,
+            over=Window.last(0.1),
+            average=True,
         )
     ocp.running_cost(lambda x, u, t: u[0] ** 2 * 1e-4)
     return ocp
@@ -123,13 +127,20 @@ def run(knots: int, variant: str) -> dict[str, Any]:
         kwargs["hessian"] = "limited-memory"
     if variant == "jit":
         kwargs["jit"] = True
+    if variant == "lifted":
+        kwargs["lifted"] = True
+    if variant == "lifted-jit":
+        kwargs["lifted"] = True
+        kwargs["jit"] = True
     if variant == "threads":
         kwargs["parallel"] = 2
     ocp = launch_problem()
     method = HermiteSimpson(knots, solver_options=opts, **kwargs)
     guess = LinearGuess(
         x0=[0.3, 0, 0, 0, 0, 9 * math.cos(0.3), 9 * math.sin(0.3), 0],
-        xf=[0.3, 8.0, 1.0, 0.2, 0, 6.0, 0.0, 0], u=0.0, tf=1.0,
+        xf=[0.3, 8.0, 1.0, 0.2, 0, 6.0, 0.0, 0],
+        u=0.0,
+        tf=1.0,
     )
     start = time.perf_counter()
     res = method.solve(ocp, guess)
@@ -161,7 +172,7 @@ def main() -> None:
     out: dict[str, Any] = {
         "system": "planar flapping glider, 8 states, 1 control, free tf",
         "dynamics_sx_nodes": f.n_nodes(),
-        "casadi": ca.__version__,
+        "casadi": ca.CasadiMeta.version(),
         "runs": [run(args.knots, v) for v in args.variants.split(",")],
     }
     print(json.dumps(out))

@@ -13,7 +13,7 @@ the solver gets the assembled sparse derivatives and never differentiates the wh
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,7 +35,7 @@ SOLVERS = ("ipopt", "fatrop")
 HESSIANS = ("exact", "limited-memory")
 
 
-class _IterationCallback(ca.Callback):  # type: ignore[misc]
+class _IterationCallback(ca.Callback):
     """Turns CasADi's per-iteration call into a :class:`Progress` for the user's callable."""
 
     def __init__(self, layout: Layout, fn: ProgressFn) -> None:
@@ -68,7 +68,7 @@ class _IterationCallback(ca.Callback):  # type: ignore[misc]
             return ca.Sparsity.dense(self._ng)
         return ca.Sparsity(0, 0)
 
-    def eval(self, arg: list[ca.DM]) -> list[ca.DM]:
+    def eval(self, arg: Sequence[ca.DM]) -> list[ca.DM]:
         names = [ca.nlpsol_out(i) for i in range(self.get_n_in())]
         vals = dict(zip(names, arg, strict=True))
         w = np.asarray(vals["x"]).ravel()
@@ -97,9 +97,13 @@ class HermiteSimpson:
     ``"fatrop"`` (not supported: see :meth:`solve`). ``solver_options``: for the plugin; keys
     that are not generic ``nlpsol`` options get the plugin prefix (``{"max_iter": 500}`` means
     ``ipopt.max_iter``). ``hessian``: ``"exact"`` (assembled from per-interval symbolic
-    Hessians) or ``"limited-memory"`` (L-BFGS). ``jit``: compile the per-interval functions with
-    gcc (cached under ``~/.cache/b2gs/jit``). ``parallel``: evaluate mapped instances on that
-    many threads. ``progress``: called with a :class:`Progress` each iteration.
+    Hessians) or ``"limited-memory"`` (L-BFGS). ``jit``: compile the per-interval derivative
+    functions with gcc at ``jit_optimization`` (cached under ``~/.cache/b2gs/jit`` by a hash of
+    the generated C: the first build pays the compiler, later builds load the library).
+    ``parallel``: evaluate mapped instances on that many threads. ``lifted``: make the knot
+    derivatives ``f_k`` decision variables (one ``f`` per interval instead of three; cheaper
+    exact Hessian, more variables). ``progress``: called with a :class:`Progress` each
+    iteration.
     ``violation_tol``: a group is reported as violated when it exceeds this.
     """
 
@@ -111,7 +115,9 @@ class HermiteSimpson:
         solver_options: Mapping[str, Any] | None = None,
         hessian: str = "exact",
         jit: bool = False,
+        jit_optimization: str = "-O0",
         parallel: int = 1,
+        lifted: bool = False,
         progress: ProgressFn | None = None,
         violation_tol: float = 1e-6,
     ) -> None:
@@ -126,7 +132,9 @@ class HermiteSimpson:
         self.solver_options = dict(solver_options or {})
         self.hessian = hessian
         self.jit = jit
+        self.jit_optimization = jit_optimization
         self.parallel = max(1, int(parallel))
+        self.lifted = bool(lifted)
         self.progress = progress
         self.violation_tol = float(violation_tol)
         self._cache: dict[int, _Built] = {}
@@ -149,13 +157,11 @@ class HermiteSimpson:
                 "(it contains f(x[k+1])); use solver='ipopt'"
             )
         start = time.perf_counter()
-        layout = build_layout(ocp, self.knots)
+        layout = build_layout(ocp, self.knots, self.lifted)
         derived = [sparse_nlp.derive(b.fn, self.hessian == "exact") for b in layout.blocks]
         if self.jit:
-            derived = [_compiled(d) for d in derived]
-        nlp = sparse_nlp.assemble(
-            layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map
-        )
+            derived = [_compiled(d, self.jit_optimization) for d in derived]
+        nlp = sparse_nlp.assemble(layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map)
         opts = self._solver_options(layout)
         opts["grad_f"] = nlp.grad_f
         opts["jac_g"] = nlp.jac_g
@@ -165,7 +171,9 @@ class HermiteSimpson:
         if self.progress is not None:
             callback = _IterationCallback(layout, self.progress)
             opts["iteration_callback"] = callback
-        solver = ca.nlpsol("hermite_simpson", self.solver, {"x": nlp.w, "f": nlp.f, "g": nlp.g}, opts)
+        solver = ca.nlpsol(
+            "hermite_simpson", self.solver, {"x": nlp.w, "f": nlp.f, "g": nlp.g}, opts
+        )
         g_fn = ca.Function("g", [nlp.w], [nlp.g])
         report = layout.report_function(self._map)
         built = _Built(
@@ -243,14 +251,13 @@ class HermiteSimpson:
         return result
 
 
-def _compiled(d: sparse_nlp.BlockFunctions) -> sparse_nlp.BlockFunctions:
+def _compiled(d: sparse_nlp.BlockFunctions, optimization: str) -> sparse_nlp.BlockFunctions:
     """Compile the derivative functions; the value function stays SX so that CasADi can still
     differentiate ``f`` and ``g`` where it wants to (final multipliers)."""
-    fns = [d.jac] + ([d.hess] if d.hess is not None else [])
-    out = compile_functions(fns)
-    return sparse_nlp.BlockFunctions(
-        d.value, out[0], out[1] if d.hess is not None else None, d.jac_sp, d.grad_sp, d.hess_sp
-    )
+    fns = [d.jac, d.grad] + ([d.hess] if d.hess is not None else [])
+    out = compile_functions(fns, optimization=optimization)
+    hess = out[2] if d.hess is not None else None
+    return sparse_nlp.BlockFunctions(d.value, out[0], out[1], hess, d.jac_sp, d.grad_sp, d.hess_sp)
 
 
 def _history(stats: Mapping[str, Any]) -> tuple[Progress, ...]:

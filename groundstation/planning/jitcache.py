@@ -20,15 +20,22 @@ import casadi as ca
 from groundstation.errors import ParameterError
 from protocols.dialect import cache_dir
 
-COMPILER_FLAGS: tuple[str, ...] = ("-O1", "-fPIC", "-shared")
+#: -O0 compiles ~8x faster than -O1 and runs ~6x faster than CasADi's SX virtual machine
+#: (-O1: another 2x faster at run time); see bench/collocation_bench.py.
+DEFAULT_OPTIMIZATION = "-O0"
 
 
 def jit_dir() -> Path:
     return cache_dir() / "jit"
 
 
-def compile_functions(functions: Sequence[ca.Function], compiler: str = "gcc") -> list[ca.Function]:
+def compile_functions(
+    functions: Sequence[ca.Function],
+    compiler: str = "gcc",
+    optimization: str = DEFAULT_OPTIMIZATION,
+) -> list[ca.Function]:
     """Return ``functions`` as compiled ``casadi.external`` functions (same names, same I/O)."""
+    flags = (optimization, "-fPIC", "-shared")
     cc = shutil.which(compiler)
     if cc is None:
         raise ParameterError(f"jit=True needs a C compiler; {compiler!r} is not on PATH")
@@ -36,7 +43,15 @@ def compile_functions(functions: Sequence[ca.Function], compiler: str = "gcc") -
     for fn in functions:
         gen.add(fn)
     source = gen.dump()
-    key = hashlib.sha256((source + " ".join(COMPILER_FLAGS) + ca.__version__).encode())
+    key = hashlib.sha256(
+        (
+            source
+            + " ".join(flags)
+            + compiler
+            + str(ca.Function.__module__)
+            + ca.CasadiMeta.version()
+        ).encode()
+    )
     target = jit_dir() / f"{key.hexdigest()[:24]}.so"
     if not target.exists():
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -45,7 +60,7 @@ def compile_functions(functions: Sequence[ca.Function], compiler: str = "gcc") -
             src.write_text(source)
             out = Path(tmp) / "lib.so"
             proc = subprocess.run(
-                [cc, *COMPILER_FLAGS, str(src), "-o", str(out), "-lm"],
+                [cc, *flags, str(src), "-o", str(out), "-lm"],
                 capture_output=True,
                 text=True,
                 check=False,

@@ -54,20 +54,25 @@ class Layout:
     blocks: list[Block] = field(default_factory=list)
     named: list[_Named] = field(default_factory=list)
     interval_fn: ca.Function | None = None
+    lifted: bool = False
 
     @property
     def stride(self) -> int:
-        return self.ocp.nx + self.ocp.nu
+        return self.ocp.nx * (2 if self.lifted else 1) + self.ocp.nu
 
     def pack(self, x: np.ndarray, u: np.ndarray, tf: float) -> np.ndarray:
-        xu = np.hstack([x, u]).ravel()
+        parts = [x, u]
+        if self.lifted:  # the knot derivatives F_k start consistent with the guess
+            t = self.times(tf)
+            parts.append(np.asarray(self.ocp.f.map(self.knots)(x.T, u.T, t[None, :])).T)
+        xu = np.hstack(parts).ravel()
         return np.concatenate([xu, [tf]]) if self.ocp.free_time else xu
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         n, nx = self.knots, self.ocp.nx
         xu = w[: n * self.stride].reshape(n, self.stride)
         tf = float(w[-1]) if self.ocp.free_time else float(self.ocp.tf_guess)
-        return xu[:, :nx].copy(), xu[:, nx:].copy(), tf
+        return xu[:, :nx].copy(), xu[:, nx : nx + self.ocp.nu].copy(), tf
 
     def times(self, tf: float) -> np.ndarray:
         return np.linspace(self.ocp.t0, tf, self.knots)
@@ -100,10 +105,9 @@ class Layout:
         self, fn: ca.Function, w: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(x_mid, u_mid, zeta, xdot at knots)`` evaluated at ``w``."""
-        x, u, tf = self.unpack(w)
-        z = np.hstack([x[:-1], u[:-1], x[1:], u[1:]])
+        z = w[self.blocks[0].index]
         k = np.arange(self.knots - 1, dtype=float)[None, :]
-        xm, um, zeta, fk, fk1 = (np.asarray(a).T for a in fn(z.T, k, tf))
+        xm, um, zeta, fk, fk1 = (np.asarray(a).T for a in fn(z.T, k))
         xdot = np.vstack([fk, fk1[-1:]])
         return xm, um.reshape(-1, self.ocp.nu), zeta, xdot
 
@@ -112,10 +116,13 @@ def _sx(expr: Any) -> ca.SX:
     return ca.vec(ca.SX(expr))
 
 
-def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
+def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -> Layout:
+    """The layout for ``knots`` knots. With ``lifted``, the knot derivatives ``F_k`` are extra
+    variables tied by ``F_k = f(x_k, u_k, t_k)`` ("knot dynamics (x_i)"): each interval then
+    evaluates ``f`` once instead of three times, and the per-interval Hessian is much smaller."""
     nx, nu, n = ocp.nx, ocp.nu, knots
     free = ocp.free_time
-    s = nx + nu
+    s = nx * (2 if lifted else 1) + nu
     nw = n * s + (1 if free else 0)
     t0 = float(ocp.t0)
     tf_idx = [n * s] if free else []
@@ -130,7 +137,12 @@ def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
     h = (tf - t0) / (n - 1)
     tk = t0 + kk * h
     tm, tk1 = tk + h / 2, tk + h
-    fk, fk1 = f(xk, uk, tk), f(xk1, uk1, tk1)
+    if lifted:
+        fk, fk1 = ca.SX.sym("Fk", nx), ca.SX.sym("Fk1", nx)
+        stage_k, stage_k1 = ca.vertcat(xk, uk, fk), ca.vertcat(xk1, uk1, fk1)
+    else:
+        fk, fk1 = f(xk, uk, tk), f(xk1, uk1, tk1)
+        stage_k, stage_k1 = ca.vertcat(xk, uk), ca.vertcat(xk1, uk1)
     xm = (xk + xk1) / 2 + h / 8 * (fk - fk1)  # eq. 5
     um = (uk + uk1) / 2
     fm = f(xm, um, tm)
@@ -165,10 +177,11 @@ def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
     for term in ocp.costs:
         cost += term.weight * quad(term.fn, term.quadrature)[0]
     g_int = ca.vertcat(zeta, *[_sx(g.fn(xm, um, tm)) for g in mid_groups], *int_parts)
-    z_int = ca.vertcat(xk, uk, xk1, uk1, *([tf_sym] if free else []))
+    z_int = ca.vertcat(stage_k, stage_k1, *([tf_sym] if free else []))
     fn_int = ca.Function("hs_interval", [z_int, kk], [g_int, cost])
     n_per_int = nx + sum(g.size for g in mid_groups)
-    n_knot = sum(g.size for g in knot_groups)
+    n_lift = nx if lifted else 0
+    n_knot = n_lift + sum(g.size for g in knot_groups)
     n_integral = sum(g.size for g in int_groups)
     n_bnd = sum(g.size for g in bnd_groups)
     r_knot = (n - 1) * n_per_int
@@ -187,11 +200,13 @@ def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
     blocks = [Block("interval", fn_int, idx_int, ks[:, None].astype(float), rows_int)]
 
     # ---- knot block (path constraints at every knot)
-    if knot_groups:
+    if knot_groups or lifted:
         xs, us, ksym = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("k")
+        fs = ca.SX.sym("F", n_lift)
         t_knot = t0 + ksym * h
-        gk = ca.vertcat(*[_sx(g.fn(xs, us, t_knot)) for g in knot_groups])
-        zk = ca.vertcat(xs, us, *([tf_sym] if free else []))
+        lift = [fs - f(xs, us, t_knot)] if lifted else []
+        gk = ca.vertcat(*lift, *[_sx(g.fn(xs, us, t_knot)) for g in knot_groups])
+        zk = ca.vertcat(xs, us, fs, *([tf_sym] if free else []))
         fn_knot = ca.Function("hs_knot", [zk, ksym], [gk, ca.SX(0)])
         kn = np.arange(n)
         idx_k = np.array([list(range(k * s, k * s + s)) + tf_idx for k in kn], dtype=np.int64)
@@ -203,8 +218,8 @@ def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
         x0s, xfs = ca.SX.sym("x0", nx), ca.SX.sym("xf", nx)
         gb = ca.vertcat(*[_sx(g.fn(x0s, xfs, ca.SX(t0), tf)) for g in bnd_groups])
         cb = ca.SX(0)
-        for term in ocp.terminal:
-            cb += ca.SX(term(xfs, tf))[0]
+        for terminal in ocp.terminal:
+            cb += ca.SX(terminal(xfs, tf))[0]
         zb = ca.vertcat(x0s, xfs, *([tf_sym] if free else []))
         fn_b = ca.Function("hs_boundary", [zb, ca.SX.sym("c", 0)], [gb, cb])
         idx_b = np.array(
@@ -218,8 +233,9 @@ def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
     xlo, xhi = ocp.state_bounds(n)
     ulo, uhi = ocp.control_bounds(n)
     tlo, thi = ocp.tf_bounds
-    lbx = np.concatenate([np.hstack([xlo, ulo]).ravel(), [tlo] if free else []])
-    ubx = np.concatenate([np.hstack([xhi, uhi]).ravel(), [thi] if free else []])
+    free_f = np.full((n, n_lift), np.inf)
+    lbx = np.concatenate([np.hstack([xlo, ulo, -free_f]).ravel(), [tlo] if free else []])
+    ubx = np.concatenate([np.hstack([xhi, uhi, free_f]).ravel(), [thi] if free else []])
     lbg, ubg = np.zeros(ng), np.zeros(ng)
 
     named: list[_Named] = []
@@ -233,7 +249,9 @@ def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
         inst = np.repeat(ks, grp.size)
         named.append(_Named(f"{grp.name} (midpoints)", rows_g.ravel(), "interval", inst))
         offset += grp.size
-    offset = 0
+    for i, name in enumerate(ocp.state_names[:n_lift]):
+        named.append(_Named(f"knot dynamics ({name})", r_knot + kn * n_knot + i, "knot", kn))
+    offset = n_lift
     for grp in knot_groups:
         rows_g = r_knot + kn[:, None] * n_knot + offset + np.arange(grp.size)[None, :]
         _set(lbg, ubg, rows_g, grp)
@@ -253,10 +271,8 @@ def build_layout(ocp: OptimalControlProblem, knots: int) -> Layout:
     if free:
         named.append(_Named("bound tf", np.array([n * s]), "tf", np.zeros(1), True))
 
-    report = ca.Function(
-        "hs_report", [ca.vertcat(xk, uk, xk1, uk1), kk, tf_sym], [xm, um, zeta, fk, fk1]
-    )
-    return Layout(ocp, n, nw, ng, lbx, ubx, lbg, ubg, blocks, named, report)
+    report = ca.Function("hs_report", [z_int, kk], [xm, um, zeta, fk, fk1])
+    return Layout(ocp, n, nw, ng, lbx, ubx, lbg, ubg, blocks, named, report, lifted)
 
 
 def _set(lbg: np.ndarray, ubg: np.ndarray, rows: np.ndarray, grp: ConstraintGroup) -> None:

@@ -30,11 +30,11 @@ import numpy as np
 from groundstation.errors import ParameterError
 
 #: ``(x, u, t) -> expression`` for path, integral and running-cost terms.
-StageFn = Callable[[ca.SX, ca.SX, ca.SX], Any]
+StageFn = Callable[[Any, Any, Any], Any]
 #: ``(x0, xf, t0, tf) -> expression`` for boundary constraints.
-BoundaryFn = Callable[[ca.SX, ca.SX, ca.SX, ca.SX], Any]
+BoundaryFn = Callable[[Any, Any, Any, Any], Any]
 #: ``(xf, tf) -> expression`` for the terminal cost.
-TerminalFn = Callable[[ca.SX, ca.SX], Any]
+TerminalFn = Callable[[Any, Any], Any]
 
 Quadrature = Literal["trapezoid", "simpson"]
 BoundsLike = Sequence[float] | Mapping[str, float] | float | None
@@ -245,7 +245,7 @@ class OptimalControlProblem:
     ) -> None:
         lo = self._vector(lower, names, -np.inf)
         hi = self._vector(upper, names, np.inf)
-        bad = [names[i] for i in np.flatnonzero(lo > hi)]
+        bad = [names[int(i)] for i in np.flatnonzero(lo > hi)]
         if bad:
             raise ParameterError(f"lower bound above upper bound for {bad}")
         if at == "all":
@@ -313,9 +313,7 @@ class OptimalControlProblem:
         hi = np.broadcast_to(np.asarray(upper, dtype=float), (size,)).copy()
         return lo, hi
 
-    def boundary(
-        self, name: str, fn: BoundaryFn, lower: Any, upper: Any | None = None
-    ) -> None:
+    def boundary(self, name: str, fn: BoundaryFn, lower: Any, upper: Any | None = None) -> None:
         """``lower <= fn(x0, xf, t0, tf) <= upper``; an equality when ``upper`` is omitted or
         equal to ``lower``. For a slack target ``|g - target| <= eps`` pass
         ``lower=target - eps, upper=target + eps``."""
@@ -347,7 +345,7 @@ class OptimalControlProblem:
         self.boundary(name, lambda x0, xf, t0, tf: xf[idx], tgt - tol, tgt + tol)
 
     def _indices(self, states: str | Sequence[str] | Sequence[int]) -> list[int]:
-        items = [states] if isinstance(states, str | int) else list(states)
+        items: list[str | int] = [states] if isinstance(states, str | int) else list(states)
         return [s if isinstance(s, int) else self.index(s) for s in items]
 
     def path(
@@ -386,7 +384,13 @@ class OptimalControlProblem:
         window = Window.between(*over) if isinstance(over, tuple) else over
         self._add(
             ConstraintGroup(
-                name, "integral", fn, lo, hi, window=window, average=average,
+                name,
+                "integral",
+                fn,
+                lo,
+                hi,
+                window=window,
+                average=average,
                 quadrature=quadrature,
             )
         )

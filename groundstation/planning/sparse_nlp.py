@@ -48,7 +48,8 @@ class BlockFunctions:
     """The derivative functions of one block (single instance, not mapped)."""
 
     value: ca.Function  # (z, c) -> (g, cost)
-    jac: ca.Function  # (z, c) -> (jac_g nonzeros, grad_cost nonzeros)
+    jac: ca.Function  # (z, c) -> jac_g nonzeros
+    grad: ca.Function  # (z, c) -> (cost, grad_cost nonzeros)
     hess: ca.Function | None  # (z, c, lam, sigma) -> upper-triangle nonzeros
     jac_sp: ca.Sparsity
     grad_sp: ca.Sparsity
@@ -62,8 +63,10 @@ def derive(fn: ca.Function, exact_hessian: bool) -> BlockFunctions:
     g, cost = fn(z, c)
     jg = ca.jacobian(g, z)
     gc = ca.gradient(cost, z)
-    jac_expr = [_nonzeros(jg), _nonzeros(gc)]
-    jac = ca.Function(f"{fn.name()}_jac", [z, c], jac_expr, ["z", "c"], ["j", "gc"])
+    jac = ca.Function(f"{fn.name()}_jac", [z, c], [_nonzeros(jg)], ["z", "c"], ["j"])
+    grad = ca.Function(
+        f"{fn.name()}_grad", [z, c], [cost, _nonzeros(gc)], ["z", "c"], ["cost", "gc"]
+    )
     hess = None
     hess_sp = None
     if exact_hessian:
@@ -79,14 +82,7 @@ def derive(fn: ca.Function, exact_hessian: bool) -> BlockFunctions:
             ["z", "c", "lam", "sigma"],
             ["h"],
         )
-    return BlockFunctions(
-        fn,
-        jac,
-        hess,
-        jg.sparsity(),
-        gc.sparsity(),
-        hess_sp,
-    )
+    return BlockFunctions(fn, jac, grad, hess, jg.sparsity(), gc.sparsity(), hess_sp)
 
 
 def _nonzeros(expr: ca.SX) -> ca.SX:
@@ -94,9 +90,7 @@ def _nonzeros(expr: ca.SX) -> ca.SX:
     return ca.densify(expr.nz[:]) if expr.nnz() else ca.SX(0, 1)
 
 
-def _scatter(
-    n_out: int, targets: np.ndarray
-) -> tuple[ca.DM, np.ndarray]:
+def _scatter(n_out: int, targets: np.ndarray) -> tuple[ca.DM, np.ndarray]:
     """Sparse 0/1 matrix ``A`` (n_out x len(targets)) adding entry t into row targets[t]."""
     cols = np.arange(targets.size)
     sp = ca.Sparsity.triplet(n_out, targets.size, targets.tolist(), cols.tolist())
@@ -136,6 +130,7 @@ def assemble(
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", ng)
     f_terms: list[ca.MX] = []
+    f_grad_terms: list[ca.MX] = []
     g_total = ca.MX(ng, 1)
     grad_total = ca.MX(nw, 1)
     jac_rows: list[np.ndarray] = []
@@ -153,7 +148,9 @@ def assemble(
         if block.rows.size:
             a, _ = _scatter(ng, block.rows.ravel())
             g_total = g_total + ca.mtimes(a, ca.vec(gl))
-        jn, gcn = map_fn(d.jac, m)(z, cpar)
+        jn = map_fn(d.jac, m)(z, cpar)
+        cost_g, gcn = map_fn(d.grad, m)(z, cpar)
+        f_grad_terms.append(ca.sum2(cost_g))
         # global Jacobian triplets: local nonzero (i, j) of instance k -> (rows[k, i], index[k, j])
         if d.jac_sp.nnz() and block.rows.size:
             li, lj = (np.array(v, dtype=np.int64) for v in d.jac_sp.get_triplet())
@@ -178,7 +175,8 @@ def assemble(
             hess_cols.append(np.maximum(r, c))
             hess_vals.append(ca.vec(hn))
     f = ca.sum1(ca.vertcat(*f_terms)) if f_terms else ca.MX(0)
-    grad_f = ca.Function("grad_f", [w, p], [f, grad_total], ["x", "p"], ["f", "grad_f_x"])
+    f_g = ca.sum1(ca.vertcat(*f_grad_terms)) if f_grad_terms else ca.MX(0)
+    grad_f = ca.Function("grad_f", [w, p], [f_g, grad_total], ["x", "p"], ["f", "grad_f_x"])
     jac = _sparse_matrix(ng, nw, jac_rows, jac_cols, jac_vals)
     jac_g = ca.Function("jac_g", [w, p], [g_total, jac], ["x", "p"], ["g", "jac_g_x"])
     hess_lag = None

@@ -99,9 +99,11 @@ def verify(
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         return np.asarray(f(x, result.control(t), t)).ravel()
 
-    jac_fn = ca.Function("jac_x", [f.mx_in(0), f.mx_in(1), f.mx_in(2)], [
-        ca.jacobian(f(f.mx_in(0), f.mx_in(1), f.mx_in(2)), f.mx_in(0))
-    ])
+    jac_fn = ca.Function(
+        "jac_x",
+        [f.mx_in(0), f.mx_in(1), f.mx_in(2)],
+        [ca.jacobian(f(f.mx_in(0), f.mx_in(1), f.mx_in(2)), f.mx_in(0))],
+    )
 
     def jac(t: float, x: np.ndarray) -> np.ndarray:
         return np.asarray(jac_fn(x, result.control(t), t))
@@ -113,8 +115,9 @@ def verify(
         ta, tb = float(result.t[k]), float(result.t[k + 1])
         t_eval = np.linspace(ta, tb, samples + 1)[1:]
         kwargs: dict[str, Any] = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
-        sol = solve_ivp(rhs, (ta, tb), x, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
-                        **kwargs)
+        sol = solve_ivp(
+            rhs, (ta, tb), x, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **kwargs
+        )
         if not sol.success:
             raise PlanInfeasible(
                 f"re-simulation failed in interval {k} (t={ta:.4g} s): {sol.message}"
