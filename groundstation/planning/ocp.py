@@ -215,7 +215,13 @@ class OptimalControlProblem:
                     f"expected {(self.nx, self.nu, 1, self.nx)}"
                 )
             if dyn.is_a("MXFunction"):
-                dyn = dyn.expand()
+                try:
+                    dyn = dyn.expand()
+                except RuntimeError as exc:
+                    raise ParameterError(
+                        f"dynamics {dyn.name()!r} is an MX function that cannot be expanded to "
+                        f"SX (build it from SX symbols instead): {str(exc).splitlines()[-1]}"
+                    ) from exc
             xdot = dyn(x, u, t)
         else:
             xdot = ca.vec(ca.SX(dyn(x, u, t)))
