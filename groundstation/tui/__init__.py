@@ -1,1 +1,1 @@
-"""groundstation.tui"""
+"""The Textual ground-station app (``b2gs tui``); see :mod:`groundstation.tui.app`."""

@@ -1,0 +1,1 @@
+"""Screens and tab panes of the B2 ground-station TUI."""

@@ -1,0 +1,177 @@
+"""Plan: choose a maneuver and its options, run the planner in a worker with live IPOPT
+progress, look at the planned pitch, altitude and tail angle, save the ``.b2r``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.validation import Integer, Number
+from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Static
+
+from groundstation.tui.messages import PlanProgressed
+from groundstation.tui.model import Backend, PlanOptions, PlanProgress, PlanSummary
+from groundstation.tui.screens.pane import Pane
+from groundstation.tui.widgets.plot import BraillePlot, Series
+
+DEG = 180.0 / math.pi
+
+#: (input id, label, validator, default) of the maneuver options.
+FIELDS = (
+    ("altitude", "Altitude gain [m]", Number(0.05, 20.0), "1.0"),
+    ("speed", "Final speed [m/s]", Number(0.5, 15.0), "4.0"),
+    ("knots", "Knots", Integer(5, 401), "31"),
+)
+
+
+def progress_text(p: PlanProgress) -> str:
+    return f"iter {p.iteration:4d}  cost {p.cost:.5g}  inf_pr {p.inf_pr:.2e}  inf_du {p.inf_du:.2e}"
+
+
+class PlanPane(Pane):
+    DEFAULT_CSS = """
+    PlanPane RadioSet { border: none; height: auto; padding: 0; }
+    PlanPane #plots { height: 1fr; }
+    PlanPane #plan-progress { height: 2; }
+    """
+    BINDINGS = [  # noqa: RUF012
+        Binding("ctrl+p", "run_plan", "Plan", priority=True),
+        Binding("ctrl+s", "save_plan", "Save .b2r", priority=True),
+    ]
+
+    def __init__(self, backend: Backend, plan_dir: Path) -> None:
+        super().__init__(id="plan-pane")
+        self.backend = backend
+        self.plan_dir = plan_dir
+        self.summary: PlanSummary | None = None
+        self.last_progress: PlanProgress | None = None
+
+    def compose(self) -> ComposeResult:
+        maneuvers = list(self.backend.maneuvers())
+        notes = [f"{m.name}: {m.note}" for m in maneuvers if not m.available and m.note]
+        with Horizontal():
+            with Vertical(classes="form"):
+                yield Label("Maneuver")
+                with RadioSet(id="maneuver"):
+                    for i, m in enumerate(maneuvers):
+                        yield RadioButton(
+                            m.name,
+                            value=m.available and i == 0,
+                            disabled=not m.available,
+                            name=m.name,
+                        )
+                if notes:
+                    yield Static("\n".join(notes), classes="note", id="maneuver-note")
+                for key, text, validator, default in FIELDS:
+                    yield Label(text, markup=False)
+                    yield Input(default, id=key, validators=[validator], compact=True)
+                with Horizontal(classes="buttons"):
+                    yield Button("Plan", id="run", variant="primary", compact=True)
+                    yield Button("Save", id="save", disabled=True, compact=True)
+                yield Label("Save as")
+                yield Input(str(self.plan_dir / "launch.b2r"), id="save-path", compact=True)
+            with Vertical(id="plots"):
+                yield Static("idle: set the options, then Plan (ctrl+p)", id="plan-progress")
+                yield BraillePlot("pitch", "deg", id="plot-pitch")
+                yield BraillePlot("altitude", "m", id="plot-alt")
+                yield BraillePlot("tail", "deg", id="plot-tail")
+
+    # ------------------------------------------------------------------ inputs
+    def options(self) -> PlanOptions:
+        """The form's options; raises ValueError naming the first invalid field."""
+        values: dict[str, str] = {}
+        for key, text, _validator, _default in FIELDS:
+            widget = self.query_one(f"#{key}", Input)
+            result = widget.validate(widget.value)
+            if result is not None and not result.is_valid:
+                raise ValueError(f"{text}: {'; '.join(result.failure_descriptions)}")
+            values[key] = widget.value
+        pressed = self.query_one(RadioSet).pressed_button
+        if pressed is None or pressed.name is None:
+            raise ValueError("choose a maneuver")
+        return PlanOptions(
+            maneuver=pressed.name,
+            altitude=float(values["altitude"]),
+            speed=float(values["speed"]),
+            knots=int(values["knots"]),
+        )
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == "run":
+            self.action_run_plan()
+        elif event.button.id == "save":
+            self.action_save_plan()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        if event.input.id == "save-path":
+            self.action_save_plan()
+        else:
+            self.action_run_plan()
+
+    # ------------------------------------------------------------------ actions
+    def action_run_plan(self) -> None:
+        if "Planner" in self.busy:
+            self.notify("the planner is already running", severity="warning")
+            return
+        try:
+            options = self.options()
+        except ValueError as exc:
+            self.notify(str(exc), title="Invalid option", severity="error")
+            return
+        self.summary = None
+        self.last_progress = None
+        self.query_one("#save", Button).disabled = True
+        self.query_one("#plan-progress", Static).update(
+            f"planning {options.maneuver} with {options.knots} knots..."
+        )
+        self.background("Planner", self.backend.plan, options, self._progress)
+
+    def _progress(self, progress: PlanProgress) -> None:
+        """Called by the planner thread each iteration."""
+        self.post_message(PlanProgressed(progress))
+
+    def action_save_plan(self) -> None:
+        if self.summary is None:
+            self.notify("nothing to save: run the planner first", severity="warning")
+            return
+        path = Path(self.query_one("#save-path", Input).value).expanduser()
+        self.background("Save", self.backend.save_plan, self.summary, path)
+
+    # ------------------------------------------------------------------ results
+    def on_plan_progressed(self, message: PlanProgressed) -> None:
+        self.last_progress = message.progress
+        self.query_one("#plan-progress", Static).update(progress_text(message.progress))
+
+    def worker_done(self, name: str, result: Any) -> None:
+        if name == "Planner":
+            self.show_plan(result)
+        elif name == "Save":
+            self.notify(f"saved {result}", title="Plan")
+            self.screen.query_one("#b2r-path", Input).value = str(result)
+
+    def worker_failed(self, name: str, error: BaseException) -> None:
+        if name == "Planner":
+            self.query_one("#plan-progress", Static).update(f"planner failed: {error}")
+
+    def show_plan(self, summary: PlanSummary) -> None:
+        self.summary = summary
+        gap = "" if summary.sim_gap is None else f"  re-sim gap {summary.sim_gap:.3g}"
+        self.query_one("#plan-progress", Static).update(
+            f"{summary.message}: {summary.iterations} iterations, cost {summary.cost:.5g}{gap}"
+        )
+        t = summary.t
+        x_range = (t[0], t[-1]) if t else None
+        self.query_one("#plot-pitch", BraillePlot).set_series(
+            [Series("pitch", t, [v * DEG for v in summary.pitch], "cyan")], x_range
+        )
+        self.query_one("#plot-alt", BraillePlot).set_series(
+            [Series("alt", t, summary.alt, "green")], x_range
+        )
+        self.query_one("#plot-tail", BraillePlot).set_series(
+            [Series("tail", t, [v * DEG for v in summary.tail], "magenta")], x_range
+        )
+        self.query_one("#save", Button).disabled = not summary.success

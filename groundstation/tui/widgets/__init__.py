@@ -1,0 +1,1 @@
+"""Widgets of the B2 ground-station TUI."""

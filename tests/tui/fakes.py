@@ -1,0 +1,152 @@
+"""A backend with fixed state, for layout snapshots only (the flows use the real backend).
+
+Every value is a pure function of its inputs: no clock, no randomness, so the rendered frame
+is the same on every run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from groundstation.errors import CommandRefused
+from groundstation.tui.model import (
+    Backend,
+    BytesProgressFn,
+    ConnectionStatus,
+    LogEntry,
+    ManeuverInfo,
+    ParamRow,
+    PlanOptions,
+    PlanSummary,
+    ProgressFn,
+    Sink,
+    TelemetryRing,
+    TelemetrySample,
+    UploadOutcome,
+)
+
+PARAMS = (
+    ParamRow("KP_PITCH", 2.5, False, 0.0, 20.0, "pitch P gain"),
+    ParamRow("KD_PITCH", 0.12, False, 0.0, 5.0, "pitch D gain"),
+    ParamRow("KP_ALT", 0.8, False, 0.0, 10.0, "altitude P gain"),
+    ParamRow("PITCH_ABORT", 1.2, False, 0.1, 3.14, "abort pitch limit, rad"),
+    ParamRow("TRIG_ACC", 15.0, False, 2.0, 80.0, "launch trigger, m/s^2"),
+    ParamRow("TEL_RATE", 100, True, 1, 100, "B2_CONTROL rate, Hz"),
+)
+
+
+def plan_curve(n: int = 61, duration: float = 1.5) -> PlanSummary:
+    t = tuple(duration * k / (n - 1) for k in range(n))
+    return PlanSummary(
+        success=True,
+        message="Solve_Succeeded",
+        cost=0.4321,
+        iterations=27,
+        t=t,
+        pitch=tuple(0.6 * math.sin(math.pi * x / duration) for x in t),
+        alt=tuple(1.0 * (x / duration) ** 2 * (3 - 2 * x / duration) for x in t),
+        tail=tuple(-0.3 * math.cos(2 * math.pi * x / duration) for x in t),
+        sim_gap=0.0042,
+    )
+
+
+def flight_samples(n: int = 800) -> list[TelemetrySample]:
+    out = []
+    for k in range(n):
+        t = 20.0 + k / 100.0
+        ref = 0.5 * math.sin(2 * math.pi * t / 4.0)
+        out.append(
+            TelemetrySample(
+                t=t,
+                pitch=ref + 0.05 * math.sin(2 * math.pi * t),
+                pitch_ref=ref,
+                alt=0.6 * (1 - math.cos(2 * math.pi * t / 8.0)),
+                alt_ref=0.6 * (1 - math.cos(2 * math.pi * (t - 0.1) / 8.0)),
+                tail=-0.2 * ref,
+                tail_rot=0.0,
+                servo_left=1500 + round(200 * math.sin(2 * math.pi * t / 2.0)),
+                servo_right=1500 - round(150 * math.sin(2 * math.pi * t / 2.0)),
+                throttle=1700,
+                state="FLYING",
+            )
+        )
+    return out
+
+
+class FakeBackend(Backend):
+    def __init__(self, status: ConnectionStatus, *, samples: int = 0) -> None:
+        self._status = status
+        self.telemetry = TelemetryRing()
+        for s in flight_samples(samples) if samples else []:
+            self.telemetry.append(s)
+        self.sink: Sink | None = None
+        self.calls: list[str] = []
+
+    def attach(self, sink: Sink) -> None:
+        self.sink = sink
+
+    def status(self) -> ConnectionStatus:
+        return self._status
+
+    def connect(self, port: str | None = None, baud: int | None = None) -> None:
+        self.calls.append(f"connect {port} {baud}")
+
+    def disconnect(self) -> None:
+        self.calls.append("disconnect")
+
+    def close(self) -> None:
+        self.calls.append("close")
+
+    def maneuvers(self) -> Sequence[ManeuverInfo]:
+        return (
+            ManeuverInfo("launch", True),
+            ManeuverInfo("banked turn", False, "not in this planner yet"),
+        )
+
+    def plan(self, options: PlanOptions, progress: ProgressFn) -> PlanSummary:
+        return plan_curve()
+
+    def save_plan(self, plan: PlanSummary, path: Path) -> Path:
+        return path
+
+    def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
+        raise CommandRefused("the fake backend uploads nothing")
+
+    def params(self) -> Sequence[ParamRow]:
+        return PARAMS
+
+    def set_param(self, name: str, value: float) -> ParamRow:
+        row = next(r for r in PARAMS if r.name == name)
+        return ParamRow(name, value, row.is_int, row.minimum, row.maximum, row.description)
+
+    def arm(self) -> None:
+        self.calls.append("arm")
+
+    def disarm(self) -> None:
+        self.calls.append("disarm")
+
+    def clear_faults(self) -> None:
+        self.calls.append("clear_faults")
+
+    def throw_launch(self) -> None:
+        self.calls.append("launch")
+
+    def start_recording(self) -> Path:
+        return Path("flights/fake.tlog")
+
+    def stop_recording(self) -> Path | None:
+        return None
+
+    def recordings(self) -> Sequence[LogEntry]:
+        return (
+            LogEntry(Path("flights/2026-01-01T10-00-00.tlog"), 184_320, "launch, 2.1 s"),
+            LogEntry(Path("flights/2026-01-01T10-05-00.tlog"), 92_160, "aborted"),
+        )
+
+    def export(self, log: Path, fmt: str) -> Path:
+        return log.with_suffix(f".{fmt}")
+
+    def plot(self, log: Path) -> Path:
+        return log.with_suffix(".png")
