@@ -109,6 +109,9 @@ class LockstepDriver:
         self.records: list[TickRecord] = []
         self.stale_replies = 0
         self.last_act: Actuators | None = None
+        #: host seconds spent waiting for the flight computer's answers, and in ``step``
+        self.wait_s = 0.0
+        self.step_s = 0.0
         self._throw_requested = threading.Event()
 
     @property
@@ -141,17 +144,20 @@ class LockstepDriver:
                     f"flight computer answered time_usec {m.time_usec} to a sample at {t_us}: "
                     "it is not in lockstep (start b2fc with --lockstep)"
                 )
-            remaining = deadline - time.monotonic()
+            now = time.monotonic()
+            remaining = deadline - now
             if remaining <= 0:
                 raise HilError(
                     f"flight computer stalled: no HIL_ACTUATOR_CONTROLS for time_usec {t_us} "
                     f"(t = {self.t_s:.2f} s) within {timeout:g} s on {self.port.path}"
                 )
             self.port.wait_readable(remaining)
+            self.wait_s += time.monotonic() - now
 
     def step(self) -> TickRecord:
         """One lockstep tick (see the module docstring)."""
         t_us = self.time_us
+        t_start = time.perf_counter()
         if self._throw_requested.is_set() and self.vehicle.throw_at is None:
             self.vehicle.schedule_throw(self.vehicle.t)
         sample = self.sensors.sample(t_us, self.vehicle.truth)
@@ -169,6 +175,7 @@ class LockstepDriver:
         self.time_us = t_us + self.tick_us
         if self.after_tick is not None:
             self.after_tick(self.time_us)
+        self.step_s += time.perf_counter() - t_start
         return rec
 
     def run(self, until: Callable[[], bool], *, max_ticks: int) -> int:

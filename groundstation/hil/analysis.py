@@ -1,0 +1,71 @@
+"""How well a flight tracked its plan: errors of the true state against the reference.
+
+The flight computer starts the reference at the launch trigger, so the reference is read at
+``t - t_trigger`` (the time base the flight computer follows), linearly interpolated between
+its 100 Hz samples, over the window in which it is being followed: from the trigger to the
+end of the reference (or the landing, if earlier). Errors are true state minus reference:
+
+* pitch: the vehicle's true pitch ``q_y`` (not the VN-100's noisy estimate);
+* altitude: the true ``p_z`` above the release point, the planner's origin.
+
+The hand launch makes part of the error on purpose: the trigger fires during the throw, a few
+tens of milliseconds before release (the plan's ``t = 0``), and a perturbed throw starts the
+flight off the planned state (the paper's Fig. 6 shows the same at the start).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from groundstation.hil.reference import Reference
+
+
+@dataclass(frozen=True)
+class Tracking:
+    window_s: float
+    rms_pitch_deg: float
+    max_pitch_deg: float
+    rms_alt_m: float
+    max_alt_m: float
+
+    @classmethod
+    def empty(cls) -> Tracking:
+        nan = math.nan
+        return cls(0.0, nan, nan, nan, nan)
+
+
+def reference_at(ref: Reference, t_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reference pitch and altitude at times since the trigger (held at the ends)."""
+    return np.interp(t_rel, ref.t, ref.pitch), np.interp(t_rel, ref.t, ref.alt)
+
+
+def tracking(
+    ref: Reference,
+    t: np.ndarray,
+    pitch: np.ndarray,
+    alt: np.ndarray,
+    t_trigger: float | None,
+    t_end: float | None = None,
+) -> Tracking:
+    """Errors over the followed window; NaNs when the reference was never started."""
+    if t_trigger is None:
+        return Tracking.empty()
+    stop = t_trigger + ref.duration_s
+    if t_end is not None:
+        stop = min(stop, t_end)
+    sel = (t >= t_trigger) & (t <= stop)
+    if not sel.any():
+        return Tracking.empty()
+    p_ref, a_ref = reference_at(ref, t[sel] - t_trigger)
+    ep = np.degrees(pitch[sel] - p_ref)
+    ea = alt[sel] - a_ref
+    return Tracking(
+        window_s=float(stop - t_trigger),
+        rms_pitch_deg=float(np.sqrt(np.mean(ep**2))),
+        max_pitch_deg=float(np.max(np.abs(ep))),
+        rms_alt_m=float(np.sqrt(np.mean(ea**2))),
+        max_alt_m=float(np.max(np.abs(ea))),
+    )

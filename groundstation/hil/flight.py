@@ -1,0 +1,294 @@
+"""One HIL flight, end to end: ``b2fc`` started, set up over telemetry, flown in lockstep.
+
+Sequence (all on the virtual clock, the vehicle held still in the hand meanwhile):
+
+1. the reference is checked locally (before anything is started);
+2. ``b2fc --pty --hil-pty --lockstep --flash <tmp>`` is started (:mod:`fcproc`);
+3. lockstep ticks begin; the ground station, pumped once per tick (:mod:`ground`), waits for a
+   heartbeat, reads the parameters, uploads the reference by FTP (CRC checked), activates it
+   and arms. A refused reference or arming is raised here, before any throw;
+4. ``delay_s`` after the arm ACK the hand throws; the flight computer's trigger starts the
+   reference (the first tick with throttle on is the trigger as the plant sees it);
+5. the flight ends when the vehicle reaches the floor, or at the time limit: the reference's
+   end plus ``after_s``, or ``trigger_timeout_s`` after release when the trigger never fired;
+6. ``b2fc`` is stopped (SIGTERM, then SIGKILL) whatever happened; the ``.tlog`` keeps every
+   record written up to the end or the failure.
+
+Seeds: one ``numpy.random.Generator`` per flight draws the launch perturbation first, then
+the sensor biases and noise, so a seed fixes the whole flight.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from groundstation.errors import HilError
+from groundstation.hil.analysis import Tracking, tracking
+from groundstation.hil.fcproc import FcProcess
+from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
+from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed
+from groundstation.hil.lockstep import LockstepDriver
+from groundstation.hil.model import PlantModel, planning_model
+from groundstation.hil.plant import Plant
+from groundstation.hil.port import FdPort
+from groundstation.hil.reference import Reference
+from groundstation.hil.sensors import SensorModel, SensorParams
+from groundstation.hil.vehicle import HAND_HEIGHT_M, Vehicle
+from groundstation.link import commands
+from groundstation.link.client import STAGED_PATH
+from groundstation.link.ftp import FtpUpload
+from groundstation.link.params import ParamReadAll
+from groundstation.telemetry.tlog import TlogWriter
+from protocols.hil import TELEMETRY_BAUD
+
+FC_STATE_NAMES = {0: "BOOT", 1: "IDLE", 2: "REFERENCE_LOADED", 3: "ARMED", 4: "FLYING",
+                  5: "DONE", 6: "ABORT"}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class FlightConfig:
+    seed: int = 0
+    spread: LaunchSpread = field(default_factory=LaunchSpread)
+    sensors: SensorParams = field(default_factory=SensorParams)
+    speed_ms: float = 9.0
+    throw_duration_s: float = 0.10
+    delay_s: float = 0.30  # held still after the arm ACK, before the throw
+    hand_height_m: float = HAND_HEIGHT_M
+    after_s: float = 2.0  # flown on after the reference's end (throttle cut) at most
+    trigger_timeout_s: float = 2.0
+    setup_timeout_s: float = 60.0  # virtual seconds to get from boot to armed
+    reply_timeout_s: float = 2.0
+    b2fc: tuple[str, ...] | None = None
+    integrator: str = "auto"
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    seed: int
+    launch: HandLaunch
+    outcome: str  # "landed", "time limit", "trigger never fired"
+    fc_state: str  # last state the flight computer reported
+    armed_at_s: float | None
+    release_s: float | None
+    trigger_s: float | None  # virtual time of the first tick with throttle on
+    fc_trigger_time_ms: int | None  # the flight computer's own B2_FC_STATUS.trigger_time_ms
+    landed_s: float | None
+    tracking: Tracking
+    servo_end_stop_s: float  # time with a servo command at 1000 or 2000 us
+    servo_rate_limit_s: float  # time a servo was rate limited
+    telemetry_frames: int
+    telemetry_lost: int  # FC frames missing from the sequence numbers
+    fc_tx_dropped: int  # frames the FC's TX queue dropped (B2_FC_STATUS)
+    throttle_max: float
+    sim_s: float
+    wall_s: float
+    integrator: str
+    tlog: str | None
+    # per tick (virtual s, planner frame): t, true pitch, measured pitch, px, pz, tail, throttle
+    t: np.ndarray
+    pitch: np.ndarray
+    pitch_meas: np.ndarray
+    px: np.ndarray
+    pz: np.ndarray
+    tail: np.ndarray
+    throttle: np.ndarray
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
+
+    @property
+    def trigger_to_release_s(self) -> float | None:
+        if self.trigger_s is None or self.release_s is None:
+            return None
+        return self.release_s - self.trigger_s
+
+
+_PLANTS: dict[tuple[str, str], Plant] = {}
+
+
+def shared_plant(model: PlantModel | None = None, integrator: str = "auto") -> Plant:
+    """One plant per process and model (building and compiling it is the slow part); the
+    default is the planner's longitudinal model with its default parameters."""
+    key = (model.name if model else "default", integrator)
+    if key not in _PLANTS:
+        _PLANTS[key] = Plant(model or planning_model(), integrator=integrator)
+    return _PLANTS[key]
+
+
+def _setup_steps(ref: Reference) -> list[tuple[str, object]]:
+    return [
+        ("heartbeat", WaitHeartbeat(timeout_s=10.0)),
+        ("params", ParamReadAll()),
+        ("upload", FtpUpload(ref.data, STAGED_PATH, baud=TELEMETRY_BAUD)),
+        ("activate", commands.activate_reference(ref.crc32)),
+        ("arm", commands.arm(True)),
+    ]
+
+
+class _Flight:
+    """The mutable state of one flight while it runs (see :func:`fly`)."""
+
+    def __init__(self, ref: Reference, cfg: FlightConfig, plant: Plant) -> None:
+        self.ref, self.cfg = ref, cfg
+        rng = np.random.default_rng(cfg.seed)
+        nominal = HandLaunch(ref.launch_angle_rad, cfg.speed_ms, cfg.throw_duration_s, cfg.delay_s)
+        self.launch = perturbed(nominal, cfg.spread, rng)
+        self.sensors = SensorModel(
+            cfg.sensors, rng, gravity=plant.model.gravity, release_height_m=cfg.hand_height_m
+        )
+        plant.set_state(np.zeros(plant.x.size))
+        self.vehicle = Vehicle(plant, self.launch, hand_height_m=cfg.hand_height_m)
+        self.armed_at: float | None = None
+        self.trigger_s: float | None = None
+
+    def on_step_done(self, name: str, _result: object) -> None:
+        if name == "arm":
+            self.armed_at = self.vehicle.t
+            self.vehicle.schedule_throw(self.vehicle.t + self.launch.delay_s)
+
+    def finished(self) -> str | None:
+        v, cfg = self.vehicle, self.cfg
+        if v.landed_at is not None:
+            return "landed"
+        if self.trigger_s is not None:
+            if v.t >= self.trigger_s + self.ref.duration_s + cfg.after_s:
+                return "time limit"
+        elif v.release is not None and v.t >= v.release.t_s + cfg.trigger_timeout_s:
+            return "trigger never fired"
+        if self.armed_at is None and v.t >= cfg.setup_timeout_s:
+            raise HilError(
+                f"the flight computer was not armed after {cfg.setup_timeout_s:g} s of setup"
+            )
+        return None
+
+
+def fly(
+    ref: Reference,
+    cfg: FlightConfig | None = None,
+    *,
+    log_path: str | Path | None = None,
+    plant: Plant | None = None,
+) -> FlightResult:
+    """Fly ``ref`` once in HIL (see the module docstring); raises HilError on failures."""
+    cfg = cfg or FlightConfig()
+    plant = plant or shared_plant(integrator=cfg.integrator)
+    fl = _Flight(ref, cfg, plant)
+    wall0 = time.perf_counter()
+    with ExitStack() as stack:
+        flash = stack.enter_context(tempfile.TemporaryDirectory(prefix="b2fc-flash-"))
+        fc = stack.enter_context(FcProcess(flash, command=list(cfg.b2fc) if cfg.b2fc else None))
+        recorder = None
+        if log_path is not None:
+            recorder = stack.enter_context(TlogWriter(log_path, exclusive=False))
+        hil = stack.enter_context(FdPort(fc.hil_path))
+        tel = stack.enter_context(FdPort(fc.telemetry_path))
+        link = SyncLink(tel, recorder=recorder)
+        session = GroundSession(link, _setup_steps(ref))  # type: ignore[arg-type]
+        session.on_done = fl.on_step_done
+        driver = LockstepDriver(
+            hil, fl.vehicle, fl.sensors, after_tick=session.on_tick,
+            reply_timeout_s=cfg.reply_timeout_s, temperature_c=cfg.sensors.temperature_c,
+        )  # fmt: skip
+        outcome = None
+        try:
+            while outcome is None:
+                rec = driver.step()
+                if fl.trigger_s is None and rec.act.throttle > 0.0:
+                    fl.trigger_s = rec.time_usec / 1e6 - driver.start_us / 1e6
+                outcome = fl.finished()
+        except HilError as exc:
+            code = fc.proc.poll() if fc.proc is not None else None
+            tail = fc.stderr_tail(4)
+            detail = f" (b2fc exit code {code})" if code is not None else ""
+            raise HilError(f"{exc}{detail}{': ' + tail if tail else ''}") from exc
+    wall = time.perf_counter() - wall0
+    return _result(fl, driver, session, outcome, wall, plant, log_path)
+
+
+def _result(
+    fl: _Flight,
+    driver: LockstepDriver,
+    session: GroundSession,
+    outcome: str,
+    wall: float,
+    plant: Plant,
+    log_path: str | Path | None,
+) -> FlightResult:
+    recs = driver.records
+    t = np.array([(r.time_usec - driver.start_us) / 1e6 for r in recs])
+    tr = [r.sample.truth for r in recs]
+    pitch = np.array([x.pitch for x in tr])
+    pz = np.array([x.pz for x in tr])
+    thr = np.array([r.act.throttle for r in recs])
+    dt = driver.tick_us / 1e6
+    status = session.observer.status
+    v = fl.vehicle
+    return FlightResult(
+        seed=fl.cfg.seed,
+        launch=fl.launch,
+        outcome=outcome,
+        fc_state=FC_STATE_NAMES.get(status.state, str(status.state)) if status else "unknown",
+        armed_at_s=fl.armed_at,
+        release_s=None if v.release is None else v.release.t_s,
+        trigger_s=fl.trigger_s,
+        fc_trigger_time_ms=status.trigger_time_ms if status and status.trigger_time_ms else None,
+        landed_s=v.landed_at,
+        tracking=tracking(fl.ref, t, pitch, pz, fl.trigger_s, v.landed_at),
+        servo_end_stop_s=dt * sum(1 for r in recs if r.act.saturated),
+        servo_rate_limit_s=dt * sum(r.servo_rate_sat for r in recs),
+        telemetry_frames=session.link.codec.stats.frames,
+        telemetry_lost=session.link.lost_frames(),
+        fc_tx_dropped=status.tx_dropped if status else 0,
+        throttle_max=float(thr.max()) if thr.size else 0.0,
+        sim_s=float(t[-1] + dt) if t.size else 0.0,
+        wall_s=wall,
+        integrator=plant.integrator,
+        tlog=None if log_path is None else str(log_path),
+        t=t,
+        pitch=pitch,
+        pitch_meas=np.array([r.sample.pitch_meas for r in recs]),
+        px=np.array([x.px for x in tr]),
+        pz=pz,
+        tail=np.array([x.tail for x in tr]),
+        throttle=thr,
+    )
+
+
+def summary(res: FlightResult) -> str:
+    """Human-readable lines for the CLI."""
+    tk = res.tracking
+    deg = math.degrees
+    lines = [
+        f"launch: {res.launch.speed_ms:.2f} m/s at {deg(res.launch.angle_rad):.1f} deg "
+        f"(throw {res.launch.duration_s * 1e3:.0f} ms), seed {res.seed}",
+        f"outcome: {res.outcome}; flight computer state {res.fc_state}",
+    ]
+    if res.trigger_s is None:
+        lines.append("trigger: never fired (throttle never on)")
+    else:
+        rel = res.trigger_to_release_s or 0.0
+        lines.append(
+            f"trigger: t = {res.trigger_s:.2f} s ({rel * 1e3:.0f} ms before release); "
+            f"tracked over {tk.window_s:.2f} s"
+        )
+        lines.append(f"pitch error: RMS {tk.rms_pitch_deg:.2f} deg, max {tk.max_pitch_deg:.2f} deg")
+        lines.append(f"altitude error: RMS {tk.rms_alt_m:.3f} m, max {tk.max_alt_m:.3f} m")
+    lines += [
+        f"servo saturation: {res.servo_end_stop_s:.2f} s at an end stop, "
+        f"{res.servo_rate_limit_s:.2f} s rate limited",
+        f"telemetry: {res.telemetry_frames} frames, {res.telemetry_lost} lost in transit, "
+        f"{res.fc_tx_dropped} dropped by the flight computer",
+        f"simulated {res.sim_s:.2f} s in {res.wall_s:.2f} s wall "
+        f"({res.realtime_factor:.1f}x real time, {res.integrator} integrator)",
+    ]
+    if res.tlog:
+        lines.append(f"log: {res.tlog}")
+    return "\n".join(lines)

@@ -1,0 +1,79 @@
+"""A planned reference (``.b2r``) as the HIL side uses it: checked, in SI arrays.
+
+The file is checked exactly as the ground station checks it before an upload
+(:func:`groundstation.link.client.validate_reference`: format, CRC, required channels), so a
+bad file is refused before any process is started. The launch angle of the hand throw is the
+reference's first pitch sample (the planner's ``q_y0``, eq. 9 of the paper).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from groundstation.errors import HilError
+from groundstation.link.client import validate_reference
+from protocols import b2r
+
+
+@dataclass(frozen=True)
+class Reference:
+    path: str
+    data: bytes
+    table: b2r.ReferenceTable
+    t: np.ndarray  # s since the launch trigger, one per sample
+    pitch: np.ndarray  # rad
+    alt: np.ndarray  # m above the launch point
+    tail: np.ndarray  # rad
+    throttle: np.ndarray  # 0..1
+
+    @property
+    def duration_s(self) -> float:
+        return self.table.duration_s
+
+    @property
+    def launch_angle_rad(self) -> float:
+        return float(self.pitch[0])
+
+    @property
+    def crc32(self) -> int:
+        return b2r.file_crc32(self.data)
+
+
+def from_bytes(data: bytes, source: str = "reference") -> Reference:
+    table = validate_reference(data, source)
+    names = {c.name for c in table.channels}
+    period = table.sample_period_us / 1e6
+    t = np.array(table.column("time")) if "time" in names else np.arange(table.n_samples) * period
+    pitch = np.array(table.column("pitch"))
+    angle = math.degrees(pitch[0])
+    if not -80.0 < angle < 80.0:
+        raise HilError(
+            f"{source}: first pitch sample {angle:.1f} deg is not a hand-launch angle "
+            "(expected within +-80 deg)"
+        )
+    return Reference(
+        path=source,
+        data=data,
+        table=table,
+        t=t,
+        pitch=pitch,
+        alt=np.array(table.column("alt")),
+        tail=np.array(table.column("tail")),
+        throttle=np.array(table.column("throttle")),
+    )
+
+
+def load(path: str | Path) -> Reference:
+    """Read and check ``path``; ``FileNotFoundError``/``ReferenceFormatError`` name the file."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise FileNotFoundError(f"reference file {p} does not exist") from None
+    except IsADirectoryError:
+        raise IsADirectoryError(f"reference {p} is a directory, not a .b2r file") from None
+    return from_bytes(data, str(p))
