@@ -8,6 +8,12 @@ end of the reference (or the landing, if earlier). Errors are true state minus r
 * pitch: the vehicle's true pitch ``q_y`` (not the VN-100's noisy estimate);
 * altitude: the true ``p_z`` above the release point, the planner's origin.
 
+Flapping makes the pitch oscillate at the wingbeat frequency (10 Hz, several degrees), and
+the flown wingbeat's phase is not the plan's (the motor spins up at the trigger), so besides
+the raw errors the *wingbeat-averaged* errors are given: the error averaged over a moving
+window of one flap period, i.e. how well the slow body motion is tracked, which is what the
+planner's cost aims at ("ignore the fast dynamics induced by flapping", section III-B).
+
 The hand launch makes part of the error on purpose: the trigger fires during the throw, a few
 tens of milliseconds before release (the plan's ``t = 0``), and a perturbed throw starts the
 flight off the planned state (the paper's Fig. 6 shows the same at the start).
@@ -30,11 +36,13 @@ class Tracking:
     max_pitch_deg: float
     rms_alt_m: float
     max_alt_m: float
+    rms_pitch_avg_deg: float  # wingbeat-averaged
+    rms_alt_avg_m: float
 
     @classmethod
     def empty(cls) -> Tracking:
         nan = math.nan
-        return cls(0.0, nan, nan, nan, nan)
+        return cls(0.0, nan, nan, nan, nan, nan, nan)
 
 
 def reference_at(ref: Reference, t_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -47,8 +55,10 @@ def tracking(
     t: np.ndarray,
     pitch: np.ndarray,
     alt: np.ndarray,
+    *,
     t_trigger: float | None,
     t_end: float | None = None,
+    flap_period_s: float = 0.1,
 ) -> Tracking:
     """Errors over the followed window; NaNs when the reference was never started."""
     if t_trigger is None:
@@ -62,10 +72,26 @@ def tracking(
     p_ref, a_ref = reference_at(ref, t[sel] - t_trigger)
     ep = np.degrees(pitch[sel] - p_ref)
     ea = alt[sel] - a_ref
+    dt = float(np.median(np.diff(t))) if t.size > 1 else flap_period_s
+    n = max(1, round(flap_period_s / dt))
     return Tracking(
         window_s=float(stop - t_trigger),
-        rms_pitch_deg=float(np.sqrt(np.mean(ep**2))),
+        rms_pitch_deg=rms(ep),
         max_pitch_deg=float(np.max(np.abs(ep))),
-        rms_alt_m=float(np.sqrt(np.mean(ea**2))),
+        rms_alt_m=rms(ea),
         max_alt_m=float(np.max(np.abs(ea))),
+        rms_pitch_avg_deg=rms(moving_average(ep, n)),
+        rms_alt_avg_m=rms(moving_average(ea, n)),
     )
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+
+
+def moving_average(x: np.ndarray, n: int) -> np.ndarray:
+    """Means over every full window of ``n`` samples (fewer samples: the overall mean)."""
+    if x.size < n:
+        return np.array([x.mean()]) if x.size else x
+    c = np.cumsum(np.concatenate(([0.0], x)))
+    return (c[n:] - c[:-n]) / n

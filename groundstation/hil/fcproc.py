@@ -13,6 +13,7 @@ beside the running interpreter (or on PATH), and ``$B2GS_B2FC`` overrides the co
 
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import shlex
@@ -179,10 +180,9 @@ class FcProcess:
 
     @staticmethod
     def _signal(proc: subprocess.Popen[bytes], sig: signal.Signals) -> None:
-        try:
-            os.killpg(proc.pid, sig)  # the group: b2fc and anything it started
-        except ProcessLookupError:
-            pass  # already gone between poll() and here
+        # the group: b2fc and anything it started; it may be gone since poll()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, sig)
 
     def __enter__(self) -> FcProcess:
         if self.proc is None:

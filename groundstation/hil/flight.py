@@ -88,7 +88,8 @@ class FlightResult:
     fc_tx_dropped: int  # frames the FC's TX queue dropped (B2_FC_STATUS)
     throttle_max: float
     sim_s: float
-    wall_s: float
+    wall_s: float  # the lockstep loop: both processes, pty links, tlog recording
+    total_wall_s: float  # also starting and stopping b2fc
     integrator: str
     tlog: str | None
     # per tick (virtual s, planner frame): t, true pitch, measured pitch, px, pz, tail, throttle
@@ -181,7 +182,7 @@ def fly(
     cfg = cfg or FlightConfig()
     plant = plant or shared_plant(integrator=cfg.integrator)
     fl = _Flight(ref, cfg, plant)
-    wall0 = time.perf_counter()
+    total0 = time.perf_counter()
     with ExitStack() as stack:
         flash = stack.enter_context(tempfile.TemporaryDirectory(prefix="b2fc-flash-"))
         fc = stack.enter_context(FcProcess(flash, command=list(cfg.b2fc) if cfg.b2fc else None))
@@ -198,6 +199,7 @@ def fly(
             reply_timeout_s=cfg.reply_timeout_s, temperature_c=cfg.sensors.temperature_c,
         )  # fmt: skip
         outcome = None
+        wall0 = time.perf_counter()
         try:
             while outcome is None:
                 rec = driver.step()
@@ -209,16 +211,17 @@ def fly(
             tail = fc.stderr_tail(4)
             detail = f" (b2fc exit code {code})" if code is not None else ""
             raise HilError(f"{exc}{detail}{': ' + tail if tail else ''}") from exc
-    wall = time.perf_counter() - wall0
-    return _result(fl, driver, session, outcome, wall, plant, log_path)
+        wall = time.perf_counter() - wall0
+    times = (wall, time.perf_counter() - total0)
+    return _result(fl, driver, session, outcome, times, plant, log_path)
 
 
-def _result(
+def _result(  # noqa: PLR0917
     fl: _Flight,
     driver: LockstepDriver,
     session: GroundSession,
     outcome: str,
-    wall: float,
+    times: tuple[float, float],
     plant: Plant,
     log_path: str | Path | None,
 ) -> FlightResult:
@@ -241,7 +244,15 @@ def _result(
         trigger_s=fl.trigger_s,
         fc_trigger_time_ms=status.trigger_time_ms if status and status.trigger_time_ms else None,
         landed_s=v.landed_at,
-        tracking=tracking(fl.ref, t, pitch, pz, fl.trigger_s, v.landed_at),
+        tracking=tracking(
+            fl.ref,
+            t,
+            pitch,
+            pz,
+            t_trigger=fl.trigger_s,
+            t_end=v.landed_at,
+            flap_period_s=2 * math.pi / v.plant.model.omega_nominal,
+        ),
         servo_end_stop_s=dt * sum(1 for r in recs if r.act.saturated),
         servo_rate_limit_s=dt * sum(r.servo_rate_sat for r in recs),
         telemetry_frames=session.link.codec.stats.frames,
@@ -249,7 +260,8 @@ def _result(
         fc_tx_dropped=status.tx_dropped if status else 0,
         throttle_max=float(thr.max()) if thr.size else 0.0,
         sim_s=float(t[-1] + dt) if t.size else 0.0,
-        wall_s=wall,
+        wall_s=times[0],
+        total_wall_s=times[1],
         integrator=plant.integrator,
         tlog=None if log_path is None else str(log_path),
         t=t,
@@ -279,15 +291,22 @@ def summary(res: FlightResult) -> str:
             f"trigger: t = {res.trigger_s:.2f} s ({rel * 1e3:.0f} ms before release); "
             f"tracked over {tk.window_s:.2f} s"
         )
-        lines.append(f"pitch error: RMS {tk.rms_pitch_deg:.2f} deg, max {tk.max_pitch_deg:.2f} deg")
-        lines.append(f"altitude error: RMS {tk.rms_alt_m:.3f} m, max {tk.max_alt_m:.3f} m")
+        lines.append(
+            f"pitch error: RMS {tk.rms_pitch_deg:.2f} deg, max {tk.max_pitch_deg:.2f} deg "
+            f"(wingbeat-averaged RMS {tk.rms_pitch_avg_deg:.2f} deg)"
+        )
+        lines.append(
+            f"altitude error: RMS {tk.rms_alt_m:.3f} m, max {tk.max_alt_m:.3f} m "
+            f"(wingbeat-averaged RMS {tk.rms_alt_avg_m:.3f} m)"
+        )
     lines += [
         f"servo saturation: {res.servo_end_stop_s:.2f} s at an end stop, "
         f"{res.servo_rate_limit_s:.2f} s rate limited",
         f"telemetry: {res.telemetry_frames} frames, {res.telemetry_lost} lost in transit, "
         f"{res.fc_tx_dropped} dropped by the flight computer",
         f"simulated {res.sim_s:.2f} s in {res.wall_s:.2f} s wall "
-        f"({res.realtime_factor:.1f}x real time, {res.integrator} integrator)",
+        f"({res.realtime_factor:.1f}x real time, {res.integrator} integrator; "
+        f"{res.total_wall_s:.2f} s with b2fc start and stop)",
     ]
     if res.tlog:
         lines.append(f"log: {res.tlog}")

@@ -1,0 +1,176 @@
+"""``b2gs hil`` (HIL flights, Monte Carlo) and ``b2gs demo`` (the main job, no arguments).
+
+``b2gs hil [--ref FILE.b2r] [--seed S] [--log FILE.tlog] [--runs N] [--executor SPEC]``
+starts ``b2fc`` on pseudo-terminals, sets it up over telemetry (params, FTP upload, CRC,
+activate, arm), flies the hand launch in lockstep and prints a summary. ``--runs N`` flies N
+perturbed launches in parallel and draws Fig. 6 (planned, mean and min-max of the flown
+pitch and altitude).
+
+``b2gs demo [--out DIR]`` plans the default launch (cached after the first time), flies it,
+and writes the ``.tlog``, the CSV and the Fig. 6-style plot into ``DIR`` (``./b2gs-demo``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from groundstation.errors import HilError
+from groundstation.hil.flight import FlightConfig, FlightResult, fly, summary
+from groundstation.hil.launch_profile import LaunchSpread
+from groundstation.hil.reference import Reference, load
+
+
+def _reference(args: argparse.Namespace) -> Reference:
+    if args.ref:
+        return load(args.ref)
+    from groundstation.hil.plan_source import default_reference  # noqa: PLC0415
+
+    return default_reference(log=lambda m: print(m, file=sys.stderr))
+
+
+def _config(args: argparse.Namespace) -> FlightConfig:
+    if args.nominal:
+        spread = LaunchSpread.none()
+    else:
+        spread = LaunchSpread(
+            speed_sd_ms=args.speed_sd, angle_sd_deg=args.angle_sd, duration_sd_s=args.timing_sd,
+            delay_sd_s=LaunchSpread().delay_sd_s,
+        )  # fmt: skip
+    return FlightConfig(
+        seed=args.seed,
+        spread=spread,
+        speed_ms=args.speed,
+        b2fc=tuple(shlex.split(args.b2fc)) if args.b2fc else None,
+        integrator=args.integrator,
+    )
+
+
+def _check_new(path: Path) -> None:
+    if path.is_dir():
+        raise HilError(f"{path} is a directory; give a file name for the log")
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+
+def _fly_one(ref: Reference, cfg: FlightConfig, log: Path | None) -> FlightResult:
+    if log is not None:
+        _check_new(log)
+    res = fly(ref, cfg, log_path=log)
+    print(summary(res))
+    return res
+
+
+def _run_hil(args: argparse.Namespace) -> int:
+    ref = _reference(args)
+    cfg = _config(args)
+    out = Path(args.out)
+    if args.runs == 1:
+        res = _fly_one(ref, cfg, Path(args.log) if args.log else None)
+        if args.plot:
+            from groundstation.hil.plots import figure6  # noqa: PLC0415
+
+            print(f"plot: {figure6(ref, [res], args.plot)}")
+        return 0
+    return _monte_carlo(args, ref, cfg, out)
+
+
+def _monte_carlo(args: argparse.Namespace, ref: Reference, cfg: FlightConfig, out: Path) -> int:
+    from groundstation.hil import montecarlo  # noqa: PLC0415
+    from groundstation.hil.plots import figure6  # noqa: PLC0415
+
+    log_dir = out / "tlogs" if args.log_all else None
+    if log_dir is not None:
+        log_dir.mkdir(parents=True, exist_ok=True)
+
+    def progress(r: FlightResult | montecarlo.FailedFlight) -> None:
+        if isinstance(r, montecarlo.FailedFlight):
+            print(f"  seed {r.seed}: FAILED: {r.error}")
+            return
+        tk = r.tracking
+        trig = "no trigger" if r.trigger_s is None else (
+            f"pitch RMS {tk.rms_pitch_deg:.1f} deg (avg {tk.rms_pitch_avg_deg:.1f}), "
+            f"alt RMS {tk.rms_alt_m:.3f} m"
+        )  # fmt: skip
+        print(f"  seed {r.seed}: {r.outcome}, {trig}, {r.realtime_factor:.1f}x real time")
+
+    print(f"flying {args.runs} launches (seeds {cfg.seed}..{cfg.seed + args.runs - 1}) ...")
+    with montecarlo.executor(args.executor, args.workers) as ex:
+        camp = montecarlo.campaign(ref, cfg, args.runs, ex=ex, log_dir=log_dir, on_result=progress)
+    flown = camp.triggered
+    if flown:
+        rp = [f.tracking.rms_pitch_deg for f in flown]
+        ra = [f.tracking.rms_alt_m for f in flown]
+        print(
+            f"{len(flown)}/{args.runs} flights triggered: pitch RMS error "
+            f"{min(rp):.2f}..{max(rp):.2f} deg, altitude RMS error {min(ra):.3f}..{max(ra):.3f} m"
+        )
+    plot = Path(args.plot) if args.plot else out / "fig6.png"
+    print(f"plot: {figure6(ref, camp.flights, plot, title=f'{len(flown)} HIL launches')}")
+    if camp.failed:
+        raise HilError(f"{len(camp.failed)} of {args.runs} flights failed (see above)")
+    return 0
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from groundstation.hil.export import write_flight_csv  # noqa: PLC0415
+    from groundstation.hil.plots import figure6  # noqa: PLC0415
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ref = _reference(args)
+    ref_path = out / "launch.b2r"
+    ref_path.write_bytes(ref.data)
+    print(f"plan: {ref_path} ({ref.duration_s:.2f} s, launch angle "
+          f"{math.degrees(ref.launch_angle_rad):.1f} deg)")  # fmt: skip
+    log = out / "flight.tlog"
+    if log.exists():
+        log.unlink()  # a demo run replaces the previous one
+    cfg = replace(_config(args), spread=LaunchSpread.none() if args.nominal else LaunchSpread())
+    res = _fly_one(ref, cfg, log)
+    print(f"csv: {write_flight_csv(res, ref, out / 'flight.csv')}")
+    print(f"plot: {figure6(ref, [res], out / 'fig6.png', title='Planned vs HIL-flown launch')}")
+    return 0
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ref", metavar="FILE.b2r", help="reference to fly (default: the default "
+                   "launch plan, planned once and cached)")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed of launch and sensor noise (0)")
+    p.add_argument("--speed", type=float, default=9.0, help="hand-launch speed, m/s (9)")
+    p.add_argument("--speed-sd", type=float, default=0.5, help="launch speed sd, m/s (0.5)")
+    p.add_argument("--angle-sd", type=float, default=2.0, help="launch angle sd, deg (2)")
+    p.add_argument("--timing-sd", type=float, default=0.01, help="throw duration sd, s (0.01)")
+    p.add_argument("--nominal", action="store_true", help="no launch perturbation")
+    p.add_argument("--b2fc", metavar="CMD", help="flight computer command (default: b2fc)")
+    p.add_argument(
+        "--integrator",
+        choices=("auto", "jit", "vm"),
+        default="auto",
+        help="plant integrator: compiled C (jit) or CasADi's VM (auto: jit if gcc)",
+    )
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("hil", help="fly a reference in HIL against b2fc (Monte Carlo: --runs)")
+    _common(p)
+    p.add_argument("--log", metavar="FILE.tlog", help="record the telemetry link to FILE")
+    p.add_argument("--runs", type=int, default=1, help="perturbed launches to fly (1)")
+    p.add_argument(
+        "--executor",
+        default="local",
+        help="'local' process pool or a Dask scheduler tcp://host:8786",
+    )
+    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--out", default=".", help="directory for Monte Carlo outputs (.)")
+    p.add_argument("--plot", metavar="FILE.png", help="draw Fig. 6 to FILE")
+    p.add_argument("--log-all", action="store_true", help="Monte Carlo: keep every .tlog")
+    p.set_defaults(func=_run_hil)
+
+    d = sub.add_parser("demo", help="plan the default launch, fly it in HIL, export and plot")
+    _common(d)
+    d.add_argument("--out", default="b2gs-demo", help="output directory (./b2gs-demo)")
+    d.set_defaults(func=_run_demo)
