@@ -6,7 +6,12 @@ its 100 Hz samples, over the window in which it is being followed: from the trig
 end of the reference (or the landing, if earlier). Errors are true state minus reference:
 
 * pitch: the vehicle's true pitch ``q_y`` (not the VN-100's noisy estimate);
-* altitude: the true ``p_z`` above the release point, the planner's origin.
+* altitude: the true height above the point where the flight computer zeroed its barometer,
+  the hand before the throw (the paper: "the altitude is zeroed by its initial reading"), so
+  the error is what the on-board loop works on, without the sensor noise. The planner's
+  origin is the release point, ``speed * duration / 2 * sin(angle)`` higher (about 0.15 m
+  for 9 m/s, 0.1 s, 20 deg): a flight tracking perfectly by its barometer flies that much
+  below the plan's absolute altitudes.
 
 Flapping makes the pitch oscillate at the wingbeat frequency (10 Hz, several degrees), and
 the flown wingbeat's phase is not the plan's (the motor spins up at the trigger), so besides

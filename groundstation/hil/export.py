@@ -2,8 +2,9 @@
 
 Columns: ``t_s`` (virtual time since the first HIL sample), ``t_ref_s`` (time since the
 launch trigger, empty before it), the true ``pitch_deg``, the VN-100's ``pitch_meas_deg``,
-``px_m``, ``pz_m``, ``tail_deg``, ``throttle``, and the reference's ``pitch_ref_deg`` and
-``alt_ref_m`` at ``t_ref_s`` (empty outside the reference). The ``.tlog`` holds what the
+``px_m``, ``pz_m`` (planner frame, origin at release), ``alt_m`` (above the barometer's
+zero, the hand before the throw), ``tail_deg``, ``throttle``, and the reference's
+``pitch_ref_deg`` and ``alt_ref_m`` at ``t_ref_s`` (empty outside the reference). The ``.tlog`` holds what the
 flight computer itself measured and commanded.
 """
 
@@ -20,7 +21,8 @@ from groundstation.hil.flight import FlightResult
 from groundstation.hil.reference import Reference
 
 COLUMNS = (
-    "t_s", "t_ref_s", "pitch_deg", "pitch_meas_deg", "px_m", "pz_m", "tail_deg", "throttle",
+    "t_s", "t_ref_s", "pitch_deg", "pitch_meas_deg", "px_m", "pz_m", "alt_m", "tail_deg",
+    "throttle",
     "pitch_ref_deg", "alt_ref_m",
 )  # fmt: skip
 
@@ -43,6 +45,7 @@ def write_flight_csv(res: FlightResult, ref: Reference, path: str | Path) -> Pat
                 f"{math.degrees(res.pitch_meas[i]):.4f}",
                 f"{res.px[i]:.5f}",
                 f"{res.pz[i]:.5f}",
+                f"{res.alt[i]:.5f}",
                 f"{math.degrees(res.tail[i]):.4f}",
                 f"{res.throttle[i]:.3f}",
                 f"{math.degrees(p_ref[i]):.4f}" if ok else "",

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import tempfile
 import time
+from collections.abc import Callable
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +35,7 @@ from groundstation.hil.analysis import Tracking, tracking
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
 from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed
-from groundstation.hil.lockstep import LockstepDriver
+from groundstation.hil.lockstep import LockstepDriver, TickRecord
 from groundstation.hil.model import PlantModel, planning_model
 from groundstation.hil.plant import Plant
 from groundstation.hil.port import FdPort
@@ -92,12 +93,15 @@ class FlightResult:
     total_wall_s: float  # also starting and stopping b2fc
     integrator: str
     tlog: str | None
-    # per tick (virtual s, planner frame): t, true pitch, measured pitch, px, pz, tail, throttle
+    # per tick (virtual s, planner frame: origin at the release point): t, true pitch,
+    # measured pitch, px, pz, altitude above the barometer's zero (the hand before the
+    # throw, see analysis.py), tail, throttle
     t: np.ndarray
     pitch: np.ndarray
     pitch_meas: np.ndarray
     px: np.ndarray
     pz: np.ndarray
+    alt: np.ndarray
     tail: np.ndarray
     throttle: np.ndarray
 
@@ -177,8 +181,14 @@ def fly(
     *,
     log_path: str | Path | None = None,
     plant: Plant | None = None,
+    on_started: Callable[[FcProcess], None] | None = None,
+    on_tick: Callable[[TickRecord], None] | None = None,
 ) -> FlightResult:
-    """Fly ``ref`` once in HIL (see the module docstring); raises HilError on failures."""
+    """Fly ``ref`` once in HIL (see the module docstring); raises HilError on failures.
+
+    ``on_started(fc)`` is called once ``b2fc`` is ready and ``on_tick(record)`` after every
+    tick (the terminal UI's live view, tests that interfere with a flight).
+    """
     cfg = cfg or FlightConfig()
     plant = plant or shared_plant(integrator=cfg.integrator)
     fl = _Flight(ref, cfg, plant)
@@ -189,6 +199,8 @@ def fly(
         recorder = None
         if log_path is not None:
             recorder = stack.enter_context(TlogWriter(log_path, exclusive=False))
+        if on_started is not None:
+            on_started(fc)
         hil = stack.enter_context(FdPort(fc.hil_path))
         tel = stack.enter_context(FdPort(fc.telemetry_path))
         link = SyncLink(tel, recorder=recorder)
@@ -203,6 +215,8 @@ def fly(
         try:
             while outcome is None:
                 rec = driver.step()
+                if on_tick is not None:
+                    on_tick(rec)
                 if fl.trigger_s is None and rec.act.throttle > 0.0:
                     fl.trigger_s = rec.time_usec / 1e6 - driver.start_us / 1e6
                 outcome = fl.finished()
@@ -230,6 +244,8 @@ def _result(  # noqa: PLR0917
     tr = [r.sample.truth for r in recs]
     pitch = np.array([x.pitch for x in tr])
     pz = np.array([x.pz for x in tr])
+    # altitude as the flight computer zeroes it: above the hand before the throw
+    alt = pz - fl.launch.start_position[1]
     thr = np.array([r.act.throttle for r in recs])
     dt = driver.tick_us / 1e6
     status = session.observer.status
@@ -248,7 +264,7 @@ def _result(  # noqa: PLR0917
             fl.ref,
             t,
             pitch,
-            pz,
+            alt,
             t_trigger=fl.trigger_s,
             t_end=v.landed_at,
             flap_period_s=2 * math.pi / v.plant.model.omega_nominal,
@@ -269,6 +285,7 @@ def _result(  # noqa: PLR0917
         pitch_meas=np.array([r.sample.pitch_meas for r in recs]),
         px=np.array([x.px for x in tr]),
         pz=pz,
+        alt=alt,
         tail=np.array([x.tail for x in tr]),
         throttle=thr,
     )

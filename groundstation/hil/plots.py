@@ -43,17 +43,16 @@ def band(ref: Reference, flights: Sequence[FlightResult]) -> Band:
         tr = f.t - f.trigger_s
         end = tr[-1]
         p = np.interp(t, tr, f.pitch)
-        a = np.interp(t, tr, f.pz)
+        a = np.interp(t, tr, f.alt)
         p[t > end] = np.nan  # landed before the reference's end: nothing flown there
         a[t > end] = np.nan
         rows_p.append(p)
         rows_a.append(a)
-    shape = (0, t.size)
-    return Band(
-        t=t,
-        pitch=np.array(rows_p) if rows_p else np.empty(shape),
-        alt=np.array(rows_a) if rows_a else np.empty(shape),
-    )
+    if not rows_p:
+        return Band(t=t, pitch=np.empty((0, t.size)), alt=np.empty((0, t.size)))
+    pitch, alt = np.array(rows_p), np.array(rows_a)
+    keep = ~np.all(np.isnan(pitch), axis=0)  # drop the tail no flight reached
+    return Band(t=t[keep], pitch=pitch[:, keep], alt=alt[:, keep])
 
 
 def figure6(
@@ -88,7 +87,7 @@ def figure6(
             else:
                 ax.plot(b.t, rows[0] * scale, color="tab:red", lw=1.4, label="HIL flight")
     ax_p.set_ylabel("pitch q_y (deg)")
-    ax_a.set_ylabel("altitude p_z (m)")
+    ax_a.set_ylabel("altitude (m, zero at the hand)")
     ax_a.set_xlabel("time since launch trigger (s)")
     for ax in (ax_p, ax_a):
         ax.grid(True, alpha=0.3)

@@ -1,0 +1,131 @@
+"""Whole HIL flights against the real ``b2fc`` child process (lockstep, pty links)."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from groundstation.errors import CommandRefused, HilError
+from groundstation.hil import reference, refsim
+from groundstation.hil.fcproc import FcProcess
+from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.hil.launch_profile import LaunchSpread
+from groundstation.hil.lockstep import TickRecord
+from groundstation.telemetry.tlog import read_records
+from protocols import b2r
+
+pytestmark = pytest.mark.slow
+
+
+def gone(pid: int) -> bool:
+    """The child was reaped: no such process any more."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+@pytest.fixture(scope="module")
+def sim_ref() -> reference.Reference:
+    """A reference the plant can follow exactly (its own open-loop flight, tail 5 deg)."""
+    data = refsim.simulated_reference(shared_plant(), tail_rad=math.radians(5), duration_s=1.2)
+    return reference.from_bytes(data, "simulated")
+
+
+@pytest.fixture(scope="module")
+def nominal_flight(sim_ref: reference.Reference, tmp_path_factory: pytest.TempPathFactory
+                   ) -> FlightResult:  # fmt: skip
+    log = tmp_path_factory.mktemp("nominal") / "a.tlog"
+    return fly(sim_ref, FlightConfig(seed=5, spread=LaunchSpread.none()), log_path=log)
+
+
+def test_a_nominal_flight_tracks_its_reference(
+    nominal_flight: FlightResult, sim_ref: reference.Reference
+) -> None:
+    res = nominal_flight
+    assert res.outcome == "landed" and res.trigger_s is not None
+    # the trigger fires on the throw's spike, before the release (3 samples over 15 m/s^2)
+    assert 0.03 <= res.trigger_to_release_s <= 0.08
+    assert res.throttle_max == pytest.approx(1.0)
+    tk = res.tracking
+    # Bounds. The reference is the plant's own open-loop flight from the release, so what is
+    # left is what the HIL loop adds: (1) the flight computer starts the reference at the
+    # trigger, ~70 ms before release, with the wings only spinning up from there, so the
+    # 10 Hz flapping ripple of the pitch (about +-12 deg) runs out of phase with the plan's:
+    # raw pitch RMS ~17 deg, of the order of the ripple; averaged over a wingbeat, the slow
+    # pitch is followed within a few degrees (measured 5-8 deg over repeated runs; bound 10);
+    # (2) the barometer (0.012 hPa noise = 10 cm per sample, 0.01 hPa steps) and its moving
+    # average: altitude RMS measured 0.08-0.15 m (bound 0.25 m, max 0.5 m).
+    assert tk.rms_pitch_deg < 22.0
+    assert tk.rms_pitch_avg_deg < 10.0
+    assert tk.rms_alt_m < 0.25
+    assert tk.max_alt_m < 0.5
+    assert res.telemetry_frames > 100 and res.telemetry_lost == 0
+    assert res.fc_state in ("FLYING", "DONE")
+    # and the telemetry link was recorded in both directions
+    recs = list(read_records(res.tlog))
+    assert {r.link for r in recs} == {0, 3}
+    assert len(recs) == res.telemetry_frames + sum(1 for r in recs if r.link == 3)
+
+
+def test_a_throw_too_gentle_never_triggers(sim_ref: reference.Reference, tmp_path: Path) -> None:
+    cfg = FlightConfig(seed=1, spread=LaunchSpread.none(), speed_ms=0.8, trigger_timeout_s=1.0)
+    res = fly(sim_ref, cfg, log_path=tmp_path / "gentle.tlog")
+    assert res.trigger_s is None
+    assert res.outcome in ("trigger never fired", "landed")
+    assert res.fc_state == "ARMED"
+    assert res.throttle_max == 0.0
+    assert math.isnan(res.tracking.rms_pitch_deg)
+
+
+def test_a_reference_the_flight_computer_refuses_is_reported_before_flying(
+    tmp_path: Path,
+) -> None:
+    # valid .b2r, but larger than the flight computer's 64 KiB reference RAM budget
+    n = 4400
+    cols = {"pitch": [0.3] * n, "alt": [0.0] * n, "tail": [0.0] * n, "throttle": [1.0] * n}
+    ref = reference.from_bytes(b2r.encode(b2r.from_columns(cols, 10_000)), "too big")
+    assert len(ref.data) > 64 * 1024
+    ticks: list[TickRecord] = []
+    with pytest.raises(CommandRefused, match=r"RAM budget|refused"):
+        fly(ref, FlightConfig(seed=0), on_tick=ticks.append)
+    assert ticks and max(r.act.throttle for r in ticks) == 0.0
+    assert all(r.sample.truth.held for r in ticks)  # never thrown
+
+
+def test_a_flight_computer_that_fails_to_start(sim_ref: reference.Reference) -> None:
+    with pytest.raises(HilError, match="exited"):
+        fly(sim_ref, FlightConfig(b2fc=("/bin/sh", "-c", "echo boom >&2; exit 3", "b2fc")))
+    with pytest.raises(HilError, match="cannot start"):
+        fly(sim_ref, FlightConfig(b2fc=("/nonexistent/b2fc",)))
+
+
+def test_a_crash_mid_flight_is_reported_and_leaves_no_orphan(
+    sim_ref: reference.Reference, tmp_path: Path
+) -> None:
+    started: list[FcProcess] = []
+    log = tmp_path / "crash.tlog"
+
+    def kill_at_trigger(rec: TickRecord) -> None:
+        if rec.act.throttle > 0 and started[0].alive():
+            os.kill(started[0].pid or 0, signal.SIGKILL)
+
+    with pytest.raises(HilError, match=r"exited|closed|stalled"):
+        fly(sim_ref, FlightConfig(seed=2, reply_timeout_s=1.0), log_path=log,
+            on_started=started.append, on_tick=kill_at_trigger)  # fmt: skip
+    pid = started[0].pid
+    assert pid is not None and gone(pid)
+    recs = list(read_records(log))
+    assert len(recs) > 50  # setup and the start of the flight are in the log
+
+
+def test_same_seed_same_flight(sim_ref: reference.Reference, nominal_flight: FlightResult) -> None:
+    again = fly(sim_ref, FlightConfig(seed=5, spread=LaunchSpread.none()))
+    assert again.launch == nominal_flight.launch
+    np.testing.assert_array_equal(again.pitch_meas[:50], nominal_flight.pitch_meas[:50])
