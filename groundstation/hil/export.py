@@ -4,8 +4,8 @@ Columns: ``t_s`` (virtual time since the first HIL sample), ``t_ref_s`` (time si
 launch trigger, empty before it), the true ``pitch_deg``, the VN-100's ``pitch_meas_deg``,
 ``px_m``, ``pz_m`` (planner frame, origin at release), ``alt_m`` (above the barometer's
 zero, the hand before the throw), ``tail_deg``, ``throttle``, and the reference's
-``pitch_ref_deg`` and ``alt_ref_m`` at ``t_ref_s`` (empty outside the reference). The ``.tlog`` holds what the
-flight computer itself measured and commanded.
+``pitch_ref_deg`` and ``alt_ref_m`` at ``t_ref_s`` (empty outside the reference). The
+``.tlog`` holds what the flight computer itself measured and commanded.
 """
 
 from __future__ import annotations
