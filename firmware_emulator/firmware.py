@@ -204,20 +204,20 @@ class Firmware:
                 break
             else:
                 clock.advance_to(min(target, max(self._next_tick_us, now + 1)))
-        if self.session_active():
+        if self.cfg.lockstep:
             self._wait_for_hil()
 
     def _wait_for_hil(self) -> None:
         """Lockstep: the CPU waits on its HIL UART; time passes until the wire is idle."""
         uart = self.hil_uart
-        while self.session_active():
+        while True:
             t = uart.rx_wire_done_us()
             tx = uart.tx_done_us()
             if tx is not None and (t is None or tx > t):
                 t = tx
             if t is None or t <= self.clock.now_us:
                 return
-            self.clock.advance_to(t)
+            self.clock.advance_to(min(t, self.clock.now_us + SUBSTEP_US))
             self._service()
 
     def wait_hint_s(self) -> float:
@@ -325,13 +325,23 @@ class Firmware:
             self.latest = sample
             if self.cfg.lockstep:
                 host_now = self.host.now_us()
-                self.clock.advance_to(
-                    self.timebase.on_pair(sample.time_usec, self.clock.now_us, host_now)
-                )
+                t = self.timebase.on_pair(sample.time_usec, self.clock.now_us, host_now)
+                self._advance_serving_telemetry(t)
                 self._tick(sample)
                 self._send_actuators(sample.time_usec)
             else:
                 self._latest_new = True
+
+    def _advance_serving_telemetry(self, t: int) -> None:
+        """Move to the HIL pair's time; the loop keeps draining the telemetry UART meanwhile."""
+        clock = self.clock
+        uart = self.telem_uart
+        while clock.now_us < t:
+            clock.advance_to(min(t, clock.now_us + SUBSTEP_US) if uart.rx_pending() else t)
+            data = uart.read()
+            if data:
+                for frame in self.telem_parser.feed(data):
+                    self._on_telem(frame)
 
     def _on_telem(self, frame: Frame) -> None:
         f = frame.fields
@@ -344,17 +354,12 @@ class Firmware:
         name = frame.name
         if name == "FILE_TRANSFER_PROTOCOL":
             reply = self.ftp.handle(bytes(f["payload"]))
-            self._send(
-                Out(
-                    "FILE_TRANSFER_PROTOCOL",
-                    {
-                        "target_network": 0,
-                        "target_system": frame.sysid,
-                        "target_component": frame.compid,
-                        "payload": reply,
-                    },
-                )
-            )
+            to = {
+                "target_network": 0,
+                "target_system": frame.sysid,
+                "target_component": frame.compid,
+            }
+            self._send(Out("FILE_TRANSFER_PROTOCOL", {**to, "payload": reply}))
         elif name == "COMMAND_LONG":
             self._send_all(self.commands.handle(frame))
         elif name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):

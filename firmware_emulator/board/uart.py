@@ -143,6 +143,11 @@ class Uart:
         del wire[:n]
         self._rx_started += n
 
+    def rx_count(self) -> int:
+        """Bytes waiting in the RX buffer at board time now."""
+        self._service_rx(self.clock.now_us)
+        return len(self._ring)
+
     @property
     def rxne(self) -> bool:
         """RXNE: a received byte is waiting (after :meth:`service`)."""

@@ -64,9 +64,7 @@ PARAMS: tuple[ParamDef, ...] = (
         allowed=(-1, 1),
     ),
     _p("TAIL_LIM", _D.pd.tail_max, (0, 102944), "Q16.16 rad", "tail pitch saturation +-"),
-    _p(
-        "TAIL_ROT_LIM", _D.pd.tail_rot_max, (0, 102944), "Q16.16 rad", "tail rotation limit +-"
-    ),
+    _p("TAIL_ROT_LIM", _D.pd.tail_rot_max, (0, 102944), "Q16.16 rad", "tail rotation limit +-"),
     _p("SRV_TRIM_L", _D.pd.trim_left_us, (-200, 200), "us", "left servo trim"),
     _p("SRV_TRIM_R", _D.pd.trim_right_us, (-200, 200), "us", "right servo trim"),
     replace(_p("SRV_DIR_L", 1, (-1, 1), "-", "left servo direction"), allowed=(-1, 1)),

@@ -14,8 +14,10 @@ B2_CONTROL         every control tick  decimated to fit the baud budget
 Budget: of the link's ``baud / 10`` bytes per second, :data:`TELEMETRY_SHARE` (75 %) is for
 telemetry and the rest is headroom for replies (ACKs, FTP, params). The periodic streams'
 bytes per second (largest frame: 12 bytes of framing + full payload, + 13 when signing) are
-subtracted first; B2_CONTROL is sent every ``control_divisor``-th tick, the smallest divisor
-whose rate fits what is left (1 at 115200 baud unsigned, 2 signed, 3 at 57600). On top of
+subtracted first (on a link too slow for them, every stream but HEARTBEAT is stretched by
+an integer ``stream_scale`` until they use at most half of the budget); B2_CONTROL is sent
+every ``control_divisor``-th tick, the smallest divisor whose rate fits what is left (1 at
+115200 baud unsigned, 2 signed, 3 at 57600). On top of
 this static plan the TX queue drops whole telemetry frames when a burst of replies fills it.
 
 ``SET_MESSAGE_INTERVAL`` changes an interval (-1 disables, 0 restores the default); for
@@ -69,19 +71,35 @@ class TelemetryScheduler:
         self.control_interval_ticks = 1  # requested (1 = every tick, 0 = off)
         self.oneshots: list[int] = []
         self.signed = signed
+        self.stream_scale = 1
         self.control_divisor = self.plan()
 
     def frame_bytes(self, msgid: int) -> int:
         extra = SIGNATURE_OVERHEAD if self.signed else 0
         return self.dialect.spec(msgid).wire_length + FRAME_OVERHEAD + extra
 
+    def effective_interval_us(self, msgid: int) -> int:
+        """Interval actually used: the requested one, stretched on a slow link (not HEARTBEAT)."""
+        s = self.streams[msgid]
+        if s.interval_us <= 0 or msgid == HEARTBEAT:
+            return s.interval_us
+        return s.interval_us * self.stream_scale
+
     def plan(self) -> int:
-        """Recompute the B2_CONTROL divisor from the budget; returns it."""
+        """Recompute the stream stretch and the B2_CONTROL divisor; returns the divisor."""
         budget = self.baud // 10 * TELEMETRY_SHARE_PERCENT // 100
-        used = sum(
-            self.frame_bytes(mid) * 1_000_000 // s.interval_us
-            for mid, s in self.streams.items()
-            if s.interval_us > 0
+
+        def rate(mid: int, interval: int) -> int:
+            return self.frame_bytes(mid) * 1_000_000 // interval
+
+        on = {mid: s.interval_us for mid, s in self.streams.items() if s.interval_us > 0}
+        fixed = sum(rate(mid, us) for mid, us in on.items() if mid == HEARTBEAT)
+        rest = sum(rate(mid, us) for mid, us in on.items() if mid != HEARTBEAT)
+        # periodic streams get at most half of what HEARTBEAT leaves; B2_CONTROL the rest
+        half = max((budget - fixed) // 2, 1)
+        self.stream_scale = max(1, -(-rest // half))
+        used = fixed + sum(
+            rate(mid, self.effective_interval_us(mid)) for mid in on if mid != HEARTBEAT
         )
         left = max(budget - used, 1)
         per_tick = self.frame_bytes(B2_CONTROL) * 1_000_000 // self.tick_us
@@ -130,8 +148,9 @@ class TelemetryScheduler:
         for mid, s in self.streams.items():
             if s.interval_us > 0 and now_us >= s.next_due_us:
                 out.append(mid)
-                nxt = s.next_due_us + s.interval_us
-                s.next_due_us = nxt if nxt > now_us else now_us + s.interval_us
+                every = self.effective_interval_us(mid)
+                nxt = s.next_due_us + every
+                s.next_due_us = nxt if nxt > now_us else now_us + every
         if self.oneshots:
             out += self.oneshots
             self.oneshots = []

@@ -1,0 +1,254 @@
+"""The ground side of the b2fc tests: pymavlink's generated bindings over a pyserial pty.
+
+Nothing here imports the firmware: the tests talk to a running ``b2fc`` process the way the
+ground station does. Waiting is always on frames with a deadline (pyserial reads block for at
+most ``READ_TIMEOUT_S``), never a sleep.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import struct
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import serial
+
+from protocols import b2r, dialect
+
+MAV = dialect.load()
+READ_TIMEOUT_S = 0.05
+GS_SYSID, GS_COMPID = 255, 190
+FC_SYSID, FC_COMPID = 1, 1
+
+# MAVLink FTP opcodes / NAK codes (spec numbers, written out independently of the server)
+TERMINATE, RESET, LIST, OPEN_RO, READ, CREATE, WRITE, REMOVE, MKDIR = 1, 2, 3, 4, 5, 6, 7, 8, 9
+OPEN_WO, CRC32, ACK, NAK = 11, 14, 128, 129
+FAIL, FAIL_ERRNO, INVALID_DATA_SIZE, INVALID_SESSION, NO_SESSIONS = 1, 2, 3, 4, 5
+EOF_, UNKNOWN_COMMAND, FILE_EXISTS, FILE_PROTECTED, FILE_NOT_FOUND = 6, 7, 8, 9, 10
+
+
+class Peer:
+    """One end of a link: a pyserial port and a pymavlink MAVLink object."""
+
+    def __init__(self, path: str, sysid: int = GS_SYSID, compid: int = GS_COMPID) -> None:
+        self.port = serial.Serial(path, 115200, timeout=READ_TIMEOUT_S)
+        self.mav = MAV.MAVLink(self.port, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.seen: list[Any] = []
+
+    def close(self) -> None:
+        self.port.close()
+
+    def send(self, msg: Any) -> None:
+        self.mav.send(msg)
+
+    def poll(self) -> list[Any]:
+        """Whatever complete messages arrived (waits at most READ_TIMEOUT_S for a first byte)."""
+        data = self.port.read(max(1, self.port.in_waiting))
+        msgs = self.mav.parse_buffer(data) if data else None
+        out = [m for m in msgs or [] if m.get_type() != "BAD_DATA"]
+        self.seen += out
+        return out
+
+    def wait(self, pred: Callable[[Any], bool], timeout: float = 5.0) -> Any:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for m in self.poll():
+                if pred(m):
+                    return m
+        raise TimeoutError(f"no matching message within {timeout} s")
+
+    def wait_type(self, name: str, timeout: float = 5.0, **fields: Any) -> Any:
+        def ok(m: Any) -> bool:
+            return m.get_type() == name and all(getattr(m, k) == v for k, v in fields.items())
+
+        return self.wait(ok, timeout)
+
+    def texts(self) -> str:
+        """Every STATUSTEXT received so far (chunks reassembled by id), joined with " | "."""
+        order: list[str | int] = []
+        chunks: dict[int, list[str]] = {}
+        for m in self.seen:
+            if m.get_type() != "STATUSTEXT":
+                continue
+            if m.id == 0:
+                order.append(m.text)
+                continue
+            if m.id not in chunks:
+                chunks[m.id] = []
+                order.append(m.id)
+            chunks[m.id].append(m.text)
+        return " | ".join(x if isinstance(x, str) else "".join(chunks[x]) for x in order)
+
+    # --- services -----------------------------------------------------------------------
+    def command(
+        self, cmd: int, *params: float, target: int = FC_SYSID, confirmation: int = 0
+    ) -> None:
+        p = [*params, *([0.0] * (7 - len(params)))]
+        self.send(self.mav.command_long_encode(target, FC_COMPID, cmd, confirmation, *p))
+
+    def command_ack(self, cmd: int, *params: float, timeout: float = 5.0) -> Any:
+        self.command(cmd, *params)
+        return self.wait_type("COMMAND_ACK", timeout, command=cmd)
+
+    def ftp(
+        self,
+        seq: int,
+        opcode: int,
+        *,
+        session: int = 0,
+        offset: int = 0,
+        data: bytes = b"",
+        size: int | None = None,
+    ) -> Any:
+        """Send one FTP request and wait for the reply with seq + 1."""
+        n = len(data) if size is None else size
+        payload = struct.pack("<HBBBBBBI", seq, session, opcode, n, 0, 0, 0, offset) + data
+        payload = payload.ljust(251, b"\0")
+        self.send(self.mav.file_transfer_protocol_encode(0, FC_SYSID, FC_COMPID, list(payload)))
+        return self.wait(
+            lambda m: (
+                m.get_type() == "FILE_TRANSFER_PROTOCOL"
+                and struct.unpack_from("<H", bytes(m.payload))[0] == (seq + 1) & 0xFFFF
+            )
+        )
+
+
+def ftp_fields(msg: Any) -> tuple[int, int, int, int, int, bytes]:
+    """(seq, session, opcode, size, req_opcode, data[:size]) of an FTP reply."""
+    p = bytes(msg.payload)
+    seq, session, opcode, size, req_op, _b, _pad, _off = struct.unpack_from("<HBBBBBBI", p)
+    return seq, session, opcode, size, req_op, p[12 : 12 + size]
+
+
+def upload(peer: Peer, path: str, data: bytes, seq0: int = 100) -> int:
+    """CreateFile + WriteFile chunks + TerminateSession; returns the next free seq."""
+    seq = seq0
+    r = ftp_fields(peer.ftp(seq, RESET))
+    assert r[2] == ACK
+    seq += 2
+    r = ftp_fields(peer.ftp(seq, CREATE, data=path.encode()))
+    assert r[2] == ACK, r
+    seq += 2
+    for off in range(0, len(data), 239):
+        r = ftp_fields(peer.ftp(seq, WRITE, offset=off, data=data[off : off + 239]))
+        assert r[2] == ACK, r
+        seq += 2
+    r = ftp_fields(peer.ftp(seq, TERMINATE))
+    assert r[2] == ACK, r
+    return seq + 2
+
+
+class B2fc:
+    """A running ``b2fc --pty --hil-pty`` process and its two pty paths."""
+
+    def __init__(self, flash: Path, *extra: str, lockstep: bool = True) -> None:
+        args = [sys.executable, "-m", "firmware_emulator.cli", "--pty", "--hil-pty"]
+        args += ["--flash", str(flash)]
+        if lockstep:
+            args.append("--lockstep")
+        self.proc = subprocess.Popen(
+            [*args, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0
+        )
+        self.paths = self._read_paths(timeout=30.0)
+
+    def _read_paths(self, timeout: float) -> dict[str, str]:
+        """The ``telemetry: PATH`` / ``hil: PATH`` lines, read unbuffered with a deadline."""
+        assert self.proc.stdout is not None
+        fd = self.proc.stdout.fileno()
+        buf = b""
+        deadline = time.monotonic() + timeout
+        while buf.count(b"\n") < 2:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([fd], [], [], left)[0]:
+                raise TimeoutError("b2fc did not print its pty paths")
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                err = self.proc.stderr.read() if self.proc.stderr else b""
+                raise RuntimeError(f"b2fc exited early: {err!r}")
+            buf += chunk
+        paths = {}
+        for line in buf.decode().splitlines():
+            key, _, value = line.partition(": ")
+            paths[key] = value
+        return paths
+
+    def stop(self, timeout: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        try:
+            return self.proc.wait(timeout)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait()
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        for f in (self.proc.stdout, self.proc.stderr):
+            if f:
+                f.close()
+
+
+FcHandles = tuple["B2fc", Peer, Peer]
+
+
+@contextmanager
+def running(flash: Path, *extra: str) -> Iterator[tuple[B2fc, Peer, Peer]]:
+    fc = B2fc(flash, *extra)
+    tel = hil = None
+    try:
+        tel = Peer(fc.paths["telemetry"])
+        hil = Peer(fc.paths["hil"], sysid=1, compid=26)
+        yield fc, tel, hil
+    finally:
+        for p in (tel, hil):
+            if p is not None:
+                p.close()
+        fc.kill()
+
+
+def reference_bytes(n: int = 50, ref_id: int = 7, throttle: float = 1.0) -> bytes:
+    """A small valid .b2r: n samples at 100 Hz, gentle climb, full throttle."""
+    cols = {
+        "time": [k / 100 for k in range(n)],
+        "pitch": [0.2] * n,
+        "alt": [0.01 * k for k in range(n)],
+        "tail": [0.0] * n,
+        "throttle": [throttle] * n,
+    }
+    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=ref_id))
+
+
+class Hil:
+    """The plant's side of the lockstep contract (sensor pair out, actuators back)."""
+
+    def __init__(self, peer: Peer) -> None:
+        self.peer = peer
+        self.t_us = 1_000_000
+        self.steps = 0
+
+    def step(self, *, xacc: float = 0.0, pitch: float = 0.0, hpa: float = 1013.25) -> Any:
+        """Send one HIL_SENSOR + HIL_STATE_QUATERNION pair; return its HIL_ACTUATOR_CONTROLS."""
+        self.t_us += 10_000
+        self.steps += 1
+        t = self.t_us
+        mav = self.peer.mav
+        self.peer.send(
+            mav.hil_sensor_encode(t, xacc, 0, -9.81, 0, 0, 0, 0.2, 0, 0.4, hpa, 0, 0, 20.0, 0x1FFF)
+        )
+        q = [math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0]
+        self.peer.send(
+            mav.hil_state_quaternion_encode(t, q, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+        )
+        return self.peer.wait_type("HIL_ACTUATOR_CONTROLS", 5.0, time_usec=t)

@@ -1,0 +1,162 @@
+"""Reference store over MAVLink FTP against a running b2fc (pymavlink on a pty)."""
+
+from __future__ import annotations
+
+import errno
+import struct
+from typing import Any
+
+from protocols import b2r
+from tests.firmware.ground import (
+    ACK,
+    CRC32,
+    CREATE,
+    EOF_,
+    FAIL_ERRNO,
+    FILE_EXISTS,
+    FILE_NOT_FOUND,
+    FILE_PROTECTED,
+    INVALID_SESSION,
+    LIST,
+    MKDIR,
+    NAK,
+    NO_SESSIONS,
+    OPEN_RO,
+    OPEN_WO,
+    READ,
+    REMOVE,
+    RESET,
+    TERMINATE,
+    UNKNOWN_COMMAND,
+    WRITE,
+    FcHandles,
+    Peer,
+    ftp_fields,
+    reference_bytes,
+    upload,
+)
+
+ACTIVATE = 45300
+STAGED = "/ref/staged.b2r"
+
+
+def _activate(tel: Peer, crc: int) -> Any:
+    return tel.command_ack(ACTIVATE, crc & 0xFFFF, crc >> 16)
+
+
+def _status(tel: Peer, **fields: Any) -> Any:
+    return tel.wait(
+        lambda m: (
+            m.get_type() == "B2_FC_STATUS" and all(getattr(m, k) == v for k, v in fields.items())
+        )
+    )
+
+
+def _read_back(tel: Peer, path: str, seq: int) -> bytes:
+    r = ftp_fields(tel.ftp(seq, OPEN_RO, data=path.encode()))
+    assert r[2] == ACK
+    size = struct.unpack("<I", r[5])[0]
+    out = b""
+    while True:
+        seq += 2
+        r = ftp_fields(tel.ftp(seq, READ, offset=len(out), size=239))
+        if r[2] == NAK:
+            assert r[5][0] == EOF_
+            break
+        out += r[5]
+    tel.ftp(seq + 2, TERMINATE)
+    assert len(out) == size
+    return out
+
+
+def test_upload_crc_activate_and_read_back(fc: FcHandles) -> None:
+    _, tel, _ = fc
+    ref = reference_bytes(n=300, ref_id=41)
+    seq = upload(tel, STAGED, ref)
+    r = ftp_fields(tel.ftp(seq, CRC32, data=STAGED.encode()))
+    assert r[2] == ACK and struct.unpack("<I", r[5])[0] == b2r.file_crc32(ref)
+    ack = _activate(tel, b2r.file_crc32(ref))
+    assert ack.result == 0  # MAV_RESULT_ACCEPTED
+    st = _status(tel, state=2)  # REFERENCE_LOADED
+    assert st.ref_crc32 == b2r.file_crc32(ref) and st.ref_id == 41
+    assert _read_back(tel, "/ref/active.b2r", seq + 2) == ref
+    r = ftp_fields(tel.ftp(seq + 40, LIST, data=b"/ref"))
+    assert r[2] == ACK
+    entries = r[5].split(b"\0")
+    assert f"Factive.b2r\t{len(ref)}".encode() in entries
+    assert f"Fstaged.b2r\t{len(ref)}".encode() in entries
+
+
+def test_partial_or_bad_upload_leaves_previous_table_active(fc: FcHandles) -> None:
+    _, tel, _ = fc
+    good = reference_bytes(n=100, ref_id=1)
+    seq = upload(tel, STAGED, good)
+    assert _activate(tel, b2r.file_crc32(good)).result == 0
+    _status(tel, state=2, ref_id=1)
+
+    # an upload cut short: the staged file is a prefix of a new table
+    new = reference_bytes(n=200, ref_id=2)
+    part = new[: len(new) // 2]
+    seq = upload(tel, STAGED, part, seq0=seq)
+    tel.seen.clear()
+    assert _activate(tel, b2r.file_crc32(new)).result == 2  # DENIED: CRC of the full table
+    texts = tel.texts()
+    assert "CRC mismatch" in texts
+    tel.seen.clear()
+    assert _activate(tel, b2r.file_crc32(part)).result == 2  # CRC matches, file is truncated
+    texts = tel.texts()
+    assert "truncated" in texts
+    st = _status(tel, state=2)
+    assert st.ref_id == 1 and st.ref_crc32 == b2r.file_crc32(good)
+
+    # a table without a required channel is refused by name
+    bad = b2r.encode(b2r.from_columns({"pitch": [0.0], "alt": [0.0]}, 10_000, ref_id=3))
+    upload(tel, STAGED, bad, seq0=seq + 100)
+    tel.seen.clear()
+    assert _activate(tel, b2r.file_crc32(bad)).result == 2
+    assert "required channels" in tel.texts()
+    assert _status(tel, state=2).ref_id == 1
+
+
+def test_path_traversal_refused(fc: FcHandles) -> None:
+    _, tel, _ = fc
+    for k, path in enumerate((b"../../etc/passwd", b"/ref/../../outside.b2r")):
+        for j, op in enumerate((OPEN_RO, CREATE, CRC32)):
+            r = ftp_fields(tel.ftp(10 + 10 * k + 2 * j, op, data=path))
+            assert r[2] == NAK and r[5] == bytes((FAIL_ERRNO, errno.EACCES)), (path, op)
+
+
+def test_over_budget_write_refused(fc: FcHandles) -> None:
+    _, tel, _ = fc
+    assert ftp_fields(tel.ftp(1, CREATE, data=STAGED.encode()))[2] == ACK
+    r = ftp_fields(tel.ftp(3, WRITE, offset=65536 - 100, data=bytes(200)))
+    assert r[2] == NAK and r[5] == bytes((FAIL_ERRNO, errno.ENOSPC))
+    assert ftp_fields(tel.ftp(5, WRITE, offset=65536 - 200, data=bytes(200)))[2] == ACK
+
+
+def test_nak_codes_and_resend_rule(fc: FcHandles) -> None:
+    _, tel, _ = fc
+    assert ftp_fields(tel.ftp(1, RESET))[2] == ACK
+    r = ftp_fields(tel.ftp(3, OPEN_RO, data=b"/ref/none.b2r"))
+    assert r[2] == NAK and r[5] == bytes((FILE_NOT_FOUND,))
+    assert ftp_fields(tel.ftp(5, READ, size=10))[5] == bytes((INVALID_SESSION,))
+    assert ftp_fields(tel.ftp(7, OPEN_WO, data=b"/ref/a.b2r"))[2] == ACK
+    # a retry (same seq) is answered again without opening a second session
+    first = tel.ftp(9, OPEN_WO, data=b"/ref/b.b2r")
+    again = tel.ftp(9, OPEN_WO, data=b"/ref/b.b2r")
+    assert ftp_fields(first)[5] == bytes((NO_SESSIONS,))
+    assert bytes(again.payload) == bytes(first.payload)
+    assert ftp_fields(tel.ftp(11, TERMINATE))[2] == ACK
+    # OpenFileRO retried: still ACK (redoing it would say NoSessionsAvailable)
+    r1 = tel.ftp(13, OPEN_RO, data=b"/ref/a.b2r")
+    r2 = tel.ftp(13, OPEN_RO, data=b"/ref/a.b2r")
+    assert ftp_fields(r1)[2] == ACK and bytes(r2.payload) == bytes(r1.payload)
+    assert ftp_fields(tel.ftp(15, TERMINATE))[2] == ACK
+    assert ftp_fields(tel.ftp(17, CREATE, data=b"/ref/active.b2r"))[5] == bytes((FILE_PROTECTED,))
+    assert ftp_fields(tel.ftp(19, CREATE, data=b"/params.bin"))[5] == bytes((FILE_PROTECTED,))
+    assert ftp_fields(tel.ftp(21, MKDIR, data=b"/ref"))[5] == bytes((FILE_PROTECTED,))
+    assert ftp_fields(tel.ftp(23, MKDIR, data=b"/ref/d"))[2] == ACK
+    assert ftp_fields(tel.ftp(25, MKDIR, data=b"/ref/d"))[5] == bytes((FILE_EXISTS,))
+    assert ftp_fields(tel.ftp(27, 99))[5] == bytes((UNKNOWN_COMMAND,))
+    assert ftp_fields(tel.ftp(29, REMOVE, data=b"/ref/a.b2r"))[2] == ACK
+    assert ftp_fields(tel.ftp(31, REMOVE, data=b"/ref/a.b2r"))[5] == bytes((FILE_NOT_FOUND,))
