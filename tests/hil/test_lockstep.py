@@ -121,7 +121,7 @@ def test_a_stalled_flight_computer_is_an_error(rigs: list[Rig], plant: Plant) ->
 
 def test_a_dead_flight_computer_is_an_error(rigs: list[Rig], plant: Plant) -> None:
     rig = make(rigs, plant, die_after=15)
-    with pytest.raises(HilError, match="closed|exited|stalled"):
+    with pytest.raises(HilError, match=r"closed|exited|stalled"):
         fly(rig)
     assert len(rig.driver.records) == 15
 
