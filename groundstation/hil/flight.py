@@ -91,6 +91,7 @@ class FlightResult:
     sim_s: float
     wall_s: float  # the lockstep loop: both processes, pty links, tlog recording
     total_wall_s: float  # also starting and stopping b2fc
+    fc_wait_s: float  # of wall_s, waiting for the flight computer's answers
     integrator: str
     tlog: str | None
     # per tick (virtual s, planner frame: origin at the release point): t, true pitch,
@@ -278,6 +279,7 @@ def _result(  # noqa: PLR0917
         sim_s=float(t[-1] + dt) if t.size else 0.0,
         wall_s=times[0],
         total_wall_s=times[1],
+        fc_wait_s=driver.wait_s,
         integrator=plant.integrator,
         tlog=None if log_path is None else str(log_path),
         t=t,

@@ -22,7 +22,8 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 from groundstation.errors import HilError
 from groundstation.hil.port import FdPort, PortClosedError
@@ -81,6 +82,13 @@ class TickRecord:
     servo_rate_sat: float  # fraction of the following 10 ms a servo was rate limited
 
 
+def astuple_shallow(msg: Any) -> tuple[Any, ...]:
+    """A dataclass's field values in order, not recursing into them (``dataclasses.astuple``
+    deep-copies); for the wire messages of :mod:`groundstation.link.messages`, whose field
+    order is pymavlink's constructor order."""
+    return tuple(getattr(msg, f.name) for f in fields(msg))
+
+
 class LockstepDriver:
     def __init__(
         self,
@@ -120,6 +128,19 @@ class LockstepDriver:
         return (self.time_us - self.start_us) / 1e6
 
     # ---- one tick ------------------------------------------------------------------
+
+    def _encode_pair(self, sample: SensorSample) -> bytes:
+        """HIL_SENSOR + HIL_STATE_QUATERNION bytes, packed straight from the dataclasses'
+        fields (the generic ``MavCodec.encode`` path costs ~25 us a message; this ~4)."""
+        mod, mav = self.codec.module, self.codec.mav
+        out = b""
+        for msg, cls in (
+            (sample.hil_sensor(self.temperature_c), mod.MAVLink_hil_sensor_message),
+            (sample.hil_state(self.sensors.p), mod.MAVLink_hil_state_quaternion_message),
+        ):
+            out += cls(*astuple_shallow(msg)).pack(mav)
+            mav.seq = (mav.seq + 1) % 256
+        return out
 
     def _await_reply(self, t_us: int) -> Actuators:
         timeout = self.first_reply_timeout_s if not self.records else self.reply_timeout_s
@@ -161,8 +182,7 @@ class LockstepDriver:
         if self._throw_requested.is_set() and self.vehicle.throw_at is None:
             self.vehicle.schedule_throw(self.vehicle.t)
         sample = self.sensors.sample(t_us, self.vehicle.truth)
-        out = self.codec.encode(sample.hil_sensor(self.temperature_c))
-        out += self.codec.encode(sample.hil_state(self.sensors.p))
+        out = self._encode_pair(sample)
         try:
             self.port.write(out)
         except PortClosedError as exc:

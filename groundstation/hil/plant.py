@@ -175,6 +175,11 @@ def build_tick_function(
     )
 
 
+#: The tick is small (the model once plus a loop), so it is compiled optimized: about 2 s
+#: once (then cached), and 5x faster per call than -O0.
+OPTIMIZATION = "-O2"
+
+
 def compile_tick(tick: ca.Function, mode: str = "auto") -> tuple[ca.Function, str]:
     """The tick compiled to C (cached shared library) when possible: ``(function, how)``.
 
@@ -188,7 +193,7 @@ def compile_tick(tick: ca.Function, mode: str = "auto") -> tuple[ca.Function, st
         return tick, "vm"
     from groundstation.planning.jitcache import compile_functions  # noqa: PLC0415
 
-    (compiled,) = compile_functions([tick])
+    (compiled,) = compile_functions([tick], optimization=OPTIMIZATION)
     return compiled, "jit"
 
 

@@ -20,6 +20,7 @@ from groundstation.hil.port import FdPort
 from groundstation.hil.sensors import SensorModel, SensorParams
 from groundstation.hil.vehicle import Vehicle
 from groundstation.link import commands
+from groundstation.link.codec import MavCodec
 from groundstation.telemetry.tlog import TlogWriter, read_records
 from tests.hil.fake_fc import FakeFc
 
@@ -159,3 +160,13 @@ def test_realtime_pacing_and_throw_on_demand(rigs: list[Rig], plant: Plant) -> N
     # paced at half the 10 ms tick on the (fake) host clock, never ahead of it
     assert clock[0] == pytest.approx(0.005 * n, abs=1e-9)
     assert rig.vehicle.throw_at is not None and rig.vehicle.throw_at > 0
+
+
+def test_the_fast_pair_encoding_is_the_codecs(rigs: list[Rig], plant: Plant) -> None:
+    """The driver packs HIL frames straight from the dataclass fields; same bytes as the
+    link layer's generic encoder (guards the field order against pymavlink's)."""
+    rig = make(rigs, plant)
+    sample = rig.driver.sensors.sample(123_000, rig.vehicle.truth)
+    ref = MavCodec(sysid=1, compid=26)
+    expected = ref.encode(sample.hil_sensor(20.0)) + ref.encode(sample.hil_state(SensorParams()))
+    assert rig.driver._encode_pair(sample) == expected
