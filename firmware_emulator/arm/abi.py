@@ -1,0 +1,129 @@
+"""Byte layouts shared with ``firmware_emulator/c/b2core.h``: Python dataclasses <-> C structs.
+
+Every format is little-endian with explicit padding, so ``struct.calcsize`` equals the C
+``sizeof`` (pinned by ``_Static_assert`` in b2core.h and checked at load time against the
+image's ``b2_abi_layout``). Integer widths where the Python's ints are unbounded are the C
+core's: a value that does not fit (say a negative ``time_us``) raises :class:`AbiRangeError`
+instead of being silently wrapped.
+"""
+
+from __future__ import annotations
+
+import struct
+
+from firmware_emulator.core.baro import MAX_WINDOW, BaroState
+from firmware_emulator.core.controller import CoreConfig, CoreState, TickInputs, TickOutputs
+from firmware_emulator.core.pd import PdConfig, PdState
+from firmware_emulator.core.prearm import PrearmFailure
+from firmware_emulator.core.trigger import TriggerState
+
+PD_CFG = struct.Struct("<15i")
+CORE_CFG = struct.Struct("<24i")
+REF = struct.Struct("<3I7I")
+_BARO = "qq7i???x64i"
+BARO_STATE = struct.Struct("<" + _BARO)
+TRIGGER_STATE = struct.Struct("<Qi?3x")
+PD_STATE = struct.Struct("<i?3x")
+CORE_STATE = struct.Struct("<QQQi?3x" + _BARO + "iIiiiiii?3x?3x")
+TICK_INPUTS = struct.Struct("<Q4i5?3x")
+TICK_OUTPUTS = struct.Struct("<QQ4iI6iI8iiIi??2x")
+
+#: (name, struct) in the order of the C b2_abi_block and its b2_abi_layout table.
+ABI_BLOCK: tuple[tuple[str, int], ...] = (
+    ("cfg", CORE_CFG.size),
+    ("ref_present", 4),
+    ("ref", REF.size),
+    ("state", CORE_STATE.size),
+    ("in", TICK_INPUTS.size),
+    ("out", TICK_OUTPUTS.size),
+)
+
+_PREARM_BITS = tuple(int(f) for f in PrearmFailure)  # enum order = bit order (code - 1)
+
+
+class AbiRangeError(ValueError):
+    """A Python value does not fit the C core's integer type for that field."""
+
+
+def _pack(s: struct.Struct, what: str, *values: object) -> bytes:
+    try:
+        return s.pack(*values)
+    except struct.error as exc:
+        raise AbiRangeError(f"{what} does not fit the C core's types: {exc}") from None
+
+
+def pd_cfg_words(c: PdConfig) -> tuple[int, ...]:
+    return (
+        c.kp_pitch, c.kd_pitch, c.kp_alt, c.kd_alt, c.tail_sign, c.tail_min, c.tail_max,
+        c.tail_rot_max, c.trim_left_us, c.trim_right_us, c.servo_dir_left, c.servo_dir_right,
+        c.servo_min_us, c.servo_max_us, c.rate_hz,
+    )  # fmt: skip
+
+
+def pack_cfg(c: CoreConfig) -> bytes:
+    return _pack(
+        CORE_CFG, "core config", *pd_cfg_words(c.pd), c.trigger.threshold, c.trigger.count,
+        c.baro.window, c.baro.zero_samples, c.pitch_abort_limit, c.sensor_timeout_ticks,
+        c.prearm_pitch_window, c.throttle_max_us, c.tick_us,
+    )  # fmt: skip
+
+
+def _baro_values(b: BaroState) -> tuple[object, ...]:
+    if len(b.buf) > MAX_WINDOW:
+        raise AbiRangeError(f"baro buffer of {len(b.buf)} readings; the C core holds {MAX_WINDOW}")
+    buf = (*b.buf, *(0,) * (MAX_WINDOW - len(b.buf)))
+    return (
+        b.total, b.zero_sum, b.head, b.count, b.h_abs, b.h_filt, b.zero_n, b.h0, b.alt,
+        b.in_range, b.zeroing, b.zeroed, *buf,
+    )  # fmt: skip
+
+
+def pack_state(s: CoreState) -> bytes:
+    t, p = s.trigger, s.pd
+    return _pack(
+        CORE_STATE, "core state", s.ticks, s.trigger_time_us, t.fire_time_us, t.above, t.fired,
+        *_baro_values(s.baro), s.fc_state, s.flight_ticks, s.stale_ticks, s.pitch,
+        s.pitch_rate, s.acc_x, s.faults, p.alt_prev, p.primed, s.have_sensors,
+    )  # fmt: skip
+
+
+def unpack_baro(v: tuple[object, ...], window: int) -> BaroState:
+    """BaroState from the 76 unpacked values of a C b2_baro_state (first ``window`` slots)."""
+    total, zsum, head, count, h_abs, h_filt, zero_n, h0, alt, in_r, zeroing, zeroed = v[:12]
+    return BaroState(
+        tuple(v[12 : 12 + window]), head, count, total, h_abs, h_filt, in_r,  # type: ignore[arg-type]
+        zsum, zero_n, zeroing, zeroed, h0, alt,  # type: ignore[arg-type]
+    )  # fmt: skip
+
+
+def unpack_state(data: bytes, window: int) -> CoreState:
+    v = CORE_STATE.unpack(data)
+    ticks, trig_us, fire_us, above, fired = v[:5]
+    baro = unpack_baro(v[5:81], window)
+    fc, flight, stale, pitch, rate, acc, faults, alt_prev, primed, have = v[81:]
+    return CoreState(
+        fc, ticks, flight, stale, have, pitch, rate, acc, baro,
+        TriggerState(above, fired, fire_us), PdState(alt_prev, primed), faults, trig_us,
+    )  # fmt: skip
+
+
+def pack_inputs(i: TickInputs) -> bytes:
+    return _pack(
+        TICK_INPUTS, "tick inputs", i.time_us, i.pitch, i.pitch_rate, i.acc_x, i.pressure,
+        i.sensor_fresh, i.arm_request, i.disarm_request, i.clear_request, i.boot_done,
+    )  # fmt: skip
+
+
+def prearm_tuple(mask: int) -> tuple[int, ...]:
+    return tuple(code for code in _PREARM_BITS if mask >> (code - 1) & 1)
+
+
+def unpack_outputs(data: bytes) -> TickOutputs:
+    (t_ref_ms, trig_us, state, prev, reason, faults, prearm, left, right, thr, ccr_l, ccr_r,
+     ccr_t, index, pitch, pitch_ref, alt, alt_ref, e_p, e_a, tail, rot, sat, trig_ms, climb,
+     armed, zeroed) = TICK_OUTPUTS.unpack(data)  # fmt: skip
+    return TickOutputs(
+        state, prev, reason, faults, prearm_tuple(prearm), armed, left, right, thr, ccr_l,
+        ccr_r, ccr_t, t_ref_ms, index, pitch, pitch_ref, alt, alt_ref, e_p, e_a, tail, rot,
+        sat, trig_us, trig_ms, climb, zeroed,
+    )  # fmt: skip

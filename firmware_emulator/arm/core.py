@@ -1,0 +1,182 @@
+"""``ArmCore``: the control core's tick run as Cortex-M4 code under Unicorn, a drop-in for
+:func:`firmware_emulator.core.core_step`.
+
+``ArmCore().step(cfg, state, inputs, ref) -> (CoreState, TickOutputs)`` takes and returns the
+Python core's own frozen dataclasses. Per call it packs what changed into the mailbox at
+0x20000000 (config and reference only when they change, the state unless it is the one it
+returned last), runs ``b2_abi_core_step`` and unpacks the state and outputs. The reference's
+columns live in the emulated SRAM reference store (``b2_ref_store``, 64 KB, the board's
+``REF_STORE_BYTES``); a column of zeros is passed as NULL and costs no RAM, like the absent
+optional channels of a ``.b2r``.
+
+With ``count_instructions`` (the default) each tick's executed instruction count is kept
+(:attr:`ArmCore.last_instructions`, :attr:`ArmCore.tick_instructions`) and a tick that runs
+past :data:`TICK_INSTRUCTION_LIMIT` (the 10 ms budget at 180 MHz, 1.8 M cycles, which no
+tick needing more instructions could meet) raises :class:`ArmFaultError`.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+from firmware_emulator.arm.abi import (
+    ABI_BLOCK,
+    CORE_STATE,
+    REF,
+    TICK_OUTPUTS,
+    AbiRangeError,
+    pack_cfg,
+    pack_inputs,
+    pack_state,
+    unpack_outputs,
+    unpack_state,
+)
+from firmware_emulator.arm.build import build
+from firmware_emulator.arm.elf import ElfImage, read_elf
+from firmware_emulator.arm.machine import ArmFaultError, ArmMachine
+from firmware_emulator.core.controller import CoreConfig, CoreState, TickInputs, TickOutputs
+from firmware_emulator.core.reference import RefView
+
+SYSCLK_HZ = 180_000_000
+TICK_BUDGET_CYCLES = SYSCLK_HZ // 100  # 10 ms at 180 MHz
+TICK_INSTRUCTION_LIMIT = TICK_BUDGET_CYCLES
+
+_REF_COLUMNS = ("pitch", "alt", "tail", "throttle", "pitch_rate", "climb", "tail_rot")
+
+
+class AbiMismatchError(RuntimeError):
+    """The ELF's mailbox layout differs from firmware_emulator/arm/abi.py (stale build?)."""
+
+
+def load_image() -> ElfImage:
+    """Build (or take from the cache) the core's ELF and read it."""
+    return read_elf(build().elf)
+
+
+def check_layout(m: ArmMachine) -> dict[str, int]:
+    """Offsets of the mailbox members, after checking them against abi.ABI_BLOCK."""
+    raw = m.read(m.image.addr("b2_abi_layout"), 8 * len(ABI_BLOCK))
+    words = struct.unpack(f"<{2 * len(ABI_BLOCK)}I", raw)
+    offsets = {}
+    for k, (name, size) in enumerate(ABI_BLOCK):
+        off, c_size = words[2 * k], words[2 * k + 1]
+        if c_size != size:
+            raise AbiMismatchError(f"mailbox member {name}: C sizeof {c_size}, Python {size}")
+        offsets[name] = off
+    return offsets
+
+
+def pack_ref_columns(ref: RefView, base: int, capacity: int) -> tuple[bytes, bytes]:
+    """(b2_ref descriptor, column bytes at ``base``); zero columns become NULL pointers."""
+    n = ref.n_samples
+    blob = bytearray()
+    ptrs = []
+    for name in _REF_COLUMNS:
+        col: Sequence[int] = getattr(ref, name)
+        if len(col) != n:
+            raise AbiRangeError(f"reference column {name} has {len(col)} samples, not {n}")
+        if not any(col):
+            ptrs.append(0)
+            continue
+        ptrs.append(base + len(blob))
+        try:
+            blob += struct.pack(f"<{n}i", *col)
+        except struct.error as exc:
+            raise AbiRangeError(f"reference column {name}: {exc}") from None
+    if len(blob) > capacity:
+        raise AbiRangeError(
+            f"reference columns need {len(blob)} B; the emulated reference store holds {capacity} B"
+        )
+    try:
+        desc = REF.pack(ref.ref_id, ref.sample_period_us, n, *ptrs)
+    except struct.error as exc:
+        raise AbiRangeError(f"reference header: {exc}") from None
+    return desc, bytes(blob)
+
+
+class ArmCore:
+    """The C control core on an emulated Cortex-M4; same interface as ``core_step``."""
+
+    def __init__(
+        self,
+        *,
+        count_instructions: bool = True,
+        record: bool = False,
+        image: ElfImage | None = None,
+    ) -> None:
+        self.machine = ArmMachine(image or load_image(), count_instructions=count_instructions)
+        m = self.machine
+        self._off = check_layout(m)
+        self._base = m.image.addr("b2_abi")
+        self._step_addr = m.image.addr("b2_abi_core_step")
+        self._store = m.image.addr("b2_ref_store")
+        self._store_size = m.image.addr("b2_ref_store_end") - self._store
+        self._state_at = self._base + self._off["state"]
+        self._in_at = self._base + self._off["in"]
+        self._out_at = self._base + self._off["out"]
+        if self._in_at != self._state_at + CORE_STATE.size:
+            raise AbiMismatchError("mailbox: inputs do not follow the state")
+        self._read_len = self._out_at + TICK_OUTPUTS.size - self._state_at
+        self._cfg: CoreConfig | None = None
+        self._ref: RefView | None = None
+        self._ref_present = -1
+        self._last_state: CoreState | None = None
+        self.record = record
+        self.tick_instructions: list[int] = []
+        self.last_instructions = 0
+        self.max_instructions = 0
+        self.ticks = 0
+
+    def _set_cfg(self, cfg: CoreConfig) -> None:
+        if cfg is self._cfg or cfg == self._cfg:
+            return
+        self.machine.write(self._base + self._off["cfg"], pack_cfg(cfg))
+        self._cfg = cfg
+
+    def _set_ref(self, ref: RefView | None) -> None:
+        present = 0 if ref is None else 1
+        if ref is not None and ref is not self._ref:
+            desc, blob = pack_ref_columns(ref, self._store, self._store_size)
+            self.machine.write(self._store, blob)
+            self.machine.write(self._base + self._off["ref"], desc)
+            self._ref = ref  # held, so its id cannot be reused while cached
+        if present != self._ref_present:
+            self.machine.write(self._base + self._off["ref_present"], struct.pack("<I", present))
+            self._ref_present = present
+
+    def step(
+        self, cfg: CoreConfig, st: CoreState, inp: TickInputs, ref: RefView | None
+    ) -> tuple[CoreState, TickOutputs]:
+        """One control tick on the ARM core (same arguments and results as ``core_step``)."""
+        m = self.machine
+        self._set_cfg(cfg)
+        self._set_ref(ref)
+        if st is self._last_state:
+            m.write(self._in_at, pack_inputs(inp))
+        else:
+            m.write(self._state_at, pack_state(st) + pack_inputs(inp))
+        m.call(self._step_addr, limit=TICK_INSTRUCTION_LIMIT)
+        raw = m.read(self._state_at, self._read_len)
+        new = unpack_state(raw[: CORE_STATE.size], len(st.baro.buf))
+        out = unpack_outputs(raw[self._out_at - self._state_at :])
+        self._last_state = new
+        self.ticks += 1
+        if m.counting:
+            n = m.instructions
+            self.last_instructions = n
+            self.max_instructions = max(self.max_instructions, n)
+            if self.record:
+                self.tick_instructions.append(n)
+        return new, out
+
+    __call__ = step
+
+    def init_state(self, window: int) -> CoreState:
+        """``b2_core_init`` run on the ARM core (BOOT, everything zero), as a CoreState."""
+        self.machine.call("b2_abi_core_init")
+        self._last_state = None
+        return unpack_state(self.machine.read(self._state_at, CORE_STATE.size), window)
+
+
+__all__ = ["TICK_BUDGET_CYCLES", "TICK_INSTRUCTION_LIMIT", "ArmCore", "ArmFaultError"]

@@ -1,0 +1,176 @@
+"""The whole control tick: C ``b2_core_step`` on the emulated Cortex-M4 against the Python
+``core_step``, state and outputs bit for bit, on the golden flights and on 100 000+ ticks of
+seeded random flights; and ``ArmCore`` as a drop-in (same dataclasses in and out)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import struct
+
+import pytest
+
+from firmware_emulator.arm.abi import (
+    CORE_STATE,
+    TICK_INPUTS,
+    TICK_OUTPUTS,
+    AbiRangeError,
+    pack_cfg,
+    pack_inputs,
+    pack_state,
+    unpack_outputs,
+    unpack_state,
+)
+from firmware_emulator.arm.core import ArmCore, pack_ref_columns
+from firmware_emulator.arm.elf import ElfImage
+from firmware_emulator.arm.machine import ArmFaultError
+from firmware_emulator.core import CoreConfig, TickInputs, core_init, core_step
+from firmware_emulator.core.baro import BaroConfig
+from tests.arm.flights import Flight, random_flight
+from tests.arm.harness import CTX_BASE, IN_BASE, OUT_BASE, Batch
+from tests.firmware_core.make_golden import (
+    GOLDEN_DIR,
+    TICK_FIELDS,
+    _config_from_dict,
+    _ref_from_dict,
+)
+
+GOLDEN_FLIGHTS = ("core_nominal.json", "core_abort.json", "core_timeout.json")
+JOB, CFG, STATE, REFD = CTX_BASE, CTX_BASE + 64, CTX_BASE + 256, CTX_BASE + 1024
+CHUNK = 2000
+
+
+def _golden_flight(name: str) -> Flight:
+    d = json.loads((GOLDEN_DIR / name).read_text())["inputs"]
+    ticks = []
+    for row in d["ticks"]:
+        kw = dict(zip(TICK_FIELDS, row, strict=True))
+        for b in ("sensor_fresh", "arm_request", "disarm_request", "clear_request", "boot_done"):
+            kw[b] = bool(kw[b])
+        ticks.append(TickInputs(**kw))
+    ref = _ref_from_dict(d["ref"])
+    assert ref is not None
+    return Flight(_config_from_dict(d["config"]), ref, tuple(ticks), (True,) * len(ticks))
+
+
+def _run_batch(batch: Batch, fl: Flight) -> set[tuple[int, int]]:
+    """All ticks of a flight through b2_t_core_seq, compared tick by tick with core_step;
+    returns the (state, reason) pairs seen."""
+    m = batch.m
+    store = m.image.addr("b2_ref_store")
+    size = m.image.addr("b2_ref_store_end") - store
+    desc, blob = pack_ref_columns(fl.ref, store, size)
+    batch.write(store, blob)
+    batch.write(REFD, desc)
+    batch.write(CFG, pack_cfg(fl.cfg))
+    st = core_init(fl.cfg)
+    batch.write(STATE, pack_state(st))
+    window = fl.cfg.baro.window
+    seen: set[tuple[int, int]] = set()
+    for k0 in range(0, len(fl.ticks), CHUNK):
+        part = fl.ticks[k0 : k0 + CHUNK]
+        pres = fl.ref_present[k0 : k0 + CHUNK]
+        recs = b"".join(
+            pack_inputs(t) + struct.pack("<II", p, 0) for t, p in zip(part, pres, strict=True)
+        )
+        n = len(part)
+        states_at = OUT_BASE + n * TICK_OUTPUTS.size
+        batch.write(IN_BASE, recs)
+        batch.write(JOB, struct.pack("<7I", CFG, STATE, REFD, n, IN_BASE, OUT_BASE, states_at))
+        batch.call("b2_t_core_seq", JOB)
+        outs = batch.read(OUT_BASE, n * TICK_OUTPUTS.size)
+        states = batch.read(states_at, n * CORE_STATE.size)
+        for k, (inp, p) in enumerate(zip(part, pres, strict=True)):
+            st, out = core_step(fl.cfg, st, inp, fl.ref if p else None)
+            c_out = unpack_outputs(outs[k * TICK_OUTPUTS.size : (k + 1) * TICK_OUTPUTS.size])
+            c_raw = states[k * CORE_STATE.size : (k + 1) * CORE_STATE.size]
+            where = f"tick {k0 + k} ({inp}, ref={'yes' if p else 'None'})"
+            assert repr(c_out) == repr(out), where
+            seen.add((out.state, out.reason))
+            if c_raw != pack_state(st) or k % 97 == 0:
+                assert repr(unpack_state(c_raw, window)) == repr(st), where
+    assert len(fl.ticks) > 0
+    return seen
+
+
+@pytest.mark.parametrize("name", GOLDEN_FLIGHTS)
+def test_golden_flights_batch(batch: Batch, name: str) -> None:
+    seen = _run_batch(batch, _golden_flight(name))
+    assert {s for s, _ in seen} >= {2, 3, 4}
+
+
+def test_100k_ticks_of_random_flights(batch: Batch) -> None:
+    seen: set[tuple[int, int]] = set()
+    total = 0
+    for seed in range(26):
+        fl = random_flight(seed, 4000)
+        seen |= _run_batch(batch, fl)
+        total += len(fl.ticks)
+    assert total >= 100_000
+    # every transition's reason was taken at least once, every state reached
+    assert {r for _, r in seen} == set(range(13)), sorted(seen)
+    assert {s for s, _ in seen} >= set(range(1, 7))
+
+
+@pytest.mark.parametrize("name", GOLDEN_FLIGHTS)
+def test_arm_core_drop_in_on_golden_flights(arm_image: ElfImage, name: str) -> None:
+    fl = _golden_flight(name)
+    arm = ArmCore(image=arm_image, record=True)
+    s_py = s_arm = core_init(fl.cfg)
+    for inp in fl.ticks:
+        s_py, o_py = core_step(fl.cfg, s_py, inp, fl.ref)
+        s_arm, o_arm = arm.step(fl.cfg, s_arm, inp, fl.ref)
+        assert repr(o_arm) == repr(o_py)
+        assert repr(s_arm) == repr(s_py)
+    assert len(arm.tick_instructions) == 200
+    assert 0 < max(arm.tick_instructions) < 5_000  # far inside the 1.8 M-cycle tick budget
+
+
+def test_arm_core_repacks_foreign_states_and_switches_refs(arm_image: ElfImage) -> None:
+    """States not returned by the ArmCore itself (copies, reconfigured) are packed afresh, and
+    the reference may come and go or change between ticks."""
+    a, b = random_flight(101, 1500), random_flight(102, 1500)
+    arm = ArmCore(image=arm_image, count_instructions=False)
+    st_py = st_arm = core_init(a.cfg)
+    for k, (inp, p) in enumerate(zip(a.ticks, a.ref_present, strict=True)):
+        ref = (a.ref if k % 500 < 400 else b.ref) if p else None
+        if k % 7 == 0:
+            st_arm = dataclasses.replace(st_arm)  # an equal but foreign object
+        st_py, o_py = core_step(a.cfg, st_py, inp, ref)
+        st_arm, o_arm = arm.step(a.cfg, st_arm, inp, ref)
+        assert repr(o_arm) == repr(o_py), k
+        assert repr(st_arm) == repr(st_py), k
+
+
+def test_arm_init_matches_core_init(arm_image: ElfImage) -> None:
+    arm = ArmCore(image=arm_image)
+    for w in (1, 8, 64):
+        cfg = CoreConfig(baro=BaroConfig(window=w))
+        assert repr(arm.init_state(w)) == repr(core_init(cfg))
+
+
+def test_values_outside_the_c_types_are_refused(arm_image: ElfImage) -> None:
+    arm = ArmCore(image=arm_image)
+    cfg = CoreConfig()
+    with pytest.raises(AbiRangeError, match="tick inputs"):
+        arm.step(cfg, core_init(cfg), TickInputs(time_us=-1), None)
+    with pytest.raises(AbiRangeError, match="core config"):
+        arm.step(CoreConfig(tick_us=2**31), core_init(cfg), TickInputs(time_us=0), None)
+    big = random_flight(1, 1).ref
+    huge = dataclasses.replace(
+        big, n_samples=20_000, pitch=(1,) * 20_000, alt=(1,) * 20_000, tail=(0,) * 20_000,
+        throttle=(0,) * 20_000, pitch_rate=(0,) * 20_000, climb=(0,) * 20_000,
+        tail_rot=(0,) * 20_000,
+    )  # fmt: skip
+    with pytest.raises(AbiRangeError, match="reference store holds 65536 B"):
+        arm.step(cfg, core_init(cfg), TickInputs(time_us=0), huge)
+
+
+def test_runaway_call_is_an_arm_fault(arm_image: ElfImage) -> None:
+    arm = ArmCore(image=arm_image)
+    with pytest.raises(ArmFaultError, match="instruction limit"):
+        arm.machine.call("b2_abi_core_step", limit=20)
+
+
+def test_abi_sizes_match_the_c_structs() -> None:
+    assert (CORE_STATE.size, TICK_INPUTS.size, TICK_OUTPUTS.size) == (376, 32, 112)
