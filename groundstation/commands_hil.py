@@ -7,7 +7,9 @@ perturbed launches in parallel and draws Fig. 6 (planned, mean and min-max of th
 pitch and altitude).
 
 ``b2gs demo [--out DIR]`` plans the default launch (cached after the first time), flies it,
-and writes the ``.tlog``, the CSV and the Fig. 6-style plot into ``DIR`` (``./b2gs-demo``).
+and writes into ``DIR`` (``./b2gs-demo``): the plan ``launch.b2r``, the ``flight.tlog``, its
+CSV export ``tlog-csv/`` (one table per message), ``flight.csv`` (plant truth against the
+reference) and the Fig. 6-style ``fig6.png``.
 """
 
 from __future__ import annotations
@@ -118,6 +120,7 @@ def _monte_carlo(args: argparse.Namespace, ref: Reference, cfg: FlightConfig, ou
 def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.hil.export import write_flight_csv  # noqa: PLC0415
     from groundstation.hil.plots import figure6  # noqa: PLC0415
+    from groundstation.telemetry.export import export  # noqa: PLC0415
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -136,7 +139,9 @@ def _run_demo(args: argparse.Namespace) -> int:
         log.unlink()  # a demo run replaces the previous one
     cfg = replace(_config(args), spread=LaunchSpread.none() if args.nominal else LaunchSpread())
     res = _fly_one(ref, cfg, log)
-    print(f"csv: {write_flight_csv(res, ref, out / 'flight.csv')}")
+    tables, _ = export(log, "csv", out / "tlog-csv")
+    print(f"csv: {out / 'tlog-csv'} (the .tlog, one CSV per message: {len(tables)} tables)")
+    print(f"csv: {write_flight_csv(res, ref, out / 'flight.csv')} (plant truth vs reference)")
     print(f"plot: {figure6(ref, [res], out / 'fig6.png', title='Planned vs HIL-flown launch')}")
     return 0
 

@@ -81,8 +81,9 @@ def test_demo_writes_its_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[s
     out_dir = tmp_path / "demo"
     assert main(["demo", "--out", str(out_dir)]) == 0
     out = capsys.readouterr().out
-    for name in ("launch.b2r", "flight.tlog", "flight.csv", "fig6.png"):
+    for name in ("launch.b2r", "flight.tlog", "flight.csv", "fig6.png", "tlog-csv"):
         assert (out_dir / name).exists() and str(out_dir / name) in out
+    assert (out_dir / "tlog-csv" / "B2_CONTROL.csv").stat().st_size > 1000
     rows = list(csv.DictReader((out_dir / "flight.csv").open()))
     followed = [r for r in rows if r["pitch_ref_deg"]]
     assert len(followed) > 50
