@@ -11,7 +11,8 @@ telemetry on, and prints one JSON object:
 * ``pty``: a ``b2fc --lockstep`` process driven over pseudo-terminals with pyserial (the
   ground side waits for each HIL_ACTUATOR_CONTROLS before sending the next pair).
 
-Usage: ``python bench/fc_bench.py [--ticks N]``.
+Usage: ``python bench/fc_bench.py [--ticks N] [--repeat R]`` (in-process runs: best of R,
+interleaved).
 """
 
 from __future__ import annotations
@@ -188,11 +189,17 @@ def run_pty(ticks: int) -> dict[str, Any]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--ticks", type=int, default=3000)
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     if not 0 < args.ticks <= N_REF - 100:
         ap.error(f"--ticks must be 1..{N_REF - 100} (the reference's length)")
-    full = run_inprocess(args.ticks, empty_core=False)
-    empty = run_inprocess(args.ticks, empty_core=True)
+    # interleaved repeats, best of each: the machine is shared and noisy
+    fulls, empties = [], []
+    for _ in range(args.repeat):
+        fulls.append(run_inprocess(args.ticks, empty_core=False))
+        empties.append(run_inprocess(args.ticks, empty_core=True))
+    full = max(fulls, key=lambda r: r["ticks_per_s"])
+    empty = max(empties, key=lambda r: r["ticks_per_s"])
     pty = run_pty(args.ticks)
     # time per tick t = 1 / rate; the core's share is (t_full - t_empty) / t_full
     share = 1 - full["ticks_per_s"] / empty["ticks_per_s"]
@@ -201,6 +208,7 @@ def main() -> None:
             {
                 "benchmark": "fc_bench",
                 "mode": "lockstep, FLYING, telemetry on (115200 baud), HIL 921600 baud",
+                "repeat_best_of": args.repeat,
                 "goal_ticks_per_s": 2000,
                 "inprocess": full,
                 "inprocess_empty_core": empty,

@@ -124,6 +124,9 @@ class Firmware:
         self.signing = SigningStore(self.flash)
         problems += self.signing.load()
         self._apply_signing()
+        old_ftp = getattr(self, "ftp", None)
+        if old_ftp is not None:
+            old_ftp.close()  # a reboot closes the open session's file
         self.ftp = FtpServer(self.flash)
         self.commands = CommandService(self)
         self.sched = TelemetryScheduler(
@@ -222,10 +225,10 @@ class Firmware:
 
     def wait_hint_s(self) -> float:
         """How long the caller may wait for input before calling :meth:`step` again."""
+        if self.session_active():
+            return 0.05  # time moves with the plant; wake only to notice it has gone
         if self.telem_uart.rx_pending() or not self.telem_uart.tx_idle():
             return 0.001
-        if self.session_active():
-            return 0.05
         due = self._next_tick_us - self.clock.now_us
         return min(max(due, 0) / 1e6, 0.01)
 
@@ -255,12 +258,8 @@ class Firmware:
             self.signing.config.advance_from_board_clock(now)
         if self._reboot:
             self._boot()
-        out = self.telem_uart.take_output()
-        if out:
-            self.telem_port.write(out)
-        out = self.hil_uart.take_output()
-        if out:
-            self.hil_port.write(out)
+        self.telem_port.write(self.telem_uart.take_output())  # b"" retries a host backlog
+        self.hil_port.write(self.hil_uart.take_output())
 
     def tx_drops(self) -> int:
         t, h = self.telem_uart, self.hil_uart

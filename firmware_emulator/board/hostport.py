@@ -22,15 +22,20 @@ class HostPort(Protocol):
 class FdPort:
     """A non-blocking file descriptor (pty master, tty device).
 
-    Bytes the peer is not reading are lost once the kernel buffer is full (a UART's TX pin
-    does not wait for anyone); :attr:`lost_bytes` counts them. A pty whose slave is closed
-    reads as empty (EIO) rather than failing.
+    What the kernel does not take at once waits in a host-side backlog of ``backlog`` bytes
+    (a USB-serial bridge's buffer) and is retried on every ``write`` (``write(b"")`` just
+    retries); when the peer reads nothing for long, the oldest bytes are dropped, so a late
+    reader sees recent data. :attr:`lost_bytes` counts the drops. The UART has already paced
+    the bytes: this buffer only absorbs a reader's scheduling delays. A pty whose slave is
+    closed reads as empty (EIO) rather than failing.
     """
 
-    def __init__(self, fd: int) -> None:
+    def __init__(self, fd: int, backlog: int = 4096) -> None:
         os.set_blocking(fd, False)
         self.fd = fd
+        self.backlog = backlog
         self.lost_bytes = 0
+        self._pending = bytearray()
 
     def fileno(self) -> int:
         return self.fd
@@ -52,19 +57,27 @@ class FdPort:
         return b"".join(parts)
 
     def write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
+        pending = self._pending
+        if data:
+            pending += data
+        while pending:
             try:
-                n = os.write(self.fd, view)
+                n = os.write(self.fd, pending)
             except BlockingIOError:
-                self.lost_bytes += len(view)
-                return
+                break
             except OSError as exc:
-                if exc.errno == errno.EIO:
-                    self.lost_bytes += len(view)
-                    return
-                raise
-            view = view[n:]
+                if exc.errno != errno.EIO:  # EIO: pty without a reader, keep the backlog
+                    raise
+                break
+            del pending[:n]
+        excess = len(pending) - self.backlog
+        if excess > 0:
+            del pending[:excess]
+            self.lost_bytes += excess
+
+    def pending(self) -> int:
+        """Bytes waiting for the kernel to take them."""
+        return len(self._pending)
 
 
 class MemoryPort:

@@ -40,6 +40,7 @@ class Peer:
 
     def __init__(self, path: str, sysid: int = GS_SYSID, compid: int = GS_COMPID) -> None:
         self.port = serial.Serial(path, 115200, timeout=READ_TIMEOUT_S)
+        self.port.reset_input_buffer()  # telemetry queued before we opened the port
         self.mav = MAV.MAVLink(self.port, srcSystem=sysid, srcComponent=compid)
         self.mav.robust_parsing = True
         self.seen: list[Any] = []
