@@ -1,0 +1,163 @@
+"""Blocking calls on a connection, for the CLI, the TUI's workers and the HIL driver.
+
+Each call runs one sans-I/O service with :func:`~groundstation.link.service.run_service`
+in the calling thread. Never call these from the reader thread (a subscriber callback).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from groundstation.errors import CommandRefused, LinkError, LinkTimeout
+from groundstation.link import commands
+from groundstation.link.commands import CommandResult, CommandService
+from groundstation.link.connection import Connection
+from groundstation.link.events import MessageEvent
+from groundstation.link.ftp import FtpUpload, UploadResult
+from groundstation.link.ftp_wire import MAX_DATA
+from groundstation.link.messages import B2FcStatus, Heartbeat
+from groundstation.link.params import Param, ParamRead, ParamReadAll, ParamWrite
+from groundstation.link.service import run_service
+from groundstation.link.signing import setup_signing_message
+from protocols import b2r
+
+STAGED_PATH = "/ref/staged.b2r"
+
+
+@dataclass(frozen=True, slots=True)
+class ReferenceUpload:
+    upload: UploadResult
+    ref_id: int
+    n_samples: int
+    n_channels: int
+
+
+def validate_reference(data: bytes, source: str = "reference") -> b2r.ReferenceTable:
+    """Decode and check a ``.b2r`` locally, before anything is sent (ProtocolError if bad)."""
+    try:
+        table = b2r.decode(data)
+        b2r.validate_for_flight(table)
+    except b2r.ReferenceFormatError as exc:
+        raise b2r.ReferenceFormatError(f"{source} is not a valid .b2r: {exc}") from exc
+    return table
+
+
+class FlightComputer:
+    """The flight computer's services over one :class:`Connection`."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn = conn
+
+    def _target(self) -> tuple[int, int]:
+        return (self.conn.target_system, self.conn.target_component)
+
+    # ---- parameters ----------------------------------------------------------------
+
+    def read_params(self) -> dict[str, Param]:
+        return run_service(self.conn, ParamReadAll(target=self._target()))
+
+    def read_param(self, name: str) -> Param:
+        return run_service(self.conn, ParamRead(name, target=self._target()))
+
+    def set_param(self, name: str, value: int | float, param_type: int | None = None) -> Param:
+        """Set and confirm; reads the parameter first to learn its type when not given."""
+        if param_type is None:
+            param_type = self.read_param(name).type
+        return run_service(
+            self.conn, ParamWrite(name, value, param_type=param_type, target=self._target())
+        )
+
+    # ---- commands ------------------------------------------------------------------
+
+    def command(self, service: CommandService) -> CommandResult:
+        return run_service(self.conn, service)
+
+    def arm(self) -> CommandResult:
+        return self.command(commands.arm(True))
+
+    def disarm(self) -> CommandResult:
+        return self.command(commands.arm(False))
+
+    def clear_faults(self) -> CommandResult:
+        return self.command(CommandService(commands.MAV_CMD_B2_CLEAR_FAULTS))
+
+    # ---- reference upload ----------------------------------------------------------
+
+    def upload_reference(
+        self,
+        data: bytes,
+        *,
+        on_progress: Callable[[int, int], None] | None = None,
+        window: int = 6,
+        chunk_size: int = MAX_DATA,
+    ) -> ReferenceUpload:
+        """Validate locally, upload by FTP, check the CRC, activate.
+
+        A failure at any step leaves the flight computer's previous reference active
+        (the staged file is only activated after its CRC matched).
+        """
+        table = validate_reference(data)
+        ftp = FtpUpload(
+            data,
+            STAGED_PATH,
+            baud=self.conn.baud,
+            window=window,
+            signed=self.conn.codec.signing_enabled,
+            target=self._target(),
+            on_progress=on_progress,
+            chunk_size=chunk_size,
+        )
+        result = run_service(self.conn, ftp)
+        try:
+            self.command(commands.activate_reference(result.crc32))
+        except CommandRefused as exc:
+            raise CommandRefused(f"{exc}; the previous reference stays active") from exc
+        return ReferenceUpload(result, table.ref_id, table.n_samples, len(table.channels))
+
+    # ---- status and signing --------------------------------------------------------
+
+    def wait_status(self, timeout: float) -> B2FcStatus:
+        """The next B2_FC_STATUS (LinkTimeout if none within ``timeout`` s)."""
+        ev = self.wait_for(B2FcStatus, timeout)
+        assert isinstance(ev.message, B2FcStatus)
+        return ev.message
+
+    def wait_for(
+        self,
+        kind: type,
+        timeout: float,
+        predicate: Callable[[MessageEvent], bool] | None = None,
+    ) -> MessageEvent:
+        clock = self.conn.clock
+        with self.conn.queue((kind,)) as q:
+            deadline = clock.monotonic() + timeout
+            while clock.monotonic() < deadline:
+                ev = q.get(timeout=min(0.05, max(0.0, deadline - clock.monotonic())))
+                if (
+                    isinstance(ev, MessageEvent)
+                    and (ev.sysid, ev.compid) == self._target()
+                    and (predicate is None or predicate(ev))
+                ):
+                    return ev
+        raise LinkTimeout(f"no {kind.__name__} from the flight computer within {timeout:g} s")
+
+    def setup_signing(self, key: bytes, *, attempts: int = 3, timeout: float = 2.0) -> None:
+        """Give the flight computer ``key`` and sign everything from now on.
+
+        SETUP_SIGNING has no ACK: success is a signed heartbeat from the flight computer
+        (which we can only accept once we verify with the same key).
+        """
+        for _ in range(attempts):
+            msg = setup_signing_message(key, self.conn.clock.time_us(), target=self._target())
+            self.conn.send(msg)
+            self.conn.enable_signing(key, initial_timestamp=msg.initial_timestamp)
+            try:
+                self.wait_for(Heartbeat, timeout, lambda ev: ev.signed)
+                return
+            except LinkTimeout:
+                self.conn.disable_signing()
+        raise LinkError(
+            "the flight computer did not start signing after SETUP_SIGNING: "
+            "check that it supports signing and that the link is up"
+        )
