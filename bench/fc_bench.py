@@ -112,6 +112,8 @@ def run_inprocess(ticks: int, empty_core: bool) -> dict[str, Any]:
                 return st, last
 
             fwmod.core_step = empty
+            if hasattr(fw, "core_step"):  # a Firmware with an injectable core
+                fw.core_step = empty
         try:
             t0 = time.perf_counter()
             ticks0 = fw.ticks
