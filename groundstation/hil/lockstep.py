@@ -212,6 +212,10 @@ class LockstepDriver:
         """Throw the hand launch at the next tick (thread-safe; for an interactive session)."""
         self._throw_requested.set()
 
+    def clear_throw(self) -> None:
+        """Forget a requested throw (a new vehicle is being put in the hand)."""
+        self._throw_requested.clear()
+
     def run_realtime(
         self,
         stop: threading.Event,
@@ -219,17 +223,19 @@ class LockstepDriver:
         speed: float = 1.0,
         monotonic: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], object] | None = None,
+        until_landed: bool = True,
     ) -> int:
-        """Tick paced on the host clock (``speed`` x real time) until ``stop`` is set or the
-        vehicle has landed; returns the number of ticks. Late ticks are not skipped (the
-        plant never drops a sample), they run back to back until caught up."""
+        """Tick paced on the host clock (``speed`` x real time) until ``stop`` is set (or,
+        with ``until_landed``, the vehicle has landed); returns the number of ticks. Late
+        ticks are not skipped (the plant never drops a sample), they run back to back until
+        caught up."""
         if speed <= 0:
             raise ValueError(f"speed must be > 0, got {speed}")
         wait = sleep or stop.wait
         t0 = monotonic()
         n = 0
         period = self.tick_us / 1e6 / speed
-        while not stop.is_set() and self.vehicle.landed_at is None:
+        while not stop.is_set() and not (until_landed and self.vehicle.landed_at is not None):
             self.step()
             n += 1
             delay = t0 + n * period - monotonic()

@@ -147,15 +147,20 @@ class SensorSample:
             lat=round(p.latitude_deg * 1e7),
             lon=round(p.longitude_deg * 1e7),
             alt=alt_mm,
-            vx=round(tr.vx * 100),
+            vx=_i16(tr.vx * 100),
             vy=0,
-            vz=round(-tr.vz * 100),
-            ind_airspeed=speed_cms,
-            true_airspeed=speed_cms,
-            xacc=round(self.xacc / G_MAVLINK * 1000),
+            vz=_i16(-tr.vz * 100),
+            ind_airspeed=min(speed_cms, 65535),
+            true_airspeed=min(speed_cms, 65535),
+            xacc=_i16(self.xacc / G_MAVLINK * 1000),
             yacc=0,
-            zacc=round(self.zacc / G_MAVLINK * 1000),
+            zacc=_i16(self.zacc / G_MAVLINK * 1000),
         )
+
+
+def _i16(x: float) -> int:
+    """An int16 field (cm/s, mG), saturated: the floor impact exceeds 32 g."""
+    return max(-32768, min(32767, round(x)))
 
 
 class SensorModel:

@@ -8,7 +8,8 @@ release speed and position are exact whatever the throw timing.
 The floor is ``hand_height_m`` (default 1.5 m, a standing adult's throwing hand; assumed) below
 the release point, which is the planner's origin ``p_z = 0``. The flight ends when the body
 CoM reaches it (wingtips and tail are not checked: a contact a few cm earlier does not change
-what the summary measures).
+what the summary measures); from then on it lies still on the floor (an interactive session
+may keep ticking).
 """
 
 from __future__ import annotations
@@ -95,7 +96,12 @@ class Vehicle:
         v0 = (x[IDX_VX], x[IDX_VZ])
         step = self.plant.step
         sat = 0.0
-        if self.release is not None:
+        if self.landed_at is not None:  # on the floor: lies still, actuators keep moving
+            sat = step(cmd_left, cmd_right, throttle, dt, True)
+            x = self.plant.x
+            x[IDX_QD] = x[IDX_VX] = x[IDX_VZ] = 0.0
+            x[IDX_PZ] = self.floor_z
+        elif self.release is not None:
             sat = step(cmd_left, cmd_right, throttle, dt, False)
         else:
             t_rel = None if self.throw_at is None else self.throw_at + self.launch.duration_s

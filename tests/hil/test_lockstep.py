@@ -45,8 +45,8 @@ class Rig:
         )
         self.session.on_done = self.on_done
         self.driver = LockstepDriver(self.hil, self.vehicle, SensorModel(SensorParams(), rng),
-                                     after_tick=self.session.on_tick, reply_timeout_s=0.5,
-                                     first_reply_timeout_s=2.0)  # fmt: skip
+                                     after_tick=self.session.on_tick, reply_timeout_s=5.0,
+                                     first_reply_timeout_s=10.0)  # fmt: skip
 
     def on_done(self, name: str, _r: object) -> None:
         if name == "arm":
@@ -115,6 +115,7 @@ def test_same_seed_byte_identical_logs(rigs: list[Rig], plant: Plant, tmp_path: 
 
 def test_a_stalled_flight_computer_is_an_error(rigs: list[Rig], plant: Plant) -> None:
     rig = make(rigs, plant, stall_after=20)
+    rig.driver.reply_timeout_s = 0.3  # (generous elsewhere: the machine may be loaded)
     with pytest.raises(HilError, match="stalled"):
         fly(rig)
     assert len(rig.driver.records) == 20

@@ -122,3 +122,10 @@ def test_hil_messages_carry_the_sample() -> None:
 def test_negative_sigmas_are_refused() -> None:
     with pytest.raises(ValueError, match="baro_noise_hpa"):
         SensorParams(baro_noise_hpa=-1.0)
+
+
+def test_state_message_saturates_its_int16_fields_on_impact() -> None:
+    s = SensorModel(SensorParams.ideal(), np.random.default_rng(0))
+    smp = s.sample(0, truth(az=700.0))  # the floor stopping 7 m/s within one tick
+    hq = smp.hil_state(s.p)
+    assert hq.zacc == -32768 and smp.zacc < -500.0  # HIL_SENSOR keeps the float value

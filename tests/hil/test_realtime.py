@@ -1,0 +1,56 @@
+"""The interactive plant: b2fc set up through the link layer's blocking client (as the terminal
+UI does it) while the plant ticks paced to the host clock, thrown on demand."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import pytest
+
+from groundstation.hil import refsim
+from groundstation.hil.flight import shared_plant
+from groundstation.hil.launch_profile import HandLaunch
+from groundstation.hil.realtime import RealtimePlant
+from groundstation.link.client import FlightComputer
+from groundstation.link.connection import Connection
+
+pytestmark = pytest.mark.slow
+
+
+def wait_until(pred: object, timeout: float) -> bool:
+    """Poll a condition on the host clock (the plant runs in real time in another thread)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():  # type: ignore[operator]
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_realtime_session_arms_throws_and_keeps_ticking() -> None:
+    plant = shared_plant()
+    ref = refsim.simulated_reference(plant, duration_s=0.8)
+    rt = RealtimePlant(plant, HandLaunch(math.radians(20)), seed=3, speed=4.0)
+    with rt:
+        assert rt.driver is not None
+        with Connection(rt.telemetry_path, 115200) as conn:
+            fc = FlightComputer(conn)
+            conn.wait_heartbeat(5.0)
+            fc.upload_reference(ref)
+            assert fc.arm().result == 0
+            rt.throw()
+            d = rt.driver
+            assert wait_until(lambda: any(r.act.throttle > 0 for r in d.records), 10.0)
+            assert wait_until(lambda: d.vehicle.landed_at is not None, 10.0)
+            n = len(d.records)
+            assert wait_until(lambda: len(d.records) > n + 20, 5.0)  # still ticking
+            assert d.vehicle.truth.pz == pytest.approx(d.vehicle.floor_z)
+            rt.new_launch()
+            assert wait_until(lambda: d.vehicle.landed_at is None and d.vehicle.truth.held, 5.0)
+        pid = rt.fc.pid
+    assert rt.error is None
+    assert pid is not None
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
