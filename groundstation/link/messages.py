@@ -14,7 +14,7 @@ Q16.16 integers the firmware sent and offers them in SI units through :attr:`B2C
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
 from protocols.scales import B2_CONTROL_Q, from_q
@@ -24,13 +24,22 @@ MAV_PARAM_TYPE_REAL32 = 9
 
 
 def int32_to_param_float(value: int) -> float:
-    """An int32 in PARAM_VALUE/PARAM_SET's float field, byte-wise (the int's bytes as a float)."""
+    """An int32 in PARAM_VALUE/PARAM_SET's float field, byte-wise (the int's bytes as a float).
+
+    Not exact for every int32: the bit patterns of signalling NaNs (ints 0x7F800001 ..
+    0x7FBFFFFF and -8388607 .. -4194305) come back quieted from a Python float. The wire
+    path therefore carries the raw bits (``ParamValue.raw_value``, ``ParamSet.raw_value``).
+    """
     return float(struct.unpack("<f", struct.pack("<i", value))[0])
 
 
 def param_float_to_int32(value: float) -> int:
-    """Inverse of :func:`int32_to_param_float`."""
+    """Inverse of :func:`int32_to_param_float` (same caveat)."""
     return int(struct.unpack("<i", struct.pack("<f", value))[0])
+
+
+def bits_to_int32(bits: int) -> int:
+    return bits - (1 << 32) if bits & 0x80000000 else bits
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,11 +77,14 @@ class ParamValue(Message):
     param_type: int
     param_count: int
     param_index: int
+    raw_value: int | None = field(default=None, compare=False)  # the field's 4 bytes (u32)
 
     @property
     def value(self) -> int | float:
-        """The parameter's value: INT32 decoded byte-wise, REAL32 as is."""
+        """The parameter's value: INT32 decoded byte-wise (exactly, from the raw bits)."""
         if self.param_type == MAV_PARAM_TYPE_INT32:
+            if self.raw_value is not None:
+                return bits_to_int32(self.raw_value)
             return param_float_to_int32(self.param_value)
         return self.param_value
 
@@ -101,6 +113,7 @@ class ParamSet(Message):
     param_id: str
     param_value: float
     param_type: int
+    raw_value: int | None = field(default=None, compare=False)  # exact bits to send (u32)
 
 
 @dataclass(frozen=True, slots=True)
@@ -384,6 +397,8 @@ def mavlink_fields(message: Message) -> dict[str, Any]:
         return dict(message.values)
     out = {}
     for f in fields(message):
+        if f.name == "raw_value":
+            continue  # ours, not a MAVLink field
         value = getattr(message, f.name)
         if f.name in _BYTES_FIELDS:
             value = list(value)

@@ -254,6 +254,7 @@ class ParamWrite(_ParamService[Param]):
         self.value = value
         self.param_type = param_type
         self.wire_value = encode_value(value, param_type)
+        self.raw_bits = int(value) & 0xFFFFFFFF if param_type == MAV_PARAM_TYPE_INT32 else None
         self.timeout = timeout_s
         self.retries = retries
         self._tries = 0
@@ -262,7 +263,14 @@ class ParamWrite(_ParamService[Param]):
     def _request(self, now: float) -> Outgoing:
         self.deadline = now + self.timeout
         return [
-            ParamSet(self.target[0], self.target[1], self.name, self.wire_value, self.param_type)
+            ParamSet(
+                self.target[0],
+                self.target[1],
+                self.name,
+                self.wire_value,
+                self.param_type,
+                raw_value=self.raw_bits,
+            )
         ]
 
     def start(self, now: float) -> Outgoing:

@@ -1,0 +1,177 @@
+"""The FTP upload state machine against a scripted pymavlink peer on a virtual-time link."""
+
+from __future__ import annotations
+
+import os
+import random
+import zlib
+
+import pytest
+
+from groundstation.errors import LinkTimeout
+from groundstation.link.events import MessageEvent
+from groundstation.link.ftp import FtpRefused, FtpUpload
+from groundstation.link.ftp_wire import FtpPayload, Op
+from groundstation.link.messages import FileTransferProtocol
+from tests.link.peer import Peer, SimLink
+
+PATH = "/ref/staged.b2r"
+DATA = random.Random(7).randbytes(48156)  # the size of a 2,000 x 6 reference
+
+
+def upload(peer: Peer, data: bytes = DATA, **kw: object) -> tuple[object, FtpUpload, SimLink]:
+    sim_kw = {k: kw.pop(k) for k in ("drop_up", "drop_down") if k in kw}
+    sim = SimLink(peer, **sim_kw)  # type: ignore[arg-type]
+    up = FtpUpload(data, PATH, baud=115200, **kw)  # type: ignore[arg-type]
+    return sim.run(up), up, sim
+
+
+def test_clean_upload_is_bit_identical_paced_and_never_retries() -> None:
+    peer = Peer()
+    progress: list[tuple[int, int]] = []
+    res, up, _ = upload(peer, on_progress=lambda d, t: progress.append((d, t)))
+    assert bytes(peer.ftp.files[PATH]) == DATA
+    assert res.crc32 == zlib.crc32(DATA)  # type: ignore[attr-defined]
+    # the ACK timers start when a frame has left the wire: no spurious re-sends
+    assert res.retransmissions == 0 and res.timeouts == 0  # type: ignore[attr-defined]
+    # 48156 bytes at 115200 baud: 4.18 s raw; framing and the round trips add ~12 %
+    assert 4.18 < res.elapsed_s < 4.18 / 0.85  # type: ignore[attr-defined]
+    assert [d for d, _ in progress] == sorted(d for d, _ in progress)
+    assert progress[-1] == (len(DATA), len(DATA))
+    ops = peer.ftp.requests
+    assert ops[0] == Op.CREATE_FILE and ops[-2:] == [Op.TERMINATE_SESSION, Op.CALC_FILE_CRC32]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_lost_frames_both_ways_are_recovered(seed: int) -> None:
+    rng = random.Random(seed)
+    peer = Peer()
+    res, _, _ = upload(
+        peer,
+        drop_up=lambda i, f: rng.random() < 0.15,
+        drop_down=lambda i, f: rng.random() < 0.15,
+    )
+    assert bytes(peer.ftp.files[PATH]) == DATA
+    assert res.retransmissions > 0  # type: ignore[attr-defined]
+
+
+def test_lost_replies_to_control_requests_are_retried_with_the_same_seq() -> None:
+    peer = Peer()
+    down: list[bytes] = []
+
+    def drop_down(i: int, frame: bytes) -> bool:
+        down.append(frame)
+        return i in (0, 1)  # the first two CreateFile ACKs are lost
+
+    res, _, _ = upload(peer, drop_down=drop_down)
+    assert bytes(peer.ftp.files[PATH]) == DATA
+    assert peer.ftp.requests[:3] == [Op.CREATE_FILE] * 3
+    seqs = [
+        m.payload[0] | m.payload[1] << 8
+        for m in peer.received
+        if m.get_type() == "FILE_TRANSFER_PROTOCOL" and m.payload[3] == Op.CREATE_FILE
+    ]
+    assert seqs == [seqs[0]] * 3  # a retry repeats the sequence number
+    assert res.timeouts == 2  # type: ignore[attr-defined]
+
+
+def test_write_nak_fails_with_the_servers_reason_and_frees_the_session() -> None:
+    peer = Peer()
+    peer.ftp.nak_write_at = 239 * 10
+    with pytest.raises(FtpRefused, match=r"WriteFile at offset 2390: FAIL_ERRNO \(errno 28\)"):
+        upload(peer)
+    assert peer.ftp.requests[-1] == Op.TERMINATE_SESSION
+    assert peer.ftp.session_path is None
+
+
+def test_crc_mismatch_is_reported() -> None:
+    peer = Peer()
+    original = peer.ftp._do
+
+    def corrupt(seq: int, session: int, op: int, size: int, offset: int, data: bytes) -> bytes:
+        if op == Op.WRITE_FILE and offset == 0:
+            data = b"\xff" + data[1:]
+        return original(seq, session, op, size, offset, data)
+
+    peer.ftp._do = corrupt  # type: ignore[method-assign]
+    with pytest.raises(FtpRefused, match="CRC32 .* on the flight computer, .* locally"):
+        upload(peer)
+
+
+def test_a_silent_peer_gives_up_after_six_retries() -> None:
+    peer = Peer()
+    peer.on_message = lambda msg: []  # never answers
+    sim = SimLink(peer)
+    up = FtpUpload(DATA, PATH, baud=115200)
+    with pytest.raises(LinkTimeout, match="CREATE_FILE after 6 retries"):
+        sim.run(up)
+    creates = [m for m in peer.received if m.get_type() == "FILE_TRANSFER_PROTOCOL"]
+    assert len(creates) == 7
+    assert 7 * 0.05 < sim.now < 7 * 0.05 + 0.05
+
+
+def test_a_peer_that_stops_mid_upload_fails_on_silence() -> None:
+    peer = Peer()
+    seen = [0]
+    inner = peer.default_respond
+
+    def respond(msg: object) -> list[object]:
+        seen[0] += 1
+        return inner(msg) if seen[0] <= 40 else []
+
+    peer.on_message = respond
+    sim = SimLink(peer)
+    up = FtpUpload(DATA, PATH, baud=115200)
+    with pytest.raises(LinkTimeout, match="WriteFile at offset .* after 6 retries"):
+        sim.run(up)
+    assert 0 < up.acked_bytes < len(DATA)
+
+
+def test_existing_file_and_busy_session_are_handled() -> None:
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(b"old")
+    peer.ftp.create_exists_nak = True
+    upload(peer)
+    assert bytes(peer.ftp.files[PATH]) == DATA
+    assert peer.ftp.requests[:3] == [Op.CREATE_FILE, Op.REMOVE_FILE, Op.CREATE_FILE]
+
+    # a session left open: NAK NoSessionsAvailable, then ResetSessions and CreateFile again
+    peer = Peer()
+    answers = iter([bytes([5])])
+    original = peer.ftp._do
+
+    def busy(seq: int, session: int, op: int, size: int, offset: int, data: bytes) -> bytes:
+        if op == Op.CREATE_FILE:
+            code = next(answers, None)
+            if code is not None:
+                return peer.ftp._reply(seq, 0, op, nak=code[0])
+        if op == Op.RESET_SESSIONS:
+            return peer.ftp._reply(seq, 0, op)
+        return original(seq, session, op, size, offset, data)
+
+    peer.ftp._do = busy  # type: ignore[method-assign]
+    upload(peer, data=DATA[:1000])
+    assert peer.ftp.requests[:3] == [Op.CREATE_FILE, Op.RESET_SESSIONS, Op.CREATE_FILE]
+    assert bytes(peer.ftp.files[PATH]) == DATA[:1000]
+
+
+def test_empty_and_tiny_files() -> None:
+    for data in (b"", b"x", os.urandom(240)):
+        peer = Peer()
+        upload(peer, data=data)
+        assert bytes(peer.ftp.files[PATH]) == data
+
+
+def test_replies_from_elsewhere_are_ignored() -> None:
+    up = FtpUpload(b"abc", PATH)
+    (create,) = up.start(0.0)
+    assert isinstance(create, FileTransferProtocol)
+    req = FtpPayload.decode(create.payload)
+    ack = FtpPayload(req.seq + 1, 0, Op.ACK, req_opcode=Op.CREATE_FILE).encode()
+    stranger = MessageEvent(FileTransferProtocol(0, 255, 190, ack), 7, 1, 0, False, 0.0)
+    assert up.handle(stranger, 0.01) == [] and up.phase == "create"
+    other_gcs = MessageEvent(FileTransferProtocol(0, 254, 190, ack), 1, 1, 0, False, 0.0)
+    assert up.handle(other_gcs, 0.01) == [] and up.phase == "create"
+    ours = MessageEvent(FileTransferProtocol(0, 255, 190, ack), 1, 1, 0, False, 0.0)
+    out = up.handle(ours, 0.01)
+    assert up.phase == "write" and len(out) == 1
