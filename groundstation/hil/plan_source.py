@@ -2,7 +2,8 @@
 
 The default launch plan is made once by the planner (``groundstation.planning``) and cached
 as ``<b2gs cache>/plans/default-launch-<key>.b2r``, the key hashing the planner's default
-parameters, so later runs start flying at once. ``b2gs plan launch --out FILE.b2r`` makes
+parameters, launch options and source, so later runs start flying at once (planning takes
+about 25 s). ``b2gs plan launch --out FILE.b2r`` makes
 the same file by hand.
 """
 
@@ -13,34 +14,84 @@ import importlib
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from groundstation.errors import HilError
 from groundstation.hil.reference import Reference, from_bytes
+from protocols import b2r
 from protocols.dialect import cache_dir
+from protocols.hil import TICK_US
 
 
 def _planner() -> Callable[[], bytes] | None:
-    """The planner's default-launch entry point, if this installation has one."""
+    """The planner's default launch as ``.b2r`` bytes, if this installation has a planner.
+
+    The planner's own exporter (``groundstation.planning.reference_export``) is used when it
+    exists; otherwise the plan's Hermite-Simpson interpolant is sampled here at 100 Hz into
+    the channels the flight computer reads.
+    """
     try:
         launch = importlib.import_module("groundstation.planning.launch")
-        export = importlib.import_module("groundstation.planning.reference_export")
     except ImportError:
         return None
-    plan = getattr(launch, "plan_launch", None)
-    to_bytes = getattr(export, "reference_bytes", None)
-    if plan is None or to_bytes is None:
+    plan_launch = getattr(launch, "plan_launch", None)
+    if plan_launch is None:
         return None
+    exporter = None
+    try:
+        export = importlib.import_module("groundstation.planning.reference_export")
+        for name in ("reference_bytes", "to_b2r_bytes", "encode_plan"):
+            exporter = exporter or getattr(export, name, None)
+    except ImportError:
+        pass
 
     def run() -> bytes:
-        return bytes(to_bytes(plan()))
+        plan = plan_launch()
+        if exporter is not None:
+            return bytes(exporter(plan))
+        return sample_plan(plan.result)
 
     return run
 
 
+def sample_plan(result: Any, *, ref_id: int = 1) -> bytes:
+    """``.b2r`` of a launch ``Result`` (state ``q_y, p_x, p_z, q_DV, dq_y, dp_x, dp_z, dq_DV``)
+    sampled every 10 ms from its start to its end, full throttle throughout."""
+    n = int(np.floor((result.tf - result.t0) * 1e6 / TICK_US + 1e-9)) + 1
+    t = result.t0 + np.arange(n) * (TICK_US / 1e6)
+    x = np.asarray(result.state(t))
+    if x.shape[0] != n:
+        x = x.T
+    cols = {
+        "time": (t - result.t0).tolist(),
+        "pitch": x[:, 0].tolist(),
+        "pitch_rate": x[:, 4].tolist(),
+        "alt": x[:, 2].tolist(),
+        "climb": x[:, 6].tolist(),
+        "tail": x[:, 3].tolist(),
+        "throttle": [1.0] * n,
+    }
+    return b2r.encode(b2r.from_columns(cols, TICK_US, ref_id=ref_id))
+
+
 def _key() -> str:
+    """Hash of what the default plan depends on: the parameters, the launch options and the
+    planner's source, so a changed planner never serves a stale plan."""
     from groundstation.planning.params import default_toml  # noqa: PLC0415
 
-    return hashlib.sha256(default_toml().encode()).hexdigest()[:12]
+    h = hashlib.sha256(default_toml().encode())
+    try:
+        launch = importlib.import_module("groundstation.planning.launch")
+    except ImportError:
+        return h.hexdigest()[:12]
+    h.update(repr(launch.LaunchOptions()).encode())
+    for name in ("launch", "reference_export", "longitudinal", "pfl", "aero", "kinematics"):
+        src = Path(launch.__file__).with_name(f"{name}.py")
+        if src.exists():
+            h.update(src.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def cached_path() -> Path:
@@ -60,9 +111,9 @@ def default_reference(*, log: Callable[[str], None] = print) -> Reference:
         )
     log("planning the default launch (once; the plan is cached) ...")
     data = plan()
-    ref = from_bytes(data, "the planner's default launch")
+    ref = from_bytes(data, str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_bytes(data)
     os.replace(tmp, path)  # atomic: parallel runs see all or nothing
-    return from_bytes(data, str(path)) if ref else ref
+    return ref

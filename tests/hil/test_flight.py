@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from groundstation.errors import CommandRefused, HilError
-from groundstation.hil import reference, refsim
+from groundstation.hil import plan_source, reference, refsim
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
 from groundstation.hil.launch_profile import LaunchSpread
@@ -129,3 +129,24 @@ def test_same_seed_same_flight(sim_ref: reference.Reference, nominal_flight: Fli
     again = fly(sim_ref, FlightConfig(seed=5, spread=LaunchSpread.none()))
     assert again.launch == nominal_flight.launch
     np.testing.assert_array_equal(again.pitch_meas[:50], nominal_flight.pitch_meas[:50])
+
+
+def test_the_default_launch_tracks_its_plan(tmp_path: Path) -> None:
+    """The planner's default launch (planned once, ~25 s, then cached), flown nominally."""
+    ref = plan_source.default_reference(log=lambda _m: None)
+    assert 15.0 < math.degrees(ref.launch_angle_rad) < 25.0  # the paper's optimizer chose 20
+    res = fly(ref, FlightConfig(seed=11, spread=LaunchSpread.none()), log_path=tmp_path / "d.tlog")
+    assert res.outcome == "landed" and res.trigger_s is not None
+    assert res.fc_state == "DONE"  # the reference ran to its end, then the throttle was cut
+    tk = res.tracking
+    # Bounds, from repeated nominal flights (pitch RMS 6.7-8.6 deg, wingbeat-averaged
+    # 3.3-5.9 deg, altitude RMS 0.05-0.10 m): the plan's pitch ripples +-5 deg at 10 Hz and
+    # the flown ripple lags it (reference started at the trigger ~80 ms before release, wings
+    # spinning up from there), and the baro altitude carries 10 cm of noise per sample.
+    assert tk.rms_pitch_deg < 12.0
+    assert tk.rms_pitch_avg_deg < 8.0
+    assert tk.rms_alt_m < 0.15
+    assert tk.max_alt_m < 0.3
+    # and it ends near the planned altitude (the plan's target: 1 m, held)
+    end = res.alt[np.searchsorted(res.t, res.trigger_s + ref.duration_s) - 1]
+    assert end == pytest.approx(ref.alt[-1], abs=0.2)
