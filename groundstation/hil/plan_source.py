@@ -88,7 +88,7 @@ def _key() -> str:
         return h.hexdigest()[:12]
     h.update(repr(launch.LaunchOptions()).encode())
     for name in ("launch", "reference_export", "longitudinal", "pfl", "aero", "kinematics"):
-        src = Path(launch.__file__).with_name(f"{name}.py")
+        src = Path(str(launch.__file__)).with_name(f"{name}.py")
         if src.exists():
             h.update(src.read_bytes())
     return h.hexdigest()[:12]
