@@ -9,8 +9,7 @@ polled from the backend on a timer at ``refresh_hz``, so the UI never queues per
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections import deque
 from typing import cast
 
 from textual import work
@@ -19,6 +18,7 @@ from textual.binding import Binding
 from textual.notifications import SeverityLevel
 from textual.widgets import Footer, TabbedContent, TabPane
 
+from groundstation.tui.config import TuiConfig
 from groundstation.tui.messages import BackendEvent
 from groundstation.tui.model import (
     Backend,
@@ -38,8 +38,6 @@ from groundstation.tui.screens.plan import PlanPane
 from groundstation.tui.screens.upload import UploadPane
 from groundstation.tui.widgets.connection_bar import ConnectionBar
 
-DEFAULT_BAUD = 115200
-
 #: (tab id, title, key) of the panes, in tab order.
 PANES: tuple[tuple[str, str, str], ...] = (
     ("plan", "Plan", "f2"),
@@ -57,32 +55,14 @@ def notify_severity(mav_severity: int) -> SeverityLevel:
     return "warning" if mav_severity == 4 else "information"
 
 
-@dataclass(frozen=True)
-class TuiConfig:
-    """How ``b2gs tui`` was started.
-
-    ``port``: pyserial URL of the telemetry link (``None``: ask, unless ``hil``). ``hil``: start
-    ``b2fc`` on pseudo-terminals and the plant simulator in real-time lockstep. ``plan_dir``:
-    where plans are saved and ``.b2r`` files are browsed; ``log_dir``: where ``.tlog`` files
-    are recorded. ``autoconnect``: connect on start when a port is known (or in HIL mode).
-    """
-
-    port: str | None = None
-    baud: int = DEFAULT_BAUD
-    hil: bool = False
-    plan_dir: Path = field(default_factory=Path.cwd)
-    log_dir: Path = field(default_factory=lambda: Path.cwd() / "flights")
-    flash_dir: Path | None = None
-    autoconnect: bool = True
-    refresh_hz: float = 15.0
-    record_on_connect: bool = False
-
-
 class B2App(App[int]):
     """The terminal ground station."""
 
     TITLE = "B2 ground station"
     ENABLE_COMMAND_PALETTE = False
+    # The panes focus their own first widget when their tab is shown; a screen-level
+    # auto-focus landing late would switch the tab back (modal screens set their own).
+    AUTO_FOCUS = None
     CSS = """
     Screen { layout: vertical; }
     TabbedContent { height: 1fr; }
@@ -110,6 +90,22 @@ class B2App(App[int]):
         self.config = config
         self.backend = backend
         self.refresh_count = 0
+        #: every notification shown, as "title: message" (toasts expire; this does not)
+        self.notices: deque[str] = deque(maxlen=500)
+
+    def notify(
+        self,
+        message: str,
+        *,
+        title: str = "",
+        severity: SeverityLevel = "information",
+        timeout: float | None = None,
+        markup: bool = False,
+    ) -> None:
+        """Show a toast and keep it in :attr:`notices`. Markup is always off: messages quote
+        the flight computer and file paths, whose brackets are not markup."""
+        self.notices.append(f"{title}: {message}" if title else message)
+        super().notify(message, title=title, severity=severity, timeout=timeout, markup=False)
 
     # ------------------------------------------------------------------ layout
     def compose(self) -> ComposeResult:
@@ -154,9 +150,13 @@ class B2App(App[int]):
 
     def on_tabbed_content_tab_activated(self, event: TabbedContent.TabActivated) -> None:
         """Move the focus into the shown pane, so its key bindings apply at once."""
-        pane = self.panes.get(event.pane.id or "")
-        if pane is not None:
-            self.call_after_refresh(pane.focus_first)
+        self.call_after_refresh(self._focus_pane, event.pane.id or "")
+
+    def _focus_pane(self, tab: str) -> None:
+        # Only if the tab is still the active one: a stale call would switch back to it.
+        pane = self.panes.get(tab)
+        if pane is not None and self.tabs.active == tab and self.screen is self.screen_stack[0]:
+            pane.focus_first()
 
     def on_mount(self) -> None:
         self.backend.attach(self._sink)

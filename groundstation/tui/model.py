@@ -46,6 +46,7 @@ class ConnectionStatus:
     packet_loss: float = 0.0  # fraction 0..1 of expected frames missing
     fc_state: str | None = None  # FC_STATES name, None before the first B2_FC_STATUS
     faults: int = 0
+    ref_crc32: int = 0  # CRC32 of the FC's active reference (0: none)
     signing: bool = False
     recording: Path | None = None
     hil: bool = False

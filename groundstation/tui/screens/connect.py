@@ -11,6 +11,7 @@ from textual.widgets import Input, Label
 
 
 class ConnectScreen(ModalScreen[tuple[str, int] | None]):
+    AUTO_FOCUS = "Input"
     DEFAULT_CSS = """
     ConnectScreen { align: center middle; }
     ConnectScreen > Vertical {

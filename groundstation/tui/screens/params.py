@@ -35,6 +35,8 @@ def validator_for(row: ParamRow) -> Validator:
 class EditParamScreen(ModalScreen[float | None]):
     """Ask for a new value; dismisses with the value or ``None`` (Escape)."""
 
+    AUTO_FOCUS = "Input"
+
     DEFAULT_CSS = """
     EditParamScreen { align: center middle; }
     EditParamScreen > Vertical {

@@ -1,0 +1,43 @@
+"""``b2gs tui``: the terminal ground station (Textual)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from groundstation.tui.config import DEFAULT_BAUD, TuiConfig
+
+
+def config_from_args(args: argparse.Namespace) -> TuiConfig:
+    return TuiConfig(
+        port=args.port,
+        baud=args.baud,
+        hil=args.hil,
+        plan_dir=Path(args.plans).expanduser().resolve(),
+        log_dir=Path(args.logs).expanduser().resolve(),
+        flash_dir=None if args.flash is None else Path(args.flash).expanduser().resolve(),
+        record_on_connect=args.record,
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    from groundstation.tui.app import make_app  # noqa: PLC0415 (Textual only for this command)
+
+    app = make_app(config_from_args(args))
+    code = app.run()
+    return int(code or 0)
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser("tui", help="terminal ground station: plan, upload, params, fly, logs")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--port", metavar="URL", help="telemetry link (pyserial URL or device)")
+    where.add_argument(
+        "--hil", action="store_true", help="start b2fc on ptys and fly the simulated plant"
+    )
+    p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help="telemetry baud rate")
+    p.add_argument("--flash", metavar="DIR", help="emulated flash of the HIL b2fc (default: temp)")
+    p.add_argument("--plans", default=".", metavar="DIR", help="where .b2r plans are kept")
+    p.add_argument("--logs", default="flights", metavar="DIR", help="where .tlog files go")
+    p.add_argument("--record", action="store_true", help="record a .tlog from connect")
+    p.set_defaults(func=_run)
