@@ -49,7 +49,7 @@ class CrossCompilerNotFoundError(FileNotFoundError):
     """arm-none-eabi-gcc (or $B2_ARM_GCC) is not on PATH."""
 
 
-class ArmBuildError(RuntimeError):
+class ArmBuildError(ChildProcessError):
     """The cross-compilation failed, or the image breaks a firmware rule (VFP use)."""
 
 

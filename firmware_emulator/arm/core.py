@@ -18,6 +18,7 @@ tick needing more instructions could meet) raises :class:`ArmFaultError`.
 from __future__ import annotations
 
 import struct
+from collections import Counter
 from collections.abc import Sequence
 
 from firmware_emulator.arm.abi import (
@@ -35,7 +36,13 @@ from firmware_emulator.arm.abi import (
 from firmware_emulator.arm.build import build
 from firmware_emulator.arm.elf import ElfImage, read_elf
 from firmware_emulator.arm.machine import ArmFaultError, ArmMachine
-from firmware_emulator.core.controller import CoreConfig, CoreState, TickInputs, TickOutputs
+from firmware_emulator.core.controller import (
+    CoreConfig,
+    CoreState,
+    TickInputs,
+    TickOutputs,
+    core_step,
+)
 from firmware_emulator.core.reference import RefView
 
 SYSCLK_HZ = 180_000_000
@@ -43,6 +50,10 @@ TICK_BUDGET_CYCLES = SYSCLK_HZ // 100  # 10 ms at 180 MHz
 TICK_INSTRUCTION_LIMIT = TICK_BUDGET_CYCLES
 
 _REF_COLUMNS = ("pitch", "alt", "tail", "throttle", "pitch_rate", "climb", "tail_rot")
+
+
+class CoreMismatchError(AssertionError):
+    """The ARM core's state or outputs differ from the Python core's (``check=True``)."""
 
 
 class AbiMismatchError(RuntimeError):
@@ -103,6 +114,7 @@ class ArmCore:
         *,
         count_instructions: bool = True,
         record: bool = False,
+        check: bool = False,
         image: ElfImage | None = None,
     ) -> None:
         self.machine = ArmMachine(image or load_image(), count_instructions=count_instructions)
@@ -123,6 +135,9 @@ class ArmCore:
         self._ref_present = -1
         self._last_state: CoreState | None = None
         self.record = record
+        self.check = check  # also run the Python core_step and compare every tick
+        self.checked = 0
+        self.histogram: Counter[int] = Counter()  # instructions per tick -> ticks
         self.tick_instructions: list[int] = []
         self.last_instructions = 0
         self.max_instructions = 0
@@ -166,9 +181,51 @@ class ArmCore:
             n = m.instructions
             self.last_instructions = n
             self.max_instructions = max(self.max_instructions, n)
+            self.histogram[n] += 1
             if self.record:
                 self.tick_instructions.append(n)
+        if self.check:
+            self._compare(cfg, st, inp, ref, new=new, out=out)
         return new, out
+
+    def _compare(
+        self, cfg: CoreConfig, st: CoreState, inp: TickInputs, ref: RefView | None, *,
+        new: CoreState, out: TickOutputs,
+    ) -> None:  # fmt: skip
+        py_state, py_out = core_step(cfg, st, inp, ref)
+        if py_state != new or py_out != out:
+            diff = [
+                f"{name}: python {getattr(py, name)!r}, arm {getattr(arm, name)!r}"
+                for py, arm in ((py_state, new), (py_out, out))
+                for name in type(py).__slots__
+                if getattr(py, name) != getattr(arm, name)
+            ]
+            raise CoreMismatchError(f"tick {self.ticks}: ARM core differs: {'; '.join(diff)}")
+        self.checked += 1
+
+    def median_instructions(self) -> int:
+        """Median instructions per tick so far (0 before the first counted tick)."""
+        total = sum(self.histogram.values())
+        seen = 0
+        for n in sorted(self.histogram):
+            seen += self.histogram[n]
+            if 2 * seen >= total:
+                return n
+        return 0
+
+    def summary(self) -> str:
+        """One line: ticks run, instructions per tick against the 10 ms budget, checks."""
+        text = f"core: arm (Cortex-M4 under Unicorn), {self.ticks} ticks"
+        if self.histogram:
+            pct = 100.0 * self.max_instructions / TICK_BUDGET_CYCLES
+            text += (
+                f", instructions per tick max {self.max_instructions} median "
+                f"{self.median_instructions()} ({pct:.3f}% of the {TICK_BUDGET_CYCLES}-cycle "
+                f"10 ms budget at 180 MHz)"
+            )
+        if self.check:
+            text += f", {self.checked} ticks checked bit-identical with the Python core"
+        return text
 
     __call__ = step
 
@@ -179,4 +236,10 @@ class ArmCore:
         return unpack_state(self.machine.read(self._state_at, CORE_STATE.size), window)
 
 
-__all__ = ["TICK_BUDGET_CYCLES", "TICK_INSTRUCTION_LIMIT", "ArmCore", "ArmFaultError"]
+__all__ = [
+    "TICK_BUDGET_CYCLES",
+    "TICK_INSTRUCTION_LIMIT",
+    "ArmCore",
+    "ArmFaultError",
+    "CoreMismatchError",
+]

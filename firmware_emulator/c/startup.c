@@ -4,8 +4,9 @@
  * struct copies (-ffreestanding still allows it to).
  *
  * A real startup would also enable CP10/CP11 in SCB->CPACR; the control core never touches
- * the FPU (a disassembly check proves it), so the FPU stays off here and any VFP instruction
- * would fault instead of passing silently.
+ * the FPU, so this one leaves it off (on the part a VFP instruction would then raise a NOCP
+ * UsageFault). Unicorn does not enforce CPACR, so the proof of "no float" is the build's
+ * disassembly check (firmware_emulator/arm/build.py), not a fault at run time.
  */
 #include <stddef.h>
 #include <stdint.h>

@@ -1,0 +1,58 @@
+"""Whole seeded HIL flights (``b2gs hil``'s ``fly``: b2fc child process, pty links, lockstep)
+with the control core running as Cortex-M4 code: ``b2fc --core arm-checked`` runs every tick
+on the ARM core and on the Python core and dies on the first difference, so a flight that
+lands proves bit identity on every tick of a real HIL flight; ``--core arm`` flies alone."""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+from groundstation.hil import reference, refsim
+from groundstation.hil.fcproc import FcProcess
+from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.telemetry.tlog import read_records
+
+pytestmark = pytest.mark.slow
+B2FC = str(Path(sys.executable).with_name("b2fc"))
+SUMMARY = re.compile(
+    r"core: arm \(Cortex-M4 under Unicorn\), (\d+) ticks, instructions per tick max (\d+) "
+    r"median (\d+) .*budget at 180 MHz\)(?:, (\d+) ticks checked bit-identical)?"
+)
+
+
+@pytest.fixture(scope="module")
+def sim_ref() -> reference.Reference:
+    data = refsim.simulated_reference(shared_plant(), tail_rad=math.radians(5), duration_s=1.2)
+    return reference.from_bytes(data, "simulated")
+
+
+def _fly(ref: reference.Reference, core: str, log: Path) -> tuple[FlightResult, list[str]]:
+    procs: list[FcProcess] = []
+    res = fly(ref, FlightConfig(seed=5, b2fc=(B2FC, "--core", core)), log_path=log,
+              on_started=procs.append)  # fmt: skip
+    return res, procs[0]._stdout_lines
+
+
+def test_hil_flight_checked_tick_by_tick_against_the_python_core(
+    sim_ref: reference.Reference, tmp_path: Path
+) -> None:
+    res, stdout = _fly(sim_ref, "arm-checked", tmp_path / "checked.tlog")
+    assert res.outcome == "landed" and res.fc_state == "DONE"
+    assert res.trigger_s is not None and res.throttle_max == pytest.approx(1.0)
+    (m,) = [SUMMARY.search(line) for line in stdout if SUMMARY.search(line)]
+    ticks, max_insn, median, checked = (int(g) for g in m.groups())
+    assert checked == ticks > 100  # every tick of the flight compared
+    assert 0 < median <= max_insn < 1_800_000 // 100  # far inside the 10 ms budget
+    assert len(list(read_records(tmp_path / "checked.tlog"))) > 300
+
+
+def test_hil_flight_on_the_arm_core_alone(sim_ref: reference.Reference, tmp_path: Path) -> None:
+    res, stdout = _fly(sim_ref, "arm", tmp_path / "arm.tlog")
+    assert res.outcome == "landed" and res.fc_state == "DONE"
+    (m,) = [SUMMARY.search(line) for line in stdout if SUMMARY.search(line)]
+    assert m.group(4) is None and int(m.group(1)) > 100
