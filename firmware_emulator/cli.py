@@ -62,6 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lockstep", action="store_true", help="board clock follows HIL time_usec")
     p.add_argument("--flash", type=Path, default=None, help="emulated flash directory")
     p.add_argument("--sysid", type=int, default=1, help="MAVLink system id (1..254)")
+    p.add_argument(
+        "--core", choices=("python", "arm", "arm-checked"), default="python",
+        help="control core: Python, or the C core run as Cortex-M4 code (Unicorn); "
+        "arm-checked also runs the Python core and stops on the first difference",
+    )  # fmt: skip
     return p
 
 
@@ -96,6 +101,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     flash = FlashStore(args.flash or default_flash_dir())
+    arm = None
+    if args.core != "python":  # build (or take from the cache) and load before the ptys appear
+        from firmware_emulator.arm.core import ArmCore  # noqa: PLC0415
+
+        arm = ArmCore(check=args.core == "arm-checked")
     ptys: list[PtyPair] = []
     devices: list[int] = []
 
@@ -119,9 +129,11 @@ def _run(args: argparse.Namespace) -> int:
         cfg = FirmwareConfig(
             sysid=args.sysid, telem_baud=args.baud, hil_baud=args.hil_baud, lockstep=args.lockstep
         )
-        fw = Firmware(cfg, flash, telem, hil)
+        fw = Firmware(cfg, flash, telem, hil, core=arm.step if arm else None)
         _serve(fw, fds)
         fw.shutdown()
+        if arm is not None:
+            print(arm.summary(), flush=True)
     finally:
         for p in ptys:
             p.close()

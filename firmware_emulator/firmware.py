@@ -23,6 +23,7 @@ millisecond, so a host scheduling hiccup is not mistaken for firmware that faile
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from firmware_emulator.board import HIL_TX_QUEUE_BYTES, TELEM_TX_QUEUE_BYTES, UART_RX_DMA_BYTES
@@ -81,8 +82,11 @@ class Firmware:
         telem: HostPort,
         hil: HostPort,
         host_clock: HostClock | None = None,
+        *,
+        core: Callable[..., tuple[CoreState, TickOutputs]] | None = None,  # ArmCore().step
     ) -> None:
         self.cfg = cfg
+        self.core_step = core or core_step
         self.flash = flash
         self.telem_port = telem
         self.hil_port = hil
@@ -293,7 +297,9 @@ class Firmware:
             True,
         )
         self._arm = self._disarm = self._clear = False
-        self.core_state, out = core_step(self.core_cfg, self.core_state, inp, self.refstore.active)
+        self.core_state, out = self.core_step(
+            self.core_cfg, self.core_state, inp, self.refstore.active
+        )
         self.last_out = out
         self.pwm.write_ccr(out.ccr_left, out.ccr_right, out.ccr_throttle)
         self.ticks += 1
