@@ -46,16 +46,36 @@ class PeerFtp:
         self.requests.append(op)
         if seq == self.last_req_seq and self.last_reply is not None:
             return self.last_reply
-        reply = self._do(seq, session, op, size, offset, data)
+        reply = self._do(seq, session, op, size=size, offset=offset, data=data)
         self.last_req_seq, self.last_reply = seq, reply
         return reply
 
-    def _reply(self, seq: int, session: int, req: int, nak: int | None = None, data: bytes = b"", offset: int = 0) -> bytes:
+    def _reply(
+        self,
+        seq: int,
+        session: int,
+        req: int,
+        *,
+        nak: int | None = None,
+        data: bytes = b"",
+        offset: int = 0,
+    ) -> bytes:
         if nak is not None:
             data = bytes([nak])
-        return FTP_HDR.pack((seq + 1) & 0xFFFF, session, 129 if nak is not None else 128, len(data), req, 0, offset) + data
+        return (
+            FTP_HDR.pack(
+                (seq + 1) & 0xFFFF,
+                session,
+                129 if nak is not None else 128,
+                len(data),
+                req,
+                0,
+                offset,
+            )
+            + data
+        )
 
-    def _do(self, seq: int, session: int, op: int, size: int, offset: int, data: bytes) -> bytes:
+    def _do(self, seq: int, session: int, op: int, *, size: int, offset: int, data: bytes) -> bytes:
         path = data.rstrip(b"\0").decode() if op in (6, 8, 14) else ""
         if op == 6:  # CreateFile
             if path in self.files and self.create_exists_nak:
@@ -73,7 +93,9 @@ class PeerFtp:
                 return self._reply(seq, session, op, nak=4)
             if self.nak_write_at == offset:
                 # NAK FailErrno, errno 28 (ENOSPC)
-                return FTP_HDR.pack((seq + 1) & 0xFFFF, session, 129, 2, op, 0, offset) + bytes([2, 28])
+                return FTP_HDR.pack((seq + 1) & 0xFFFF, session, 129, 2, op, 0, offset) + bytes(
+                    [2, 28]
+                )
             f = self.files[self.session_path]
             if len(f) < offset + size:
                 f.extend(b"\0" * (offset + size - len(f)))
@@ -128,7 +150,11 @@ class Peer:
             reply = self.ftp.handle(bytes(msg.payload))
             if reply is None:
                 return []
-            return [self.m.MAVLink_file_transfer_protocol_message(0, 255, 190, list(reply.ljust(251, b"\0")))]
+            return [
+                self.m.MAVLink_file_transfer_protocol_message(
+                    0, 255, 190, list(reply.ljust(251, b"\0"))
+                )
+            ]
         return []
 
 
@@ -184,7 +210,7 @@ class SimLink:
                 raise AssertionError(f"simulation passed {limit_s} s")
             for reply in self.peer.feed(self.link.b.read()):
                 self._send(reply, False)
-            out = []
+            out: list[Any] = []
             for fr in self.codec.feed(self.link.a.read()):
                 out.extend(service.handle(MessageEvent.from_frame(fr, self.now), self.now))
             if not service.done:

@@ -25,6 +25,7 @@ from groundstation.link.messages import (
     int32_to_param_float,
     param_float_to_int32,
 )
+from groundstation.link.params import ParamWrite
 from tests.link.peer import pym
 
 
@@ -41,8 +42,22 @@ def fc_frames() -> list[bytes]:
     msgs = [
         m.MAVLink_heartbeat_message(1, 3, 0, 0, 3, 3),
         m.MAVLink_b2_control_message(
-            1234, 500, 50, 16384, -32768, 3 * 65536, 65536 * 5 // 2, 100, -7, 1000, -1000,
-            1500, 1490, 1800, 4, 1,
+            1234,
+            500,
+            50,
+            16384,
+            -32768,
+            3 * 65536,
+            65536 * 5 // 2,
+            100,
+            -7,
+            1000,
+            -1000,
+            1500,
+            1490,
+            1800,
+            4,
+            1,
         ),
         m.MAVLink_statustext_message(4, b"pitch limit", 0, 0),
         m.MAVLink_param_value_message(b"PITCH_KP", int32_to_param_float(70000), 6, 12, 3),
@@ -63,7 +78,7 @@ def test_every_chunk_size_gives_the_same_messages() -> None:
     assert len(reference) == 7
     for size in range(1, 80):
         codec = MavCodec()
-        got = []
+        got: list[Any] = []
         for i in range(0, len(stream), size):
             got.extend(f.message for f in codec.feed(stream[i : i + size]))
         assert got == reference, size
@@ -102,7 +117,10 @@ def test_sent_messages_decode_in_pymavlink() -> None:
     peer = fc_mav()
     decoded = peer.parse_buffer(b"".join(codec.encode(m) for m in msgs))
     assert [d.get_type() for d in decoded] == [
-        "COMMAND_LONG", "PARAM_SET", "FILE_TRANSFER_PROTOCOL", "HIL_ACTUATOR_CONTROLS",
+        "COMMAND_LONG",
+        "PARAM_SET",
+        "FILE_TRANSFER_PROTOCOL",
+        "HIL_ACTUATOR_CONTROLS",
         "SETUP_SIGNING",
     ]
     assert [d.get_seq() for d in decoded] == [0, 1, 2, 3, 4]
@@ -176,8 +194,6 @@ def test_signing_both_ways_and_refusal_of_wrong_keys() -> None:
 )
 def test_int32_params_cross_the_wire_exactly(value: int) -> None:
     """Byte-wise INT32 values whose bits are a signalling NaN survive both directions."""
-    from groundstation.link.params import ParamWrite
-
     m = pym()
     bits = value & 0xFFFFFFFF
     # theirs -> ours: the raw bits of PARAM_VALUE are kept

@@ -29,7 +29,7 @@ def upload(peer: Peer, data: bytes = DATA, **kw: object) -> tuple[object, FtpUpl
 def test_clean_upload_is_bit_identical_paced_and_never_retries() -> None:
     peer = Peer()
     progress: list[tuple[int, int]] = []
-    res, up, _ = upload(peer, on_progress=lambda d, t: progress.append((d, t)))
+    res, _, _ = upload(peer, on_progress=lambda d, t: progress.append((d, t)))
     assert bytes(peer.ftp.files[PATH]) == DATA
     assert res.crc32 == zlib.crc32(DATA)  # type: ignore[attr-defined]
     # the ACK timers start when a frame has left the wire: no spurious re-sends
@@ -88,13 +88,13 @@ def test_crc_mismatch_is_reported() -> None:
     peer = Peer()
     original = peer.ftp._do
 
-    def corrupt(seq: int, session: int, op: int, size: int, offset: int, data: bytes) -> bytes:
+    def corrupt(seq: int, session: int, op: int, *, size: int, offset: int, data: bytes) -> bytes:
         if op == Op.WRITE_FILE and offset == 0:
             data = b"\xff" + data[1:]
-        return original(seq, session, op, size, offset, data)
+        return original(seq, session, op, size=size, offset=offset, data=data)
 
     peer.ftp._do = corrupt  # type: ignore[method-assign]
-    with pytest.raises(FtpRefused, match="CRC32 .* on the flight computer, .* locally"):
+    with pytest.raises(FtpRefused, match=r"CRC32 .* on the flight computer, .* locally"):
         upload(peer)
 
 
@@ -122,7 +122,7 @@ def test_a_peer_that_stops_mid_upload_fails_on_silence() -> None:
     peer.on_message = respond
     sim = SimLink(peer)
     up = FtpUpload(DATA, PATH, baud=115200)
-    with pytest.raises(LinkTimeout, match="WriteFile at offset .* after 6 retries"):
+    with pytest.raises(LinkTimeout, match=r"WriteFile at offset .* after 6 retries"):
         sim.run(up)
     assert 0 < up.acked_bytes < len(DATA)
 
@@ -140,14 +140,14 @@ def test_existing_file_and_busy_session_are_handled() -> None:
     answers = iter([bytes([5])])
     original = peer.ftp._do
 
-    def busy(seq: int, session: int, op: int, size: int, offset: int, data: bytes) -> bytes:
+    def busy(seq: int, session: int, op: int, *, size: int, offset: int, data: bytes) -> bytes:
         if op == Op.CREATE_FILE:
             code = next(answers, None)
             if code is not None:
                 return peer.ftp._reply(seq, 0, op, nak=code[0])
         if op == Op.RESET_SESSIONS:
             return peer.ftp._reply(seq, 0, op)
-        return original(seq, session, op, size, offset, data)
+        return original(seq, session, op, size=size, offset=offset, data=data)
 
     peer.ftp._do = busy  # type: ignore[method-assign]
     upload(peer, data=DATA[:1000])
