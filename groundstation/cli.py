@@ -20,6 +20,7 @@ from protocols.errors import DialectError, ProtocolError
 #: Modules contributing sub-commands, in the order ``b2gs --help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
     "groundstation.commands_dialect",
+    "groundstation.commands_plan",
     "groundstation.commands_link",
     "groundstation.commands_telemetry",
     "groundstation.commands_hil",
