@@ -34,6 +34,7 @@ from firmware_emulator.arm.abi import (
     unpack_state,
 )
 from firmware_emulator.arm.build import build
+from firmware_emulator.arm.cycles import CycleModel
 from firmware_emulator.arm.elf import ElfImage, read_elf
 from firmware_emulator.arm.machine import ArmFaultError, ArmMachine
 from firmware_emulator.core.controller import (
@@ -116,8 +117,13 @@ class ArmCore:
         record: bool = False,
         check: bool = False,
         image: ElfImage | None = None,
+        cycle_model: CycleModel | None = None,
     ) -> None:
-        self.machine = ArmMachine(image or load_image(), count_instructions=count_instructions)
+        self.machine = ArmMachine(
+            image or load_image(),
+            count_instructions=count_instructions or cycle_model is not None,
+            block_cycles=cycle_model.block_bound if cycle_model else None,
+        )
         m = self.machine
         self._off = check_layout(m)
         self._base = m.image.addr("b2_abi")
@@ -139,6 +145,8 @@ class ArmCore:
         self.checked = 0
         self.histogram: Counter[int] = Counter()  # instructions per tick -> ticks
         self.tick_instructions: list[int] = []
+        self.tick_cycle_bounds: list[int] = []  # with a cycle_model and record=True
+        self.max_cycle_bound = 0
         self.last_instructions = 0
         self.max_instructions = 0
         self.ticks = 0
@@ -182,8 +190,10 @@ class ArmCore:
             self.last_instructions = n
             self.max_instructions = max(self.max_instructions, n)
             self.histogram[n] += 1
+            self.max_cycle_bound = max(self.max_cycle_bound, m.cycles)
             if self.record:
                 self.tick_instructions.append(n)
+                self.tick_cycle_bounds.append(m.cycles)
         if self.check:
             self._compare(cfg, st, inp, ref, new=new, out=out)
         return new, out

@@ -15,7 +15,7 @@ vector), touches unmapped memory or exceeds its instruction limit raises :class:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from unicorn import UC_ARCH_ARM, UC_HOOK_BLOCK, UC_HOOK_CODE, UC_MODE_MCLASS, UC_MODE_THUMB, Uc
 from unicorn import UcError as _UcError
@@ -42,7 +42,12 @@ class ArmMachine:
     """One emulated Cortex-M4 with the core's image loaded and its reset handler run."""
 
     def __init__(
-        self, image: ElfImage, *, count_instructions: bool = False, sdram: bool = False
+        self,
+        image: ElfImage,
+        *,
+        count_instructions: bool = False,
+        sdram: bool = False,
+        block_cycles: Callable[[int, int], int] | None = None,
     ) -> None:
         self.image = image
         uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
@@ -69,10 +74,12 @@ class ArmMachine:
         self.fault_addr = image.addr("b2_fault")
         self.stack_top = image.symbols["_estack"].value
         self.instructions = 0  # of the last call (when counting)
+        self.cycles = 0  # of the last call: sum of block_cycles(address, size), if given
+        self._block_cycles = block_cycles
         self.calls = 0
         self._faulted = False
         self._limit = 0
-        self._block_len: dict[tuple[int, int], int] = {}
+        self._block_len: dict[tuple[int, int], tuple[int, int]] = {}
         uc.hook_add(UC_HOOK_CODE, self._on_fault, begin=self.fault_addr, end=self.fault_addr)
         self.counting = count_instructions
         if count_instructions:
@@ -86,10 +93,15 @@ class ArmMachine:
 
     def _on_block(self, uc: Uc, address: int, size: int, user: object) -> None:
         key = (address, size)
-        n = self._block_len.get(key)
-        if n is None:
-            n = self._block_len[key] = self.count_thumb(address, size)
-        self.instructions += n
+        nc = self._block_len.get(key)
+        if nc is None:
+            bc = self._block_cycles
+            nc = self._block_len[key] = (
+                self.count_thumb(address, size),
+                bc(address, size) if bc else 0,
+            )
+        self.instructions += nc[0]
+        self.cycles += nc[1]
         if self._limit and self.instructions > self._limit:
             uc.emu_stop()
 
@@ -124,7 +136,7 @@ class ArmMachine:
             uc.mem_write(sp, b"".join((v & _M32).to_bytes(4, "little") for v in extra))
         uc.reg_write(_arm.UC_ARM_REG_SP, sp)
         uc.reg_write(_arm.UC_ARM_REG_LR, self.halt_addr | 1)
-        self.instructions = 0
+        self.instructions = self.cycles = 0
         self._limit = limit
         self._faulted = False
         try:

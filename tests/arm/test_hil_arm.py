@@ -31,6 +31,12 @@ def sim_ref() -> reference.Reference:
     return reference.from_bytes(data, "simulated")
 
 
+def _summary(stdout: list[str]) -> re.Match[str]:
+    found = [m for m in map(SUMMARY.search, stdout) if m is not None]
+    assert len(found) == 1, stdout
+    return found[0]
+
+
 def _fly(ref: reference.Reference, core: str, log: Path) -> tuple[FlightResult, list[str]]:
     procs: list[FcProcess] = []
     res = fly(ref, FlightConfig(seed=5, b2fc=(B2FC, "--core", core)), log_path=log,
@@ -44,7 +50,7 @@ def test_hil_flight_checked_tick_by_tick_against_the_python_core(
     res, stdout = _fly(sim_ref, "arm-checked", tmp_path / "checked.tlog")
     assert res.outcome == "landed" and res.fc_state == "DONE"
     assert res.trigger_s is not None and res.throttle_max == pytest.approx(1.0)
-    (m,) = [SUMMARY.search(line) for line in stdout if SUMMARY.search(line)]
+    m = _summary(stdout)
     ticks, max_insn, median, checked = (int(g) for g in m.groups())
     assert checked == ticks > 100  # every tick of the flight compared
     assert 0 < median <= max_insn < 1_800_000 // 100  # far inside the 10 ms budget
@@ -54,5 +60,5 @@ def test_hil_flight_checked_tick_by_tick_against_the_python_core(
 def test_hil_flight_on_the_arm_core_alone(sim_ref: reference.Reference, tmp_path: Path) -> None:
     res, stdout = _fly(sim_ref, "arm", tmp_path / "arm.tlog")
     assert res.outcome == "landed" and res.fc_state == "DONE"
-    (m,) = [SUMMARY.search(line) for line in stdout if SUMMARY.search(line)]
+    m = _summary(stdout)
     assert m.group(4) is None and int(m.group(1)) > 100
