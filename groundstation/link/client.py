@@ -108,11 +108,16 @@ class FlightComputer:
             on_progress=on_progress,
             chunk_size=chunk_size,
         )
-        result = run_service(self.conn, ftp)
+        try:
+            result = run_service(self.conn, ftp)
+        except (LinkError, CommandRefused) as exc:
+            raise type(exc)(
+                f"upload of the reference failed: {exc}; the previous reference stays active"
+            ) from exc
         try:
             self.command(commands.activate_reference(result.crc32))
-        except CommandRefused as exc:
-            raise CommandRefused(f"{exc}; the previous reference stays active") from exc
+        except (LinkError, CommandRefused) as exc:
+            raise type(exc)(f"{exc}; the previous reference stays active") from exc
         return ReferenceUpload(result, table.ref_id, table.n_samples, len(table.channels))
 
     # ---- status and signing --------------------------------------------------------

@@ -106,6 +106,7 @@ def test_subscriber_types_and_a_raising_callback(pty: PtyPair, caplog: Any) -> N
     fc = FcEnd(pty)
     got: list[Any] = []
     with Connection(pty.slave_path) as conn:
+
         def boom(ev: object) -> None:
             raise ZeroDivisionError("a broken subscriber")
 

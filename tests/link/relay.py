@@ -1,0 +1,142 @@
+"""Test plumbing for the b2fc integration tests: a fault-injecting relay between two ptys and
+a b2fc child process.
+
+::
+
+    ground  <-> pty A (slave: Connection) | relay | pty B (slave: b2fc --port) <-> b2fc
+                               A master  ->  LinkModel(faults_up)   ->  B master
+                               A master  <-  LinkModel(faults_down) <-  B master
+
+The relay's virtual clock follows the host clock (integer microseconds since it started),
+so the LinkModels pace and damage bytes in real time. ``cut_up()`` stops forwarding the
+ground's bytes (a cable pulled mid-upload); ``restore_up()`` reconnects them.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from protocols.vlink import FaultConfig, LinkModel, VirtualClock, open_pty_pair
+
+B2FC = shutil.which("b2fc", path=str(Path(sys.executable).parent)) or "b2fc"
+
+
+class Relay:
+    def __init__(
+        self,
+        *,
+        baud: int = 115200,
+        faults_up: FaultConfig | None = None,
+        faults_down: FaultConfig | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.ground = open_pty_pair()  # the ground station opens ground.slave_path
+        self.fc = open_pty_pair()  # b2fc opens fc.slave_path
+        self.clock = VirtualClock()
+        self.up = LinkModel(baud, self.clock, faults_up, seed=f"{seed}:up")
+        self.down = LinkModel(baud, self.clock, faults_down, seed=f"{seed}:down")
+        self._t0 = time.monotonic()
+        self._stop = threading.Event()
+        self._cut = threading.Event()
+        self.up_bytes = 0
+        self._thread = threading.Thread(target=self._run, name="relay", daemon=True)
+        self._thread.start()
+
+    def _now_us(self) -> int:
+        return int((time.monotonic() - self._t0) * 1e6)
+
+    def _run(self) -> None:
+        a, b = self.ground.master_fd, self.fc.master_fd
+        while not self._stop.is_set():
+            readable, _, _ = select.select([a, b], [], [], 0.002)
+            self.clock.advance_to(self._now_us())
+            for fd in readable:
+                try:
+                    data = os.read(fd, 4096)
+                except BlockingIOError:
+                    continue
+                except OSError:
+                    return  # closed under us at shutdown
+                if fd == a:
+                    self.up_bytes += len(data)
+                    if not self._cut.is_set():
+                        self.up.write(data)
+                else:
+                    self.down.write(data)
+            for model, fd in ((self.up, b), (self.down, a)):
+                out = model.read()
+                if out:
+                    _write_all(fd, out)
+
+    def cut_up(self) -> None:
+        self._cut.set()
+
+    def restore_up(self) -> None:
+        self._cut.clear()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self.ground.close()
+        self.fc.close()
+
+    def __enter__(self) -> Relay:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    deadline = time.monotonic() + 2.0
+    while view and time.monotonic() < deadline:
+        try:
+            n = os.write(fd, view)
+        except BlockingIOError:
+            select.select([], [fd], [], 0.01)
+            continue
+        view = view[n:]
+
+
+class B2fc:
+    """A ``b2fc --port PATH --flash DIR`` child; ``restart()`` replaces it on the same port."""
+
+    def __init__(self, port: str, flash: Path, *extra: str) -> None:
+        self.port = port
+        self.flash = flash
+        self.extra = extra
+        self.proc = self._start()
+
+    def _start(self) -> subprocess.Popen[bytes]:
+        return subprocess.Popen(
+            [B2FC, "--port", self.port, "--flash", str(self.flash), *self.extra],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+
+    def restart(self) -> None:
+        self.stop()
+        self.proc = self._start()
+
+    def __enter__(self) -> B2fc:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
