@@ -204,6 +204,10 @@ class B2App(App[int]):
             self.push_screen(HelpScreen())
 
     def action_show_tab(self, tab: str) -> None:
+        if self.tabs.active == tab:
+            if self.focused is None:
+                self.panes[tab].focus_first()
+            return
         # Drop the focus first: a focused widget in the pane being hidden would otherwise
         # pass the focus to its neighbour in the old pane, which switches the tab back.
         self.screen_stack[0].set_focus(None)

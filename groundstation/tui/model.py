@@ -115,8 +115,8 @@ class ManeuverInfo:
 @dataclass(frozen=True)
 class PlanOptions:
     maneuver: str = "launch"
-    altitude: float = 1.0  # m gained at the end of the maneuver
-    speed: float = 4.0  # m/s forward speed at the end
+    altitude: float = 1.0  # m above the launch point at the end of the maneuver
+    speed: float = 9.0  # m/s launch speed (the paper's hand launch)
     knots: int = 31
 
 

@@ -338,7 +338,7 @@ class LinkBackend(Backend):
         return telemetry_adapter.recordings(self.config.log_dir)
 
     def export(self, log: Path, fmt: str) -> Path:
-        return telemetry_adapter.export(log, fmt, self.config.log_dir)
+        return telemetry_adapter.export(log, fmt, log.parent)
 
     def plot(self, log: Path) -> Path:
-        return telemetry_adapter.plot(log, self.config.log_dir)
+        return telemetry_adapter.plot(log, log.parent)

@@ -2,25 +2,12 @@
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Sequence
 from pathlib import Path
-from types import ModuleType
 
-from groundstation.errors import B2Error
+from groundstation.telemetry import export as tlog_export
+from groundstation.telemetry import plots
 from groundstation.tui.model import LogEntry
-
-EXPORT_MODULE = "groundstation.telemetry.export"
-PLOT_MODULE = "groundstation.telemetry.plots"
-
-
-def _module(name: str, what: str) -> ModuleType:
-    try:
-        return importlib.import_module(name)
-    except ModuleNotFoundError as exc:
-        if exc.name != name:
-            raise
-        raise B2Error(f"{what} is not available in this build ({name} is missing)") from exc
 
 
 def recordings(log_dir: Path) -> Sequence[LogEntry]:
@@ -31,15 +18,21 @@ def recordings(log_dir: Path) -> Sequence[LogEntry]:
     return tuple(LogEntry(p, p.stat().st_size) for p in logs)
 
 
+def export_target(log: Path, fmt: str, out_dir: Path) -> Path:
+    """Where an export goes: ``<stem>-csv/`` and ``<stem>-parquet/`` are directories of one
+    table per message, ``<stem>.mat`` one file."""
+    return out_dir / (f"{log.stem}.mat" if fmt == "mat" else f"{log.stem}-{fmt}")
+
+
 def export(log: Path, fmt: str, out_dir: Path) -> Path:
-    mod = _module(EXPORT_MODULE, "export")
-    out = out_dir / f"{log.stem}.{fmt}"
-    result = mod.export(log, out, fmt)
-    return Path(result) if result is not None else out
+    """Write ``log`` as ``fmt`` (csv, parquet, mat) beside it; ValueError for other formats."""
+    target = export_target(log, fmt, out_dir)
+    tables, _report = tlog_export.export(log, fmt, target)
+    if not tables:
+        raise ValueError(f"{log.name} holds no decodable MAVLink messages")
+    return target
 
 
 def plot(log: Path, out_dir: Path) -> Path:
-    mod = _module(PLOT_MODULE, "plotting")
-    out = out_dir / f"{log.stem}.png"
-    result = mod.plot_flight(log, out)
-    return Path(result) if result is not None else out
+    """Pitch and altitude of the recorded flight against its reference, as a PNG."""
+    return plots.plot_flights([log], out_dir / f"{log.stem}.png")

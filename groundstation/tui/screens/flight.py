@@ -53,6 +53,7 @@ class FlightPane(Pane):
         self.hil = hil
         self.drawn_seq = -1
         self.draw_count = 0
+        self.state_history: list[str] = []  # FC states in the order they were reported
 
     def compose(self) -> ComposeResult:
         with Horizontal(id="flight-top"):
@@ -114,6 +115,7 @@ class FlightPane(Pane):
         )
 
     def state_changed(self, event: FcStateEvent) -> None:
+        self.state_history.append(event.new)
         self.query_one("#fc-state", Static).update(f"FC {event.new}")
         if event.new == "ABORT":
             self.notify(f"flight computer aborted (was {event.old})", severity="error")

@@ -22,9 +22,9 @@ DEG = 180.0 / math.pi
 
 #: (input id, label, validator, default) of the maneuver options.
 FIELDS = (
-    ("altitude", "Altitude gain [m]", Number(0.05, 20.0), "1.0"),
-    ("speed", "Final speed [m/s]", Number(0.5, 15.0), "4.0"),
-    ("knots", "Knots", Integer(5, 401), "31"),
+    ("altitude", "Final altitude [m]", Number(-2.0, 20.0), "1.0"),
+    ("speed", "Launch speed [m/s]", Number(1.0, 20.0), "9.0"),
+    ("knots", "Knots", Integer(11, 401), "31"),
 )
 
 
@@ -49,6 +49,7 @@ class PlanPane(Pane):
         self.plan_dir = plan_dir
         self.summary: PlanSummary | None = None
         self.last_progress: PlanProgress | None = None
+        self.live_updates = 0  # progress messages shown while the planner was running
 
     def compose(self) -> ComposeResult:
         maneuvers = list(self.backend.maneuvers())
@@ -124,6 +125,7 @@ class PlanPane(Pane):
             return
         self.summary = None
         self.last_progress = None
+        self.live_updates = 0
         self.query_one("#save", Button).disabled = True
         self.query_one("#plan-progress", Static).update(
             f"planning {options.maneuver} with {options.knots} knots..."
@@ -144,6 +146,8 @@ class PlanPane(Pane):
     # ------------------------------------------------------------------ results
     def on_plan_progressed(self, message: PlanProgressed) -> None:
         self.last_progress = message.progress
+        if "Planner" in self.busy:
+            self.live_updates += 1
         self.query_one("#plan-progress", Static).update(progress_text(message.progress))
 
     def worker_done(self, name: str, result: Any) -> None:

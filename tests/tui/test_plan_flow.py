@@ -1,0 +1,83 @@
+"""Pilot test of the Plan screen with the real planner: an infeasible request is refused with
+its reason; a launch with few knots runs in a worker with live IPOPT progress while the UI
+keeps answering, is plotted, and is saved as a ``.b2r`` the flight computer would accept."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from textual.pilot import Pilot
+from textual.widgets import Button, Input
+
+from groundstation.tui.app import B2App, make_app
+from groundstation.tui.config import TuiConfig
+from groundstation.tui.screens.help import HelpScreen
+from groundstation.tui.widgets.plot import BraillePlot
+from protocols import b2r
+from tests.tui.conftest import notifications, run_async, wait_until
+
+KNOTS = 21
+
+
+async def type_into(pilot: Pilot[int], box: Input, text: str, submit: bool = False) -> None:
+    box.focus()
+    await wait_until(pilot, lambda: box.has_focus, f"focus on #{box.id}")
+    await pilot.press("end", *["backspace"] * len(box.value), *text)
+    if submit:
+        await pilot.press("enter")
+
+
+@run_async
+async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
+    app: B2App = make_app(TuiConfig(plan_dir=tmp_path, log_dir=tmp_path / "logs"))
+    async with app.run_test(size=(100, 30)) as pilot:
+        pane = app.plan_pane
+        await wait_until(pilot, lambda: app.focused is not None, "the initial focus")
+        knots = pane.query_one("#knots", Input)
+        altitude = pane.query_one("#altitude", Input)
+        await type_into(pilot, knots, str(KNOTS))
+
+        # above what a 9 m/s throw reaches ballistically: the planner says which constraint
+        await type_into(pilot, altitude, "5", submit=True)
+        await wait_until(
+            pilot, lambda: any("Planner failed" in n for n in notifications(pilot)), "refusal"
+        )
+        assert any("final altitude" in n for n in notifications(pilot)), notifications(pilot)
+        assert "planner failed" in str(pane.query_one("#plan-progress").render())
+        assert pane.summary is None and pane.query_one("#save", Button).disabled
+
+        # a feasible launch: progress arrives while the event loop keeps running
+        await type_into(pilot, altitude, "1.0", submit=True)
+        await wait_until(pilot, lambda: pane.last_progress is not None, "IPOPT progress", 60)
+        assert "iter" in str(pane.query_one("#plan-progress").render())
+        ticks = app.refresh_count
+        await pilot.press("f1")
+        await wait_until(pilot, lambda: isinstance(app.screen, HelpScreen), "help while solving")
+        await pilot.press("escape")
+        await wait_until(pilot, lambda: app.refresh_count > ticks + 3, "timer ticks")
+        await wait_until(pilot, lambda: pane.summary is not None, "the plan", 120)
+
+        summary = pane.summary
+        assert summary is not None and summary.success
+        assert len(summary.t) == KNOTS
+        assert pane.last_progress is not None and pane.last_progress.iteration >= 1
+        assert pane.live_updates >= 1  # shown by the event loop while the worker was solving
+        pitch_plot = pane.query_one("#plot-pitch", BraillePlot)
+        assert len(pitch_plot.series[0].y) == KNOTS
+        assert math.isclose(pitch_plot.series[0].y[0], math.degrees(summary.pitch[0]))
+        assert not pane.query_one("#save", Button).disabled
+
+        await pilot.press("f2")
+        await wait_until(pilot, lambda: app.focused is not None, "focus in the plan pane")
+        await pilot.press("ctrl+s")
+        target = tmp_path / "launch.b2r"
+        await wait_until(pilot, target.exists, "the saved .b2r")
+        table = b2r.decode(target.read_bytes())
+        b2r.validate_for_flight(table)  # what the flight computer checks before activating
+        duration = summary.t[-1] - summary.t[0]
+        assert table.n_samples == math.floor(duration * 100 + 1e-9) + 1
+        assert math.isclose(table.column("pitch")[0], summary.pitch[0], abs_tol=1e-4)
+        assert math.isclose(table.column("alt")[-1], summary.alt[-1], abs_tol=1e-3)
+        # the Upload screen is ready to send it
+        assert app.upload_pane.query_one("#b2r-path", Input).value == str(target)
