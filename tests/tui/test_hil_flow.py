@@ -6,6 +6,7 @@ export and plot the recorded flight from the Logs screen."""
 from __future__ import annotations
 
 import csv
+import itertools
 from pathlib import Path
 
 from textual.widgets import DataTable, Input, Select
@@ -76,7 +77,7 @@ async def test_hil_session_upload_arm_fly_record_export(plan_dir: Path, tmp_path
         _seq, samples = ring.snapshot()
         flying = [s for s in samples if s.state == "FLYING"]
         assert len(flying) >= 40  # 0.6 s of reference at 100 Hz, some frames may be decimated
-        steps = [b.t - a.t for a, b in zip(flying, flying[1:], strict=False)]
+        steps = [b.t - a.t for a, b in itertools.pairwise(flying)]
         assert min(steps) >= 0.0099 and sorted(steps)[len(steps) // 2] <= 0.021
         # the plots were redrawn during the flight and show the newest sample (not behind)
         assert app.flight_pane.draw_count >= draws + 5
