@@ -174,6 +174,8 @@ class B2App(App[int]):
     # ------------------------------------------------------------------ live refresh
     def refresh_live(self) -> None:
         """Timer (``refresh_hz``): pull the link status and the telemetry ring, redraw."""
+        if not self.is_running:  # shutting down: the widgets are being removed
+            return
         self.refresh_count += 1
         self.bar.show(self.backend.status())
         if self.tabs.active == "flight":
@@ -181,6 +183,8 @@ class B2App(App[int]):
 
     # ------------------------------------------------------------------ events
     def on_backend_event(self, message: BackendEvent) -> None:
+        if not self.is_running:
+            return
         event = message.event
         if isinstance(event, LinkEvent):
             if event.link == "lost":
@@ -251,6 +255,7 @@ class B2App(App[int]):
             if self.backend.status().recording is None:
                 path = self.backend.start_recording()
                 self.call_from_thread(self.notify, f"recording to {path}", title="Recorder")
+                self.call_from_thread(self.logs_pane.reload)
             else:
                 done = self.backend.stop_recording()
                 self.call_from_thread(self.notify, f"saved {done}", title="Recorder")

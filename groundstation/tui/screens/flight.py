@@ -109,7 +109,7 @@ class FlightPane(Pane):
             [
                 Series("left", t, [float(s.servo_left) for s in shown], "yellow"),
                 Series("right", t, [float(s.servo_right) for s in shown], "magenta"),
-                Series("thr", t, [float(s.throttle) for s in shown], "red"),
+                Series("thr", t, [float(s.throttle) for s in shown], "bright_white"),
             ],
             x_range,
         )

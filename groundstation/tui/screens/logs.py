@@ -49,6 +49,12 @@ class LogsPane(Pane):
         self.query_one(DataTable).focus()
 
     def reload(self) -> None:
+        recording = self.backend.status().recording
+        self.query_one("#logs-top", Static).update(
+            f"recording to {recording}"
+            if recording is not None
+            else "recorded flights (ctrl+r starts and stops the recorder)"
+        )
         self.background("List logs", self.backend.recordings)
 
     def action_reload(self) -> None:

@@ -18,6 +18,8 @@ from groundstation.tui.screens.pane import Pane
 
 
 def _range_text(row: ParamRow) -> str:
+    if row.minimum is None and row.maximum is None:
+        return "-"  # the flight computer checks its own ranges and says so when it refuses
     lo = "-inf" if row.minimum is None else f"{row.minimum:g}"
     hi = "inf" if row.maximum is None else f"{row.maximum:g}"
     return f"{lo} .. {hi}"

@@ -34,7 +34,7 @@ def progress_text(p: PlanProgress) -> str:
 
 class PlanPane(Pane):
     DEFAULT_CSS = """
-    PlanPane RadioSet { border: none; height: auto; padding: 0; }
+    PlanPane RadioSet, PlanPane RadioSet:focus { border: none; height: auto; padding: 0; }
     PlanPane #plots { height: 1fr; }
     PlanPane #plan-progress { height: 2; }
     """

@@ -51,7 +51,7 @@ class UploadPane(Pane):
                 yield Input(placeholder="path/to/plan.b2r", id="b2r-path", compact=True)
                 yield Checkbox("activate after the CRC check", value=True, id="activate")
                 yield Button("Upload", id="upload", variant="primary", compact=True)
-                yield ProgressBar(total=None, show_eta=False, id="upload-progress")
+                yield ProgressBar(total=1, show_eta=False, id="upload-progress")
                 yield Static("", id="upload-result", classes="result")
 
     def on_directory_tree_file_selected(self, event: DirectoryTree.FileSelected) -> None:

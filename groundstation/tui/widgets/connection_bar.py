@@ -1,5 +1,5 @@
 """The always-visible connection bar: port and baud, link state, packet loss, flight-computer
-state, signing and recording."""
+state, signing and recording (the file being recorded is named on the Logs screen)."""
 
 from __future__ import annotations
 
@@ -35,17 +35,18 @@ def render_status(status: ConnectionStatus) -> Text:
     loss = status.packet_loss * 100.0
     out.append(f" loss {loss:.1f}% ", style="red" if loss >= 5.0 else "")
     state = _SHORT.get(status.fc_state or "-", status.fc_state or "-")
-    out.append("FC ")
+    out.append(" FC")
     out.append(f" {state} ", style=_STATE_STYLE.get(state, "bold"))
     if status.faults:
         out.append(f" faults 0x{status.faults:02x} ", style="bold red")
-    out.append(" sign ")
-    out.append("ON" if status.signing else "off", style="bold green" if status.signing else "dim")
-    out.append("  rec ")
-    if status.recording is not None:
-        out.append(f"● {status.recording.name}", style="bold red")
+    if status.signing:
+        out.append(" SIGNED ", style="bold green")
     else:
-        out.append("off", style="dim")
+        out.append(" unsigned ", style="dim")
+    if status.recording is not None:
+        out.append(" ● REC ", style="bold red")
+    else:
+        out.append(" rec off ", style="dim")
     return out
 
 

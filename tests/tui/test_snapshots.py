@@ -1,0 +1,123 @@
+"""SVG snapshots of the main screens at 80x24 and 120x40, against a fake backend with fixed
+state (no clock, no randomness in the frame). The app is built with the same factory as in
+the flows; only the backend is the fake one.
+
+A mismatch writes the new frame beside the test's tmp dir and fails; after checking it by
+eye, refresh the stored frames with ``B2GS_UPDATE_SNAPSHOTS=1 pytest tests/tui``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Awaitable, Callable
+from pathlib import Path
+
+import pytest
+from textual.pilot import Pilot
+from textual.widgets import DataTable
+
+from groundstation.tui.app import B2App, make_app
+from groundstation.tui.config import TuiConfig
+from groundstation.tui.model import ConnectionStatus
+from groundstation.tui.screens.help import HelpScreen
+from tests.tui.conftest import reference_bytes, run_async, wait_until
+from tests.tui.fakes import FakeBackend
+
+SNAPSHOTS = Path(__file__).with_name("snapshots")
+STATUS = ConnectionStatus(
+    port="/dev/pts/7",
+    baud=115200,
+    link="connected",
+    packet_loss=0.012,
+    fc_state="REFERENCE_LOADED",
+    ref_crc32=0x2144DF1C,
+    signing=True,
+    recording=Path("flights/20260101-100000-1.tlog"),
+)
+Scene = Callable[[Pilot[int], B2App], Awaitable[None]]
+
+
+async def settle(pilot: Pilot[int]) -> None:
+    await pilot.wait_for_scheduled_animations()
+    await pilot.pause()
+
+
+async def plan(pilot: Pilot[int], app: B2App) -> None:
+    await pilot.press("ctrl+p")
+    await wait_until(pilot, lambda: app.plan_pane.summary is not None, "the fake plan")
+
+
+async def flight(pilot: Pilot[int], app: B2App) -> None:
+    await pilot.press("f5")
+    await wait_until(pilot, lambda: app.flight_pane.draw_count > 0, "a redraw")
+
+
+async def params(pilot: Pilot[int], app: B2App) -> None:
+    await pilot.press("f4")
+    await wait_until(pilot, lambda: app.focused is not None, "focus")
+    await pilot.press("ctrl+f")
+    await wait_until(pilot, lambda: len(app.params_pane.rows) == 6, "the parameters")
+
+
+async def upload(pilot: Pilot[int], app: B2App) -> None:
+    await pilot.press("f3")
+    tree = app.upload_pane.query_one("#b2r-tree")
+    await wait_until(pilot, lambda: tree.last_line >= 1, "the tree")  # type: ignore[attr-defined]
+
+
+async def logs(pilot: Pilot[int], app: B2App) -> None:
+    await pilot.press("f6")
+    await wait_until(pilot, lambda: app.logs_pane.query_one(DataTable).row_count == 2, "logs")
+
+
+async def help_screen(pilot: Pilot[int], app: B2App) -> None:
+    await pilot.press("f1")
+    await wait_until(pilot, lambda: isinstance(app.screen, HelpScreen), "help")
+
+
+SCENES: dict[str, Scene] = {
+    "plan": plan,
+    "flight": flight,
+    "params": params,
+    "upload": upload,
+    "logs": logs,
+    "help": help_screen,
+}
+CASES = [
+    *[(name, (80, 24)) for name in SCENES],
+    *[(name, (120, 40)) for name in ("plan", "flight", "params")],
+]
+
+
+def frame_path(name: str, size: tuple[int, int]) -> Path:
+    return SNAPSHOTS / f"{name}-{size[0]}x{size[1]}.svg"
+
+
+@pytest.mark.parametrize(("name", "size"), CASES, ids=[f"{n}-{w}x{h}" for n, (w, h) in CASES])
+@run_async
+async def test_snapshot(
+    name: str, size: tuple[int, int], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # relative paths: the frame shows no temporary directory
+    plans = Path("plans")
+    plans.mkdir()
+    (plans / "launch.b2r").write_bytes(reference_bytes())
+    (plans / "turn-45deg.b2r").write_bytes(reference_bytes(ref_id=8))
+    backend = FakeBackend(STATUS, samples=800)
+    config = TuiConfig(plan_dir=plans, log_dir=Path("logs"), autoconnect=False)
+    app = make_app(config, backend)
+    async with app.run_test(size=size) as pilot:
+        await wait_until(pilot, lambda: app.focused is not None, "the initial focus")
+        await SCENES[name](pilot, app)
+        await settle(pilot)
+        svg = app.export_screenshot(title=f"b2gs tui: {name}")
+    stored = frame_path(name, size)
+    if os.environ.get("B2GS_UPDATE_SNAPSHOTS") == "1":
+        SNAPSHOTS.mkdir(exist_ok=True)
+        stored.write_text(svg)
+    if not stored.exists():
+        pytest.fail(f"no stored frame {stored}; make it with B2GS_UPDATE_SNAPSHOTS=1")
+    if svg != stored.read_text():
+        actual = tmp_path / stored.name
+        actual.write_text(svg)
+        pytest.fail(f"{name} at {size[0]}x{size[1]} differs from {stored}; new frame: {actual}")
