@@ -14,11 +14,13 @@ flat plate:
 So with the folded angle ``a_f = atan2(|sin a|, |cos a|)`` in [0, 90] deg,
 ``C_L,signed = sign(sin a cos a) C_L(a_f)`` and ``C_D = C_D(a_f)``. Because C_L(0) = 0.027 and
 C_L(90) = 0.101 are not zero, the exact folding would make the lift jump when ``a`` crosses 0
-or 90 deg. IPOPT needs smooth functions, so ``|x|`` is replaced by ``x^2 / sqrt(x^2 + d^2)``
-(exactly 0 at 0, within ``d^2/2|x|`` of ``|x|`` elsewhere) and ``sign(x)`` by
-``x / sqrt(x^2 + d^2)``, with ``d = aero.sign_epsilon`` (0.01: the lift jump is spread over
-about +-0.6 deg). The airspeed is ``sqrt(v_c^2 + v_n^2 + eps^2)`` so the force and its
-derivatives stay finite at zero airspeed.
+or 90 deg. IPOPT needs smooth functions, so ``sign(x)`` is replaced by ``tanh(x / d)`` and
+``|x|`` by ``x tanh(x / d)`` (exactly 0 at 0, exponentially close to ``|x|`` beyond a few
+``d``), with ``d = aero.sign_epsilon`` (0.01: the lift changes sign smoothly within about
++-2 deg of 0 and 90 deg, and is the fit itself to 1e-7 outside that band). The airspeed is
+``sqrt(v_c^2 + v_n^2 + eps^2)`` (``eps = aero.speed_epsilon_ms``, 1 mm/s) and the folded
+angle is ``atan2(|sin a|, |cos a| + 1e-9)``, so the force and its derivatives stay finite at
+zero airspeed; both are symmetric, so symmetric strokes give no net thrust.
 
 Only the velocity in the plate's chord-normal plane counts (blade-element convention: the
 spanwise component makes no force). Lift is perpendicular to that velocity, drag antiparallel
@@ -39,6 +41,7 @@ from typing import Any
 import casadi as ca
 
 DEG = math.pi / 180.0
+ATAN2_FLOOR = 1e-9
 
 
 def lift_coefficient(alpha_deg: Any) -> Any:
@@ -52,19 +55,21 @@ def drag_coefficient(alpha_deg: Any) -> Any:
 
 
 def smooth_abs(x: Any, d: float) -> Any:
-    """``x^2 / sqrt(x^2 + d^2)``: zero at zero, ``|x|`` far from it, smooth everywhere."""
-    return x * x / ca.sqrt(x * x + d * d)
+    """``x tanh(x / d)``: zero at zero, ``|x|`` far from it, smooth everywhere."""
+    return x * ca.tanh(x / d)
 
 
 def smooth_sign(x: Any, d: float) -> Any:
-    """``x / sqrt(x^2 + d^2)``."""
-    return x / ca.sqrt(x * x + d * d)
+    """``tanh(x / d)``."""
+    return ca.tanh(x / d)
 
 
 def signed_coefficients(sin_a: Any, cos_a: Any, d: float) -> tuple[Any, Any, Any]:
     """``(C_L signed, C_D, folded angle in deg)`` from the sine and cosine of the angle of
     attack (any quadrant), using the flat-plate symmetries and smooth folding."""
-    folded = ca.atan2(smooth_abs(sin_a, d), smooth_abs(cos_a, d)) / DEG
+    # + ATAN2_FLOOR keeps atan2 (and its derivatives) defined at zero airspeed, where the
+    # normalized sine and cosine both vanish; it moves no angle by more than 1e-9 rad
+    folded = ca.atan2(smooth_abs(sin_a, d), smooth_abs(cos_a, d) + ATAN2_FLOOR) / DEG
     cl = smooth_sign(sin_a * cos_a, d) * lift_coefficient(folded)
     cd = drag_coefficient(folded)
     return cl, cd, folded

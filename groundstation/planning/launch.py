@@ -73,8 +73,8 @@ class LaunchOptions:
     altitude_eps_m: float = 0.05  # paper f4 on p_z(t_f)
     climb_eps_ms: float = 1.0  # paper f4 on dp_z(t_f); must exceed the +-0.8 m/s flap ripple
     mean_altitude_eps_m: float = 0.02
-    mean_climb_eps_ms: float = 0.05
-    mean_pitch_rate_eps_rads: float = 0.1
+    mean_climb_eps_ms: float = 0.02
+    mean_pitch_rate_eps_rads: float = 0.05
     tail_rate_eps_rads: float = 0.05
     time_weight: float = 1.0
     tf_guess_s: float = 1.0
@@ -373,7 +373,9 @@ def _search(
 ) -> float:
     """Minimise ``fn`` on ``[lo, hi]`` from ``guess``: walk downhill with steps of one flap
     period, then two, until the value rises (a bracket ``a < b < c`` with ``fn(b)`` lowest),
-    then up to three parabolic steps through the three best points. The cost is smooth only
+    bisect the bracket down to about two periods, then up to three parabolic steps through
+    the three best points (the cost rises much faster towards short flights, so a parabola
+    is only trusted on a narrow bracket). The cost is smooth only
     to about 1% (the end's flap phase still matters a little), so a finer search buys
     nothing."""
     cache: dict[float, float] = {}
@@ -404,7 +406,14 @@ def _search(
         if nxt == c:  # the bound is the best point
             return min(cache, key=cache.__getitem__)
         c = nxt
-    return _refine(f, (min(a, c), b, max(a, c)), tol, cache)
+    a, c = min(a, c), max(a, c)
+    while c - a > 2.5 * abs(limit) / 2:  # wider than about two flap periods: bisect
+        x = 0.5 * (a + b) if b - a >= c - b else 0.5 * (b + c)
+        if f(x) < f(b):
+            a, b, c = (a, x, b) if x < b else (b, x, c)
+        else:
+            a, c = (x, c) if x < b else (a, x)
+    return _refine(f, (a, b, c), tol, cache)
 
 
 def _refine(

@@ -157,8 +157,8 @@ class Aero:
     )
     sign_epsilon: float = _p(
         0.01,
-        "numerical: width of the smooth |x| and sign(x) folding the angle of attack at 0 "
-        "and +-90 deg (the lift jump C_L(0) = 0.027 is spread over about +-0.6 deg)",
+        "numerical: width d of the smooth sign tanh(x/d) folding the angle of attack at 0 "
+        "and +-90 deg (the lift jump C_L(0) = 0.027 is spread over about +-2 deg)",
     )
 
 
