@@ -12,6 +12,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 from rich.text import Text
 from textual.widget import Widget
 
@@ -97,23 +98,33 @@ def raster(
     x_span = (x_hi - x_lo) or 1.0
     y_span = (y_hi - y_lo) or 1.0
 
-    def to_px(x: float, y: float) -> tuple[int, int]:
-        px = round((x - x_lo) / x_span * (px_w - 1))
-        py = round((y_hi - y) / y_span * (px_h - 1))
-        return min(max(px, 0), px_w - 1), min(max(py, 0), px_h - 1)
-
     for s in series:
+        n = min(len(s.x), len(s.y))
+        if n == 0:
+            continue
+        xs = np.asarray(s.x[:n], dtype=float)
+        ys = np.asarray(s.y[:n], dtype=float)
+        good = np.isfinite(xs) & np.isfinite(ys)
+        px_all = np.clip(np.rint((xs - x_lo) / x_span * (px_w - 1)), 0, px_w - 1)
+        py_all = np.clip(np.rint((y_hi - ys) / y_span * (px_h - 1)), 0, px_h - 1)
+        px_list = np.where(good, px_all, -1).astype(int).tolist()
+        py_list = np.where(good, py_all, -1).astype(int).tolist()
         prev: tuple[int, int] | None = None
-        for x, y in zip(s.x, s.y, strict=False):
-            if not (math.isfinite(x) and math.isfinite(y)):
+        for px, py in zip(px_list, py_list, strict=True):
+            if px < 0:  # not finite: the line breaks here
                 prev = None
                 continue
-            cur = to_px(x, y)
-            for px, py in _line(*prev, *cur) if prev else [cur]:
-                row, col = py // 4, px // 2
-                bits[row][col] |= _DOT[px % 2][py % 4]
+            if prev is not None and prev == (px, py):
+                continue  # many samples per dot column: draw each dot once
+            if prev is None or (abs(px - prev[0]) <= 1 and abs(py - prev[1]) <= 1):
+                points = [(px, py)]
+            else:
+                points = _line(prev[0], prev[1], px, py)
+            for qx, qy in points:
+                row, col = qy // 4, qx // 2
+                bits[row][col] |= _DOT[qx % 2][qy % 4]
                 colors[row][col] = s.color
-            prev = cur
+            prev = (px, py)
     return [
         [
             Cell(chr(BRAILLE_BASE + bits[r][c]) if bits[r][c] else " ", colors[r][c])
@@ -121,6 +132,24 @@ def raster(
         ]
         for r in range(height)
     ]
+
+
+def _runs(row: list[Cell]) -> list[tuple[str, str | None]]:
+    """Blank cells joined into one span each; a lit cell is a span of its own (so an SVG
+    export places every braille glyph in its own cell whatever the fallback font's width)."""
+    runs: list[tuple[str, str | None]] = []
+    blanks = 0
+    for cell in row:
+        if cell.char == " ":
+            blanks += 1
+            continue
+        if blanks:
+            runs.append((" " * blanks, None))
+            blanks = 0
+        runs.append((cell.char, cell.color))
+    if blanks:
+        runs.append((" " * blanks, None))
+    return runs
 
 
 def fmt(value: float) -> str:
@@ -199,8 +228,8 @@ class BraillePlot(Widget):
                 out.append(_label(y_mid), style="dim")
             else:
                 out.append(" " * (LABEL_WIDTH - 1) + "│", style="dim")
-            for cell in row:
-                out.append(cell.char, style=cell.color or "")
+            for chars, color in _runs(row):
+                out.append(chars, style=color or "")
         left = fmt(x_range[0])
         right = f"{fmt(x_range[1])} s"
         gap = max(cols - len(left) - len(right), 1)
