@@ -4,7 +4,7 @@ For each knot count: the transcription's build time (first, which may compile, a
 one fixed-t_f solve at the optimum (seconds, IPOPT iterations) and the whole plan (the t_f
 search plus verification), with the launch angle and final time to show grid convergence.
 
-    python bench/plan_bench.py [--knots 51 101 201] [--opt -O0|-O1]
+    python bench/plan_bench.py [--knots 51 101 201] [--opt=-O0|--opt=-O1]
 """
 
 from __future__ import annotations

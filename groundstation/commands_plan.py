@@ -178,7 +178,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--jit-opt",
         default="-O0",
         choices=["-O0", "-O1", "-O2"],
-        help="C optimization of the compiled collocation functions",
+        help="C optimization of the compiled collocation functions (write --jit-opt=-O1)",
     )
     launch.set_defaults(func=_plan_launch)
 
