@@ -11,6 +11,7 @@ from textual.widgets import DataTable, Input
 
 from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
+from groundstation.tui.screens.connect import ConnectScreen
 from groundstation.tui.screens.help import HelpScreen
 from groundstation.tui.screens.params import EditParamScreen
 from groundstation.tui.widgets.connection_bar import render_status
@@ -158,13 +159,34 @@ async def test_upload_activate_and_refusals(
         assert "upload failed" in str(app.upload_pane.query_one("#upload-result").render())
 
 
+async def connect_with_dialog(pilot: Pilot[int], app: B2App, port: str) -> None:
+    await pilot.press("ctrl+o")
+    await wait_until(pilot, lambda: isinstance(app.screen, ConnectScreen), "the connect dialog")
+    box = app.screen.query_one("#connect-port", Input)
+    await wait_until(pilot, lambda: box.has_focus, "focus on the port")
+    box.value = port
+    await pilot.press("enter")
+    await wait_until(pilot, lambda: not isinstance(app.screen, ConnectScreen), "dialog closed")
+
+
 @run_async
-async def test_port_vanishes_mid_session(
+async def test_connect_dialog_and_a_port_that_vanishes(
     b2fc: FlightComputerProcess, plan_dir: Path, tmp_path: Path
 ) -> None:
-    app = app_for(b2fc, plan_dir, tmp_path)
+    app = make_app(TuiConfig(plan_dir=plan_dir, log_dir=tmp_path / "logs"))  # no port given
     async with app.run_test(size=SIZE) as pilot:
+        await wait_until(pilot, lambda: app.focused is not None, "the initial focus")
+        assert "no port" in render_status(app.bar.status).plain
+        # a port that does not exist: refused with the reason, the app stays disconnected
+        await connect_with_dialog(pilot, app, str(tmp_path / "ttyNONE"))
+        await wait_until(
+            pilot, lambda: any("Connect failed" in n for n in notifications(pilot)), "refusal"
+        )
+        await wait_until(pilot, lambda: app.backend.status().link == "disconnected", "reset")
+        # the real one
+        await connect_with_dialog(pilot, app, b2fc.telemetry)
         await connected(pilot, app)
+
         b2fc.kill()
         await wait_until(pilot, lambda: app.backend.status().link == "lost", "link lost")
         await wait_until(
@@ -184,3 +206,6 @@ async def test_port_vanishes_mid_session(
             "the refused fetch",
         )
         assert any("lost" in n for n in notifications(pilot)), notifications(pilot)
+        # ctrl+o while not disconnected disconnects
+        await pilot.press("ctrl+o")
+        await wait_until(pilot, lambda: app.backend.status().link == "disconnected", "closed")
