@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
 from pathlib import Path
+from types import FrameType
 
 from groundstation.tui.config import DEFAULT_BAUD, TuiConfig
 
@@ -24,7 +26,18 @@ def _run(args: argparse.Namespace) -> int:
     from groundstation.tui.app import make_app  # noqa: PLC0415 (Textual only for this command)
 
     app = make_app(config_from_args(args))
-    code = app.run()
+
+    def hang_up(signum: int, _frame: FrameType | None) -> None:
+        # a closed terminal or a kill: leave through the app, so the backend stops the
+        # b2fc it started (in its own session, it would not get the signal itself)
+        app.exit(return_code=128 + signum)
+
+    previous = {sig: signal.signal(sig, hang_up) for sig in (signal.SIGHUP, signal.SIGTERM)}
+    try:
+        code = app.run()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return int(code or 0)
 
 
