@@ -59,13 +59,21 @@ def build_parser() -> argparse.ArgumentParser:
     hil.add_argument("--hil-port", metavar="PATH", help="HIL link on an existing device")
     p.add_argument("--baud", type=int, default=TELEMETRY_BAUD, help="telemetry UART baud")
     p.add_argument("--hil-baud", type=int, default=HIL_BAUD, help="HIL UART baud")
-    p.add_argument("--lockstep", action="store_true", help="board clock follows HIL time_usec")
+    p.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="board clock follows HIL time_usec only (still until the first HIL pair)",
+    )
     p.add_argument("--flash", type=Path, default=None, help="emulated flash directory")
     p.add_argument("--sysid", type=int, default=1, help="MAVLink system id (1..254)")
     p.add_argument(
         "--core", choices=("python", "arm", "arm-checked"), default="python",
         help="control core: Python, or the C core run as Cortex-M4 code (Unicorn); "
         "arm-checked also runs the Python core and stops on the first difference",
+    )  # fmt: skip
+    p.add_argument(
+        "--profile", type=Path, default=None, metavar="FILE",
+        help="profile the main loop with cProfile and write the stats to FILE at exit",
     )  # fmt: skip
     return p
 
@@ -92,6 +100,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--{name.replace('_', '-')} must be positive")
     if not 1 <= args.sysid <= 254:
         parser.error(f"--sysid must be 1..254, got {args.sysid}")
+    if args.lockstep and not (args.hil_pty or args.hil_port):
+        parser.error("--lockstep needs the HIL link (--hil-pty or --hil-port): its clock")
     try:
         return _run(args)
     except (OSError, ProtocolError, DialectError) as exc:
@@ -108,11 +118,12 @@ def _run(args: argparse.Namespace) -> int:
         arm = ArmCore(check=args.core == "arm-checked")
     ptys: list[PtyPair] = []
     devices: list[int] = []
+    ready: list[str] = []  # printed once the firmware is up: a peer may send at once
 
     def link(use_pty: bool, path: str | None, baud: int, label: str) -> FdPort | None:
         if use_pty:
             ptys.append(open_pty_pair())
-            print(f"{label}: {ptys[-1].slave_path}")
+            ready.append(f"{label}: {ptys[-1].slave_path}")
             return FdPort(ptys[-1].master_fd)
         if path:
             devices.append(_open_device(path, baud))
@@ -122,15 +133,23 @@ def _run(args: argparse.Namespace) -> int:
     try:
         telem = link(args.pty, args.port, args.baud, "telemetry")
         hil_port = link(args.hil_pty, args.hil_port, args.hil_baud, "hil")
-        sys.stdout.flush()
         assert telem is not None  # main() checked
         hil: HostPort = hil_port if hil_port is not None else NullPort()
-        fds = [p.fd for p in (telem, hil_port) if p is not None]
+        # lockstep: only the plant moves time, so only the HIL link wakes the loop (the
+        # telemetry bytes that came meanwhile are read with the next HIL bytes)
+        links = (hil_port,) if args.lockstep else (telem, hil_port)
+        fds = [p.fd for p in links if p is not None]
         cfg = FirmwareConfig(
             sysid=args.sysid, telem_baud=args.baud, hil_baud=args.hil_baud, lockstep=args.lockstep
         )
         fw = Firmware(cfg, flash, telem, hil, core=arm.step if arm else None)
-        _serve(fw, fds)
+        for line in ready:
+            print(line)
+        sys.stdout.flush()
+        if args.profile is not None:
+            _serve_profiled(fw, fds, args.profile)
+        else:
+            _serve(fw, fds)
         fw.shutdown()
         if arm is not None:
             print(arm.summary(), flush=True)
@@ -163,6 +182,19 @@ def _serve(fw: Firmware, fds: list[int]) -> None:
             signal.signal(s, h)
         os.close(wake_r)
         os.close(wake_w)
+
+
+def _serve_profiled(fw: Firmware, fds: list[int], path: Path) -> None:
+    """:func:`_serve` under cProfile; the stats go to ``path`` (``python -m pstats PATH``)."""
+    import cProfile  # noqa: PLC0415 (only for --profile)
+
+    prof = cProfile.Profile()
+    prof.enable()
+    try:
+        _serve(fw, fds)
+    finally:
+        prof.disable()
+        prof.dump_stats(path)
 
 
 if __name__ == "__main__":

@@ -1,24 +1,26 @@
 """The flight computer's main loop: one :class:`Firmware` owns the board, services and core.
 
-``step()`` brings the board clock up to date (see ``board/clock.py`` for real time and
-lockstep), moves host bytes onto the UARTs' RX pins, and then services the board until that
-time: RX rings drained into the parsers, frames dispatched, control ticks run when due,
-telemetry scheduled, TX bytes handed to the host. Nothing in here sleeps; the caller (the
-``b2fc`` CLI, a test, a benchmark) decides when to call ``step()`` again
-(:meth:`Firmware.wait_hint_s`).
+``step()`` moves host bytes onto the UARTs' RX pins, brings the board clock up to date (see
+``board/clock.py``), servicing the board on the way (RX rings drained into the parsers,
+frames dispatched, control ticks run when due, telemetry scheduled), and hands the bytes
+that left the TX pins to the host. Nothing in here sleeps; the caller (the ``b2fc`` CLI, a
+test, a benchmark) decides when to call ``step()`` again (:meth:`Firmware.wait_hint_s`).
 
-Control ticks run
+The loop services its UARTs on a 1 ms grid of board time (:data:`SUBSTEP_US`): a UART is
+drained at every multiple of 1 ms at which bytes have completed since it was last drained,
+so a host scheduling hiccup is never mistaken for firmware that failed to drain. The loop
+computes the next such point instead of stepping through idle milliseconds.
 
-* in lockstep with an active HIL session: once per HIL pair, at the pair's board time, and
-  answered by exactly one HIL_ACTUATOR_CONTROLS carrying the pair's ``time_usec``;
-* otherwise (real time, or lockstep before/after a session): every 10 ms of board time,
-  with the newest HIL sample if one arrived since the last tick (else the core counts a
-  stale tick). In lockstep mode such ticks send no actuator frames (the plant would not
-  expect them); in real time each tick sends one, stamped with the last sample's time.
-
-While bytes are on a wire the clock moves in steps of at most :data:`SUBSTEP_US`, and the
-RX rings are drained at every step: the firmware's loop services its UARTs every
-millisecond, so a host scheduling hiccup is not mistaken for firmware that failed to drain.
+* **Real time**: board time follows the host clock. Control ticks run every 10 ms of board
+  time with the newest HIL sample if one arrived since the last tick (else the core counts
+  a stale tick), each answered by one HIL_ACTUATOR_CONTROLS stamped with the last sample's
+  time.
+* **Lockstep**: board time follows the plant's ``time_usec`` and never the host's. Each
+  HIL_SENSOR + HIL_STATE_QUATERNION pair runs exactly one control tick at the pair's board
+  time, answered by exactly one HIL_ACTUATOR_CONTROLS with the pair's ``time_usec``; between
+  pairs the clock moves only while bytes are on the HIL wire. Telemetry is serviced on the
+  1 ms grid and at ticks only (not at the HIL wire's own events), so what the ground sees
+  is a function of the bytes the plant and the ground sent, whatever the host's timing.
 """
 
 from __future__ import annotations
@@ -109,7 +111,7 @@ class Firmware:
         self.pwm = PwmOutputs()
         self.wrong_target = 0
         self.boots = 0
-        self._anchor = (0, self.host.now_us())  # (board us, host us) of free running
+        self._anchor = (0, self.host.now_us())  # (board us, host us): real-time board clock
         self._boot()
 
     # --- boot ---------------------------------------------------------------------------
@@ -186,74 +188,114 @@ class Firmware:
 
     # --- main loop ----------------------------------------------------------------------
     def session_active(self) -> bool:
+        """Lockstep and the plant's first HIL pair has arrived (board time follows it)."""
         return self.cfg.lockstep and self.timebase.active
 
     def step(self) -> None:
         """Bring the board up to the present and service it (never blocks)."""
-        host_now = self.host.now_us()
-        if self.session_active() and self.timebase.expired(host_now):
-            self._anchor = (self.clock.now_us, host_now)
-            self._next_tick_us = self.clock.now_us
-        target = self.clock.now_us
-        if not self.session_active():
-            target = self._anchor[0] + host_now - self._anchor[1]
-        self.telem_uart.line_receive(self.telem_port.read())
+        # HIL first: once a byte of the plant's next pair is seen, everything the ground wrote
+        # before it (it writes telemetry before the pair) is readable, so it goes on the
+        # telemetry wire at the same board time whatever the host's scheduling.
         self.hil_uart.line_receive(self.hil_port.read())
-        clock = self.clock
-        while True:
-            self._service()
-            now = clock.now_us
-            if now >= target:
-                break
-            if self.telem_uart.rx_pending() or self.hil_uart.rx_pending():
-                clock.advance_to(min(target, now + SUBSTEP_US))
-            elif self.session_active():
-                break
-            else:
-                clock.advance_to(min(target, max(self._next_tick_us, now + 1)))
+        self.telem_uart.line_receive(self.telem_port.read())
         if self.cfg.lockstep:
-            self._wait_for_hil()
+            self._run_lockstep()
+        else:
+            self._run_realtime(self._anchor[0] + self.host.now_us() - self._anchor[1])
+        # telemetry before the HIL answer: by the time the plant has the answer, the ground
+        # can read every telemetry byte of that tick
+        self.telem_port.write(self.telem_uart.take_output())  # b"" retries a host backlog
+        self.hil_port.write(self.hil_uart.take_output())
 
-    def _wait_for_hil(self) -> None:
-        """Lockstep: the CPU waits on its HIL UART; time passes until the wire is idle."""
+    def _run_realtime(self, target: int) -> None:
+        clock = self.clock
+        self._service()
+        while clock.now_us < target:
+            nxt = min(target, self._next_tick_us)
+            for uart in (self.telem_uart, self.hil_uart):
+                g = uart.rx_next_service_us(SUBSTEP_US)
+                if g is not None and g < nxt:
+                    nxt = g
+            clock.advance_to(nxt)
+            self._service()
+
+    def _run_lockstep(self) -> None:
+        """The CPU waits on its HIL UART: time passes until the wire is idle both ways."""
         uart = self.hil_uart
+        clock = self.clock
         while True:
             t = uart.rx_wire_done_us()
             tx = uart.tx_done_us()
             if tx is not None and (t is None or tx > t):
                 t = tx
-            if t is None or t <= self.clock.now_us:
+            if t is None or t <= clock.now_us:
                 return
-            self.clock.advance_to(min(t, self.clock.now_us + SUBSTEP_US))
-            self._service()
+            self._advance_lockstep(t, hil=True)
 
-    def wait_hint_s(self) -> float:
-        """How long the caller may wait for input before calling :meth:`step` again."""
-        if self.session_active():
-            return 0.05  # time moves with the plant; wake only to notice it has gone
+    def _advance_lockstep(self, t: int, *, hil: bool) -> None:
+        """Lockstep: move the clock to ``t``. Telemetry is serviced on its 1 ms grid before
+        ``t`` (and at ``t`` with ``hil``; without, the caller services ``t``: a tick); with
+        ``hil`` the HIL UART is drained on its grid and at ``t``, the end of its wire."""
+        clock = self.clock
+        telem, hil_uart = self.telem_uart, self.hil_uart
+        while True:
+            nxt = t
+            g = telem.rx_next_service_us(SUBSTEP_US)
+            if g is not None and g < nxt:
+                nxt = g
+            h = hil_uart.rx_next_service_us(SUBSTEP_US) if hil else None
+            if h is not None and h < nxt:
+                nxt = h
+            clock.advance_to(nxt)
+            if nxt == t:
+                if hil:
+                    if g == t:
+                        self._drain_telem()
+                        self._housekeeping()
+                    self._drain_hil()
+                return
+            if nxt == g:
+                self._drain_telem()
+                self._housekeeping()
+            if nxt == h:
+                self._drain_hil()
+
+    def wait_hint_s(self) -> float | None:
+        """How long the caller may wait for input before calling :meth:`step` again
+        (``None``: until the HIL link has bytes; in lockstep only the plant moves time)."""
+        if self.cfg.lockstep:
+            return None
         if self.telem_uart.rx_pending() or not self.telem_uart.tx_idle():
             return 0.001
         due = self._next_tick_us - self.clock.now_us
         return min(max(due, 0) / 1e6, 0.01)
 
-    def _service(self) -> None:
+    def _drain_telem(self) -> None:
         data = self.telem_uart.read()
         if data:
             for frame in self.telem_parser.feed(data):
                 self._on_telem(frame)
+
+    def _drain_hil(self) -> None:
         data = self.hil_uart.read()
         if data:
             for frame in self.hil_parser.feed(data):
                 self._on_hil(frame)
-        if not self.session_active():
-            while self.clock.now_us >= self._next_tick_us:
-                self._next_tick_us += TICK_US
-                sample = self.latest if self._latest_new else None
-                self._latest_new = False
-                self._tick(sample)
-                if not self.cfg.lockstep:
-                    t = self.latest.time_usec if self.latest else 0
-                    self._send_actuators(t)
+
+    def _service(self) -> None:
+        """Real time: drain both UARTs, run the ticks that are due, then housekeeping."""
+        self._drain_telem()
+        self._drain_hil()
+        while self.clock.now_us >= self._next_tick_us:
+            self._next_tick_us += TICK_US
+            sample = self.latest if self._latest_new else None
+            self._latest_new = False
+            self._tick(sample)
+            self._send_actuators(self.latest.time_usec if self.latest else 0)
+        self._housekeeping()
+
+    def _housekeeping(self) -> None:
+        """Telemetry streams due, board faults, signing timestamp, a requested reboot."""
         now = self.clock.now_us
         for mid in self.sched.due(now):
             self._send_stream(mid)
@@ -262,8 +304,6 @@ class Firmware:
             self.signing.config.advance_from_board_clock(now)
         if self._reboot:
             self._boot()
-        self.telem_port.write(self.telem_uart.take_output())  # b"" retries a host backlog
-        self.hil_port.write(self.hil_uart.take_output())
 
     def tx_drops(self) -> int:
         t, h = self.telem_uart, self.hil_uart
@@ -329,24 +369,15 @@ class Firmware:
                 return
             self.latest = sample
             if self.cfg.lockstep:
-                host_now = self.host.now_us()
-                t = self.timebase.on_pair(sample.time_usec, self.clock.now_us, host_now)
-                self._advance_serving_telemetry(t)
+                t = self.timebase.on_pair(sample.time_usec, self.clock.now_us)
+                # to the pair's time; the loop keeps draining the telemetry UART meanwhile
+                self._advance_lockstep(t, hil=False)
+                self._drain_telem()
                 self._tick(sample)
                 self._send_actuators(sample.time_usec)
+                self._housekeeping()
             else:
                 self._latest_new = True
-
-    def _advance_serving_telemetry(self, t: int) -> None:
-        """Move to the HIL pair's time; the loop keeps draining the telemetry UART meanwhile."""
-        clock = self.clock
-        uart = self.telem_uart
-        while clock.now_us < t:
-            clock.advance_to(min(t, clock.now_us + SUBSTEP_US) if uart.rx_pending() else t)
-            data = uart.read()
-            if data:
-                for frame in self.telem_parser.feed(data):
-                    self._on_telem(frame)
 
     def _on_telem(self, frame: Frame) -> None:
         f = frame.fields

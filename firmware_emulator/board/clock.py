@@ -3,16 +3,15 @@
 On the part this is TIM2 (32-bit, PSC = 89 on the 90 MHz APB1 timer clock: 1 MHz) read as
 ``micros()``; here it is an unbounded Python int that only moves forward.
 
-Two ways it moves (chosen at boot, see ``docs/firmware.md`` "Lockstep"):
+Two ways it moves (chosen at boot, see ``docs/firmware.md`` "Clock and lockstep"):
 
 * **real time**: it follows the host's monotonic clock (:class:`HostClock`) from boot;
-* **lockstep**: while a HIL session is active it follows the HIL link's ``time_usec``
-  (:class:`HilTimebase`: ``board = offset + time_usec``, the offset fixed when the session
-  starts so board time is continuous), and between two HIL pairs it only advances to the
-  completion of bytes on the HIL wire (the CPU waits for its UART, time passes while it
-  waits). With no active session (before the plant's first frame, or after
-  :data:`LOCKSTEP_IDLE_US` of wall time without one) it free-runs on the host clock, so
-  heartbeats, FTP and commands work on the bench before and after a HIL flight.
+* **lockstep**: it follows the HIL link's ``time_usec`` and nothing else. It does not move
+  at all until the plant's first HIL pair; from then on board time is ``time_usec`` (plus an
+  offset that is 0 unless the plant's clock went back, see :class:`HilTimebase`), and
+  between two HIL pairs it only advances to the completion of bytes on the HIL wire (the CPU
+  waits for its UART, time passes while it waits). The host's clock is never read, so the
+  same bytes from the plant and the ground give the same board, byte for byte.
 """
 
 from __future__ import annotations
@@ -21,9 +20,6 @@ import time
 from collections.abc import Callable
 
 from protocols.vlink import VirtualClock
-
-#: Wall time without a HIL frame after which a lockstep session is over (host us).
-LOCKSTEP_IDLE_US = 1_000_000
 
 
 class BoardClock(VirtualClock):
@@ -54,40 +50,30 @@ class HostClock:
 class HilTimebase:
     """Maps the plant's ``time_usec`` onto board time in lockstep.
 
-    A session starts at the first HIL pair (or the first after :data:`LOCKSTEP_IDLE_US` of
-    silence): ``offset = board_now - time_usec``. Within a session board time is
-    ``offset + time_usec``. If that would be earlier than board time (the plant's clock went
-    back, or the link was too slow to carry a pair within one step), the session is rebased
-    on the current board time and :attr:`rebases` counts it.
+    Board time is ``offset + time_usec``, with ``offset`` 0 from the first HIL pair on (the
+    board clock has not moved before it, so board time *is* the plant's time and every
+    ``time_boot_ms`` is a function of the HIL stream alone). If that would be earlier than
+    board time (a first pair stamped before the bytes that carried it were received, the
+    plant's clock going back for a new run, or a link too slow to carry a pair within one
+    step), the offset is raised so the pair lands on the current board time: board time
+    never goes back, and :attr:`rebases` counts the raises after the first pair.
     """
 
-    __slots__ = ("active", "last_host_us", "offset", "rebases", "sessions")
+    __slots__ = ("active", "offset", "rebases")
 
     def __init__(self) -> None:
         self.offset = 0
-        self.active = False
-        self.last_host_us = 0
-        self.sessions = 0
+        self.active = False  # a pair has been received
         self.rebases = 0
 
-    def on_pair(self, time_usec: int, board_now: int, host_now: int) -> int:
-        """Board time for a HIL pair stamped ``time_usec`` (received at ``host_now``)."""
-        self.last_host_us = host_now
-        if not self.active:
-            self.active = True
-            self.sessions += 1
-            self.offset = board_now - time_usec
-            return board_now
+    def on_pair(self, time_usec: int, board_now: int) -> int:
+        """Board time for a HIL pair stamped ``time_usec``, completed at ``board_now``."""
         t = self.offset + time_usec
-        if t < board_now:
+        if t >= board_now:
+            self.active = True
+            return t
+        if self.active:
             self.rebases += 1
-            self.offset = board_now - time_usec
-            return board_now
-        return t
-
-    def expired(self, host_now: int) -> bool:
-        """True (and the session ends) when the plant has been silent too long."""
-        if self.active and host_now - self.last_host_us > LOCKSTEP_IDLE_US:
-            self.active = False
-            return True
-        return False
+        self.active = True
+        self.offset = board_now - time_usec
+        return board_now

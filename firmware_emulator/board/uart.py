@@ -67,6 +67,7 @@ class Uart:
         self._rx_t0 = 0
         self._rx_started = 0  # bytes of the current burst already completed
         self._ring = bytearray()
+        self._ring_first_us = 0  # completion time of the oldest byte in the ring
         self.ore = False
         self.overruns = 0
         self.rx_lost_bytes = 0
@@ -123,6 +124,18 @@ class Uart:
             return None
         return self._done_at(self._rx_t0, self._rx_started + 1)
 
+    def rx_next_service_us(self, period_us: int) -> int | None:
+        """The first multiple of ``period_us`` at or after the completion of the oldest byte
+        not yet read (in the ring, else on the wire); None when there is nothing to read.
+        A loop that services the UART every ``period_us`` finds new bytes there first."""
+        if self._ring:
+            t = self._ring_first_us
+        elif self._rx_wire:
+            t = self._done_at(self._rx_t0, self._rx_started + 1)
+        else:
+            return None
+        return -(-t // period_us) * period_us
+
     def _service_rx(self, now: int) -> None:
         wire = self._rx_wire
         if not wire:
@@ -134,6 +147,8 @@ class Uart:
         free = self.rx_buffer - len(self._ring)
         take = n if n <= free else free
         if take > 0:
+            if not self._ring:
+                self._ring_first_us = self._done_at(self._rx_t0, self._rx_started + 1)
             self._ring += wire[:take]
         if n > take:
             self.ore = True

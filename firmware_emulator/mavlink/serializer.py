@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import math
 import struct
-from typing import Any
+from collections.abc import Callable
+from operator import itemgetter
+from typing import Any, NoReturn
 
 from firmware_emulator.mavlink.crc import REV8, crc16_reflected_input
 from firmware_emulator.mavlink.dialect import BYTES, CHARS, Dialect, FieldSpec, MessageSpec
@@ -47,6 +49,26 @@ def _check_value(spec: MessageSpec, f: FieldSpec, value: Any) -> None:
                 raise FieldValueError(f"{where}: {v} outside {f.minimum}..{f.maximum}")
 
 
+class _Plan:
+    """What packing one message needs, computed once: defaults in wire order, and for a
+    scalar-only message a gather of the values in wire order."""
+
+    __slots__ = ("count", "defaults", "spec", "values")
+
+    def __init__(self, spec: MessageSpec) -> None:
+        self.spec = spec
+        self.defaults = {f.name: f.default for f in spec.fields}
+        self.count = len(self.defaults)
+        self.values: Callable[[dict[str, Any]], tuple[Any, ...]] | None = None
+        if spec.simple:
+            names = spec.names
+            if len(names) == 1:
+                only = names[0]
+                self.values = lambda d: (d[only],)
+            else:
+                self.values = itemgetter(*names)
+
+
 class Serializer:
     """Packs messages from one (sysid, compid); ``seq`` counts frames mod 256."""
 
@@ -65,20 +87,35 @@ class Serializer:
         self.signing = signing
         self.seq = 0
         self.frames_packed = 0
+        self._plans: dict[str, _Plan] = {}
+
+    def _plan(self, name: str) -> _Plan:
+        plan = self._plans.get(name)
+        if plan is None:
+            plan = self._plans[name] = _Plan(self.dialect.spec(name))
+        return plan
 
     def payload(self, name: str, fields: dict[str, Any]) -> tuple[MessageSpec, bytes]:
         """The untruncated payload of ``name`` (fields not given are 0)."""
-        spec = self.dialect.spec(name)
-        unknown = fields.keys() - spec.field_names
-        if unknown:
+        plan = self._plans.get(name) or self._plan(name)
+        spec = plan.spec
+        merged = plan.defaults.copy()
+        merged.update(fields)
+        if len(merged) != plan.count:
+            unknown = fields.keys() - spec.field_names
             raise UnknownFieldError(
                 f"{spec.name} has no field {', '.join(sorted(unknown))}; "
                 f"its fields are {', '.join(spec.names)}"
             )
+        if plan.values is not None:  # scalars only: one C-level gather, one pack
+            try:
+                return spec, spec.struct.pack(*plan.values(merged))
+            except (struct.error, OverflowError, TypeError, ValueError) as exc:
+                self._explain(spec, fields, exc)
         values: list[Any] = []
         try:
             for f in spec.fields:
-                v = fields.get(f.name, f.default)
+                v = merged[f.name]
                 if f.kind == 0:
                     values.append(v)
                 elif f.kind in (CHARS, BYTES):
@@ -96,10 +133,15 @@ class Serializer:
                     values.extend(items)
             return spec, spec.struct.pack(*values)
         except (struct.error, OverflowError, TypeError, ValueError) as exc:
-            for f in spec.fields:
-                if f.name in fields:
-                    _check_value(spec, f, fields[f.name])
-            raise FieldValueError(f"{spec.name}: cannot pack fields {fields!r}: {exc}") from exc
+            self._explain(spec, fields, exc)
+
+    @staticmethod
+    def _explain(spec: MessageSpec, fields: dict[str, Any], exc: Exception) -> NoReturn:
+        """Raise FieldValueError naming the field that could not be packed."""
+        for f in spec.fields:
+            if f.name in fields:
+                _check_value(spec, f, fields[f.name])
+        raise FieldValueError(f"{spec.name}: cannot pack fields {fields!r}: {exc}") from exc
 
     def pack(self, name: str, **fields: Any) -> bytes:
         """One complete frame of message ``name``; advances ``seq`` (and signing timestamp)."""

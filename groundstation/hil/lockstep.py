@@ -26,6 +26,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from groundstation.errors import HilError
+from groundstation.hil.hilframes import ActuatorReader, FrameWriter
 from groundstation.hil.port import FdPort, PortClosedError
 from groundstation.hil.sensors import SensorModel, SensorSample
 from groundstation.hil.vehicle import Vehicle
@@ -114,6 +115,16 @@ class LockstepDriver:
         self.after_tick = after_tick
         self.temperature_c = temperature_c
         self.codec = MavCodec(sysid=PLANT_SYSID, compid=PLANT_COMPID)
+        mod = self.codec.module
+        self._sensor_writer = FrameWriter(
+            mod, mod.MAVLink_hil_sensor_message, PLANT_SYSID, PLANT_COMPID
+        )
+        self._state_writer = FrameWriter(
+            mod, mod.MAVLink_hil_state_quaternion_message, PLANT_SYSID, PLANT_COMPID
+        )
+        self._reader = ActuatorReader(mod)
+        self._partial = b""  # an incomplete answer frame, for the fast path
+        self._via_codec = False
         self.records: list[TickRecord] = []
         self.stale_replies = 0
         self.last_act: Actuators | None = None
@@ -130,41 +141,41 @@ class LockstepDriver:
     # ---- one tick ------------------------------------------------------------------
 
     def _encode_pair(self, sample: SensorSample) -> bytes:
-        """HIL_SENSOR + HIL_STATE_QUATERNION bytes, packed straight from the dataclasses'
-        fields (the generic ``MavCodec.encode`` path costs ~25 us a message; this ~4)."""
-        mod, mav = self.codec.module, self.codec.mav
-        out = b""
-        for msg, cls in (
-            (sample.hil_sensor(self.temperature_c), mod.MAVLink_hil_sensor_message),
-            (sample.hil_state(self.sensors.p), mod.MAVLink_hil_state_quaternion_message),
-        ):
-            out += cls(*astuple_shallow(msg)).pack(mav)
-            mav.seq = (mav.seq + 1) % 256
+        """HIL_SENSOR + HIL_STATE_QUATERNION bytes, packed straight from the sample's values
+        (:mod:`hilframes`; the generic ``MavCodec.encode`` path costs ~40 us for the pair)."""
+        mav = self.codec.mav
+        seq = mav.seq
+        out = self._sensor_writer.frame(seq, sample.hil_sensor_values(self.temperature_c))
+        out += self._state_writer.frame((seq + 1) % 256, sample.hil_state_values(self.sensors.p))
+        mav.seq = (seq + 2) % 256
         return out
+
+    def _answers(self, data: bytes) -> list[Actuators]:
+        """The HIL_ACTUATOR_CONTROLS in ``data``, unpacked directly while the link carries
+        nothing but such frames (:mod:`hilframes`); from the first anything else on, through
+        the codec (its framing, resynchronisation and counters)."""
+        if not self._via_codec:
+            buf = self._partial + data if self._partial else data
+            split = self._reader.split(buf)
+            if split is not None:
+                answers, used = split
+                self._partial = buf[used:]
+                return [
+                    Actuators(t, float(c[0]), float(c[1]), float(c[2]), m) for t, c, m, _ in answers
+                ]
+            self._via_codec = True
+            data, self._partial = buf, b""
+        return [
+            Actuators.from_message(f.message)
+            for f in self.codec.feed(data)
+            if isinstance(f.message, HilActuatorControls)
+        ]
 
     def _await_reply(self, t_us: int) -> Actuators:
         timeout = self.first_reply_timeout_s if not self.records else self.reply_timeout_s
         deadline = time.monotonic() + timeout
+        port = self.port
         while True:
-            try:
-                data = self.port.read_available()
-            except PortClosedError as exc:
-                raise HilError(
-                    f"HIL link closed at t = {self.t_s:.2f} s: the flight computer exited ({exc})"
-                ) from exc
-            for frame in self.codec.feed(data):
-                m = frame.message
-                if not isinstance(m, HilActuatorControls):
-                    continue
-                if m.time_usec == t_us:
-                    return Actuators.from_message(m)
-                if m.time_usec < t_us:
-                    self.stale_replies += 1
-                    continue
-                raise HilError(
-                    f"flight computer answered time_usec {m.time_usec} to a sample at {t_us}: "
-                    "it is not in lockstep (start b2fc with --lockstep)"
-                )
             now = time.monotonic()
             remaining = deadline - now
             if remaining <= 0:
@@ -172,8 +183,26 @@ class LockstepDriver:
                     f"flight computer stalled: no HIL_ACTUATOR_CONTROLS for time_usec {t_us} "
                     f"(t = {self.t_s:.2f} s) within {timeout:g} s on {self.port.path}"
                 )
-            self.port.wait_readable(remaining)
+            ready = port.wait_readable(remaining)  # one select: the answer is never instant
             self.wait_s += time.monotonic() - now
+            if not ready:
+                continue
+            try:
+                data = port.read_available()
+            except PortClosedError as exc:
+                raise HilError(
+                    f"HIL link closed at t = {self.t_s:.2f} s: the flight computer exited ({exc})"
+                ) from exc
+            for a in self._answers(data):
+                if a.time_usec == t_us:
+                    return a
+                if a.time_usec < t_us:
+                    self.stale_replies += 1
+                    continue
+                raise HilError(
+                    f"flight computer answered time_usec {a.time_usec} to a sample at {t_us}: "
+                    "it is not in lockstep (start b2fc with --lockstep)"
+                )
 
     def step(self) -> TickRecord:
         """One lockstep tick (see the module docstring)."""

@@ -55,7 +55,14 @@ class FdPort:
             view = view[n:]
 
     def read_available(self) -> bytes:
-        """Everything readable now (possibly ``b""``); never blocks."""
+        """Everything readable now (possibly ``b""``); never blocks.
+
+        Reads until the kernel says EAGAIN, never stopping at a short read: a pty delivers a
+        write to the reader's side from a work queue, and Linux's ``n_tty_read`` flushes
+        that queue only when it finds no data. Reading until EAGAIN therefore returns every
+        byte the peer wrote before this call, which is what lets the ground attribute the
+        flight computer's telemetry to ticks deterministically (``ground.py``).
+        """
         chunks: list[bytes] = []
         while True:
             try:
@@ -71,9 +78,7 @@ class FdPort:
                     break
                 raise PortClosedError(f"{self.path}: end of file (the other end has closed)")
             chunks.append(data)
-            if len(data) < 65536:
-                break
-        return b"".join(chunks)
+        return chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
     def wait_readable(self, timeout_s: float) -> bool:
         r, _, _ = select.select([self.fd], [], [], max(0.0, timeout_s))

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -114,48 +115,37 @@ class SensorSample:
     truth: Truth
 
     def hil_sensor(self, temperature_c: float) -> HilSensor:
-        return HilSensor(
-            time_usec=self.time_usec,
-            xacc=self.xacc,
-            yacc=0.0,
-            zacc=self.zacc,
-            xgyro=0.0,
-            ygyro=self.ygyro,
-            zgyro=0.0,
-            xmag=0.0,
-            ymag=0.0,
-            zmag=0.0,
-            abs_pressure=self.abs_pressure,
-            diff_pressure=0.0,
-            pressure_alt=0.0,
-            temperature=temperature_c,
-            fields_updated=FIELDS_UPDATED,
-            id=0,
-        )
+        return HilSensor(*self.hil_sensor_values(temperature_c))
 
     def hil_state(self, p: SensorParams) -> HilStateQuaternion:
+        return HilStateQuaternion(*self.hil_state_values(p))
+
+    def hil_sensor_values(self, temperature_c: float) -> tuple[Any, ...]:
+        """HIL_SENSOR's fields in its constructor order (``HilSensor``'s field order)."""
+        z = 0.0
+        return (
+            self.time_usec, self.xacc, z, self.zacc,  # time_usec, xacc, yacc, zacc
+            z, self.ygyro, z,  # xgyro, ygyro, zgyro
+            z, z, z,  # xmag, ymag, zmag
+            self.abs_pressure, z, z, temperature_c,  # abs/diff pressure, pressure_alt, temp
+            FIELDS_UPDATED, 0,  # fields_updated, id
+        )  # fmt: skip
+
+    def hil_state_values(self, p: SensorParams) -> tuple[Any, ...]:
+        """HIL_STATE_QUATERNION's fields in constructor order (``HilStateQuaternion``'s)."""
         half = 0.5 * self.pitch_meas
         tr = self.truth
-        speed_cms = round(math.hypot(tr.vx, tr.vz) * 100)
-        alt_mm = round((p.site_altitude_m + tr.pz) * 1000)
-        return HilStateQuaternion(
-            time_usec=self.time_usec,
-            attitude_quaternion=(math.cos(half), 0.0, math.sin(half), 0.0),
-            rollspeed=0.0,
-            pitchspeed=self.ygyro,
-            yawspeed=0.0,
-            lat=round(p.latitude_deg * 1e7),
-            lon=round(p.longitude_deg * 1e7),
-            alt=alt_mm,
-            vx=_i16(tr.vx * 100),
-            vy=0,
-            vz=_i16(-tr.vz * 100),
-            ind_airspeed=min(speed_cms, 65535),
-            true_airspeed=min(speed_cms, 65535),
-            xacc=_i16(self.xacc / G_MAVLINK * 1000),
-            yacc=0,
-            zacc=_i16(self.zacc / G_MAVLINK * 1000),
-        )
+        speed_cms = min(round(math.hypot(tr.vx, tr.vz) * 100), 65535)
+        return (
+            self.time_usec,
+            (math.cos(half), 0.0, math.sin(half), 0.0),  # attitude_quaternion (w, x, y, z)
+            0.0, self.ygyro, 0.0,  # rollspeed, pitchspeed, yawspeed
+            round(p.latitude_deg * 1e7), round(p.longitude_deg * 1e7),
+            round((p.site_altitude_m + tr.pz) * 1000),  # alt (mm)
+            _i16(tr.vx * 100), 0, _i16(-tr.vz * 100),  # vx, vy, vz (cm/s, NED)
+            speed_cms, speed_cms,  # ind_airspeed, true_airspeed
+            _i16(self.xacc / G_MAVLINK * 1000), 0, _i16(self.zacc / G_MAVLINK * 1000),  # mG
+        )  # fmt: skip
 
 
 def _i16(x: float) -> int:

@@ -14,6 +14,7 @@ import struct
 import subprocess
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -44,6 +45,9 @@ class Peer:
         self.mav = MAV.MAVLink(self.port, srcSystem=sysid, srcComponent=compid)
         self.mav.robust_parsing = True
         self.seen: list[Any] = []
+        self._unread: deque[Any] = deque()  # polled, not yet looked at by wait()
+        #: Called before every read: in lockstep the plant steps here (time moves only then).
+        self.idle: Callable[[], object] | None = None
 
     def close(self) -> None:
         self.port.close()
@@ -51,21 +55,35 @@ class Peer:
     def send(self, msg: Any) -> None:
         self.mav.send(msg)
 
-    def poll(self) -> list[Any]:
-        """Whatever complete messages arrived (waits at most READ_TIMEOUT_S for a first byte)."""
+    def _read(self) -> None:
+        if self.idle is not None:
+            self.idle()
         data = self.port.read(max(1, self.port.in_waiting))
         msgs = self.mav.parse_buffer(data) if data else None
         out = [m for m in msgs or [] if m.get_type() != "BAD_DATA"]
         self.seen += out
+        self._unread.extend(out)
+
+    def poll(self) -> list[Any]:
+        """Messages not yet consumed, after one read (which waits at most READ_TIMEOUT_S)."""
+        self._read()
+        out = list(self._unread)
+        self._unread.clear()
         return out
 
     def wait(self, pred: Callable[[Any], bool], timeout: float = 5.0) -> Any:
+        """The first unconsumed message matching ``pred``; those before it are consumed, those
+        after it stay for the next call (one read may bring several replies)."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for m in self.poll():
+        unread = self._unread
+        while True:
+            while unread:
+                m = unread.popleft()
                 if pred(m):
                     return m
-        raise TimeoutError(f"no matching message within {timeout} s")
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"no matching message within {timeout} s")
+            self._read()
 
     def wait_type(self, name: str, timeout: float = 5.0, **fields: Any) -> Any:
         def ok(m: Any) -> bool:
@@ -149,9 +167,10 @@ def upload(peer: Peer, path: str, data: bytes, seq0: int = 100) -> int:
 
 
 class B2fc:
-    """A running ``b2fc --pty --hil-pty`` process and its two pty paths."""
+    """A running ``b2fc --pty --hil-pty`` process and its two pty paths (real time, or with
+    ``lockstep`` on the plant's clock: then nothing happens until the plant steps)."""
 
-    def __init__(self, flash: Path, *extra: str, lockstep: bool = True) -> None:
+    def __init__(self, flash: Path, *extra: str, lockstep: bool = False) -> None:
         args = [sys.executable, "-m", "firmware_emulator.cli", "--pty", "--hil-pty"]
         args += ["--flash", str(flash)]
         if lockstep:
@@ -205,8 +224,8 @@ FcHandles = tuple["B2fc", Peer, Peer]
 
 
 @contextmanager
-def running(flash: Path, *extra: str) -> Iterator[tuple[B2fc, Peer, Peer]]:
-    fc = B2fc(flash, *extra)
+def running(flash: Path, *extra: str, lockstep: bool = False) -> Iterator[tuple[B2fc, Peer, Peer]]:
+    fc = B2fc(flash, *extra, lockstep=lockstep)
     tel = hil = None
     try:
         tel = Peer(fc.paths["telemetry"])

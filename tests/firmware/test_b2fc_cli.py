@@ -56,6 +56,7 @@ def test_prints_pty_paths_and_stops_cleanly(tmp_path: Path, sig: signal.Signals)
         (["--pty", "--baud", "0"], "--baud must be positive"),
         (["--pty", "--sysid", "300"], "--sysid"),
         (["--pty", "--port", "/dev/null"], "not allowed with"),
+        (["--pty", "--lockstep"], "--lockstep needs the HIL link"),
     ],
 )
 def test_bad_arguments_one_line_exit_2(args: list[str], needle: str) -> None:

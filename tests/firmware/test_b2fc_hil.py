@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import pytest
+
 from protocols import b2r
 from tests.firmware.ground import FC_COMPID, FC_SYSID, FcHandles, Hil, Peer, reference_bytes, upload
 
@@ -26,15 +28,33 @@ def _state_is(state: int) -> Any:
     return lambda m: m.get_type() in ("B2_FC_STATUS", "B2_CONTROL") and m.state == state
 
 
-def test_lockstep_launch_to_done(fc: FcHandles) -> None:
-    _, tel, hil_peer = fc
+def test_lockstep_clock_stands_still_until_the_plant_steps(fc_lockstep: FcHandles) -> None:
+    _, tel, hil_peer = fc_lockstep
+    tel.send(tel.mav.param_request_read_encode(FC_SYSID, FC_COMPID, b"TRIG_COUNT", -1))
+    # no HIL pair yet: board time does not move, so nothing is sent, not even a heartbeat
+    with pytest.raises(TimeoutError):
+        tel.wait(lambda m: True, timeout=0.5)
+    hil = Hil(hil_peer)
+    tel.idle = hil.step
+    value = tel.wait_type("PARAM_VALUE", param_id="TRIG_COUNT")
+    assert value.param_value == pytest.approx(4.2e-45)  # int32 3, byte-wise
+    # the first tick runs at board time = the first pair's time_usec (the clock was near 0,
+    # receiving the pair, until then), and each tick then at its own pair's time
+    times = [tel.wait_type("B2_CONTROL").time_boot_ms for _ in range(3)]
+    assert times == [1_010, 1_020, 1_030]
+
+
+def test_lockstep_launch_to_done(fc_lockstep: FcHandles) -> None:
+    _, tel, hil_peer = fc_lockstep
+    hil = Hil(hil_peer)
+    tel.idle = hil.step  # in lockstep the link moves only while the plant steps
     ref = reference_bytes(n=N_SAMPLES)
     upload(tel, "/ref/staged.b2r", ref)
     crc = b2r.file_crc32(ref)
     assert tel.command_ack(ACTIVATE, crc & 0xFFFF, crc >> 16).result == 0
     tel.wait(_state_is(LOADED))
+    tel.idle = None
 
-    hil = Hil(hil_peer)
     for _ in range(5):
         a = hil.step()
         assert a.time_usec == hil.t_us and a.flags == 1  # lockstep flag

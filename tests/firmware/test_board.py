@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from firmware_emulator.board import RAM_BUDGET, REF_STORE_BYTES, SRAM_BYTES
-from firmware_emulator.board.clock import LOCKSTEP_IDLE_US, HilTimebase
+from firmware_emulator.board.clock import HilTimebase
 from firmware_emulator.board.flash import FlashPathError, FlashStore
 from firmware_emulator.board.pwm import PwmOutputs
 from protocols import b2r
@@ -53,11 +53,16 @@ def test_flash_atomic_write_replaces_whole_file(tmp_path: Path) -> None:
     assert [p.name for p in flash.root.iterdir() if p.name.startswith(".")] == []
 
 
-def test_lockstep_timebase_is_continuous_and_monotonic() -> None:
+def test_lockstep_timebase_is_the_plants_time_and_monotonic() -> None:
     tb = HilTimebase()
-    assert tb.on_pair(5_000_000, board_now=123, host_now=0) == 123  # session start: no jump
-    assert tb.on_pair(5_010_000, board_now=123, host_now=1) == 10_123
-    assert tb.on_pair(4_000_000, board_now=10_123, host_now=2) == 10_123  # plant clock went back
+    assert not tb.active
+    # the board clock stood still until the first pair: board time becomes time_usec
+    assert tb.on_pair(5_000_000, board_now=1_100) == 5_000_000 and tb.active
+    assert tb.on_pair(5_010_000, board_now=5_000_500) == 5_010_000
+    # the plant's clock went back (a new run): continue from board time, never go back
+    assert tb.on_pair(10_000, board_now=5_010_500) == 5_010_500
     assert tb.rebases == 1
-    assert not tb.expired(LOCKSTEP_IDLE_US)
-    assert tb.expired(LOCKSTEP_IDLE_US + 3) and not tb.active
+    assert tb.on_pair(20_000, board_now=5_011_000) == 5_020_500  # same offset from then on
+    # a first pair stamped before the bytes carrying it completed is not a rebase
+    tb2 = HilTimebase()
+    assert tb2.on_pair(0, board_now=1_100) == 1_100 and tb2.rebases == 0

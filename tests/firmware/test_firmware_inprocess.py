@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -10,6 +9,7 @@ from firmware_emulator.board.clock import HostClock
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import MemoryPort, memory_pair
 from firmware_emulator.firmware import B2_FAULT_UART_OVERRUN, Firmware, FirmwareConfig
+from firmware_emulator.services.params import PARAMS
 from protocols import dialect
 
 MAV = dialect.load()
@@ -86,32 +86,63 @@ def test_real_time_loop_ticks_at_100_hz_and_answers_each_tick(tmp_path: Path) ->
     assert len(acts) >= 100 and acts[-1].flags == 0  # not lockstep
 
 
-def test_lockstep_time_follows_time_usec_and_idles_on_host_clock(tmp_path: Path) -> None:
-    fw, host, _, g_hil, mav = _setup(tmp_path, lockstep=True)
+def _pair(mav: Any, t: int, xacc: float = 0.0) -> bytes:
+    return MAV.MAVLink_hil_sensor_message(
+        t, xacc, 0, -9.81, 0, 0, 0, 0, 0, 0, 1013.25, 0, 0, 20, 0x1FFF, 0
+    ).pack(mav) + MAV.MAVLink_hil_state_quaternion_message(
+        t, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+    ).pack(mav)
+
+
+def test_lockstep_time_is_the_plants_and_never_the_hosts(tmp_path: Path) -> None:
+    fw, host, g_tel, g_hil, mav = _setup(tmp_path, lockstep=True)
     host.t = 2_000_000
     fw.step()
-    assert fw.clock.now_us == 2_000_000 and not fw.session_active()
-    ticks0 = fw.ticks
-    for k in range(1, 4):
+    # no HIL pair yet: the board clock stands still and nothing runs or is sent
+    assert fw.clock.now_us == 0 and not fw.session_active() and fw.ticks == 0
+    assert g_tel.read() == b"" and fw.wait_hint_s() is None
+    for k in range(1, 11):
         t = 7_000_000 + 10_000 * k
-        g_hil.write(
-            MAV.MAVLink_hil_sensor_message(
-                t, 0, 0, -9.81, 0, 0, 0, 0, 0, 0, 1013.25, 0, 0, 20, 0x1FFF, 0
-            ).pack(mav)
-            + MAV.MAVLink_hil_state_quaternion_message(
-                t, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
-            ).pack(mav)
-        )
+        g_hil.write(_pair(mav, t))
         fw.step()  # no host time passes: the board waits on its HIL UART
         acts = [m for m in _msgs(mav, g_hil.read()) if m.get_type() == "HIL_ACTUATOR_CONTROLS"]
-        assert [a.time_usec for a in acts] == [t]
-        assert fw.clock.now_us >= 2_000_000 + 10_000 * (k - 1)
-    assert fw.ticks - ticks0 == 3 and fw.session_active()
-    assert fw.clock.now_us - 2_000_000 < 30_000  # board time moved by the HIL steps only
-    host.t += 2_000_000  # the plant is gone: after the idle timeout the clock free-runs
+        assert [a.time_usec for a in acts] == [t] and acts[0].flags == 1
+        # the tick ran at the pair's time; the clock stopped when the answer was out
+        assert t < fw.clock.now_us < t + 1_100  # 93 bytes at 921600 baud: 1,009 us
+    assert fw.ticks == 10 and fw.session_active()
+    ctl = [m.time_boot_ms for m in _msgs(mav, g_tel.read()) if m.get_type() == "B2_CONTROL"]
+    assert len(ctl) >= 5 and ctl == [7_010 + 10 * i for i in range(len(ctl))]
+    before = fw.clock.now_us
+    host.t += 5_000_000  # the plant is gone: nothing moves, the board waits for it
     fw.step()
-    assert not fw.session_active()
-    host.t += 100_000
-    fw.step()
-    assert fw.clock.now_us >= 2_100_000
-    assert math.isclose(fw.ticks - ticks0 - 3, 10, abs_tol=1)
+    assert fw.clock.now_us == before and fw.ticks == 10
+
+
+def _lockstep_run(tmp_path: Path, chunk: int, host_step_us: int) -> tuple[bytes, bytes]:
+    """20 pairs with parameter requests between them; the ground's bytes delivered in
+    ``chunk``-byte pieces over several steps while the host clock jumps by ``host_step_us``."""
+    fw, host, g_tel, g_hil, mav = _setup(tmp_path, lockstep=True)
+    req = MAV.MAVLink_param_request_list_message(1, 1).pack(mav)
+    tel_out, hil_out = b"", b""
+    for k in range(1, 21):
+        data = req if k in (2, 9) else b""
+        for i in range(0, len(data), chunk):
+            g_tel.write(data[i : i + chunk])
+            host.t += host_step_us
+            fw.step()
+        g_hil.write(_pair(mav, 10_000 * k, xacc=0.1 * k))
+        host.t += host_step_us
+        fw.step()
+        tel_out += g_tel.read()
+        hil_out += g_hil.read()
+    return tel_out, hil_out
+
+
+def test_lockstep_output_depends_on_the_bytes_only(tmp_path: Path) -> None:
+    """The same bytes from plant and ground give the same output bytes, however the host
+    delivers them and whatever its clock does (what makes HIL logs reproducible)."""
+    a = _lockstep_run(tmp_path / "a", chunk=1000, host_step_us=0)
+    b = _lockstep_run(tmp_path / "b", chunk=7, host_step_us=123_457)
+    assert a == b
+    values = [m for m in _msgs(MAV.MAVLink(_Sink()), a[0]) if m.get_type() == "PARAM_VALUE"]
+    assert len(values) == 2 * len(PARAMS)  # both lists answered, nothing lost

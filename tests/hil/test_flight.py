@@ -14,8 +14,11 @@ from groundstation.errors import CommandRefused, HilError
 from groundstation.hil import plan_source, reference, refsim
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.hil.ground import VIRTUAL_EPOCH_US
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.lockstep import TickRecord
+from groundstation.link.codec import MavCodec
+from groundstation.link.messages import B2Control
 from groundstation.telemetry.tlog import read_records
 from protocols import b2r
 
@@ -125,10 +128,42 @@ def test_a_crash_mid_flight_is_reported_and_leaves_no_orphan(
     assert len(recs) > 50  # setup and the start of the flight are in the log
 
 
-def test_same_seed_same_flight(sim_ref: reference.Reference, nominal_flight: FlightResult) -> None:
-    again = fly(sim_ref, FlightConfig(seed=5, spread=LaunchSpread.none()))
+def test_same_seed_byte_identical_logs(
+    sim_ref: reference.Reference, nominal_flight: FlightResult, tmp_path: Path
+) -> None:
+    """Against the real ``b2fc``: the same seed gives the same .tlog, byte for byte (both
+    sides on the virtual clock: the flight computer's from the plant's ``time_usec``)."""
+    assert nominal_flight.tlog is not None
+    first = Path(nominal_flight.tlog).read_bytes()
+    again = fly(sim_ref, FlightConfig(seed=5, spread=LaunchSpread.none()),
+                log_path=tmp_path / "again.tlog")  # fmt: skip
+    assert len(first) > 10_000
+    assert (tmp_path / "again.tlog").read_bytes() == first
     assert again.launch == nominal_flight.launch
-    np.testing.assert_array_equal(again.pitch_meas[:50], nominal_flight.pitch_meas[:50])
+    np.testing.assert_array_equal(again.pitch_meas, nominal_flight.pitch_meas)
+    np.testing.assert_array_equal(again.throttle, nominal_flight.throttle)
+    other = fly(sim_ref, FlightConfig(seed=6, spread=LaunchSpread.none()),
+                log_path=tmp_path / "other.tlog")  # fmt: skip
+    assert other.outcome == "landed"
+    assert (tmp_path / "other.tlog").read_bytes() != first  # other sensor noise
+
+
+def test_flight_computer_time_is_the_virtual_time(nominal_flight: FlightResult) -> None:
+    """Each B2_CONTROL's ``time_boot_ms`` is its tick's virtual time: it reaches the ground
+    (the .tlog record time, virtual too) within a few ticks of telemetry pacing."""
+    codec = MavCodec()
+    assert nominal_flight.tlog is not None
+    lags = []
+    for r in read_records(nominal_flight.tlog):
+        f = codec.decode_frame(r.raw) if r.link == 0 else None
+        if f is not None and isinstance(f.message, B2Control):
+            lags.append(r.time_us - VIRTUAL_EPOCH_US - f.message.time_boot_ms * 1000)
+    assert len(lags) > 100
+    # read after its tick; at most the TX queue's 2 KiB behind (178 ms at 115200 baud, while
+    # the FTP upload's replies go first); flying, a tick or two at most
+    assert min(lags) >= 10_000 and max(lags) <= 200_000
+    assert sorted(lags)[len(lags) // 2] <= 30_000
+    assert all(lag % 10_000 == 0 for lag in lags)  # ticks on the plant's 10 ms grid
 
 
 def test_the_default_launch_tracks_its_plan(tmp_path: Path) -> None:
