@@ -217,6 +217,7 @@ def main() -> None:
                 "ratio_full_over_empty": round(full["ticks_per_s"] / empty["ticks_per_s"], 3),
                 "core_share": round(share, 3),
                 "pty": pty,
+                "load_1min": round(os.getloadavg()[0], 2),
             }
         )
     )

@@ -6,8 +6,10 @@ hand launch flown in lockstep until the vehicle reaches the floor, the telemetry
 to a ``.tlog``. ``rtf`` is simulated seconds per wall second of the lockstep loop (setup and
 flight); ``rtf_with_process_start`` also counts starting and stopping ``b2fc``. The plant is
 built and compiled once before the runs (cached across runs and processes). Median of
-``--runs`` (3). The reference is the default launch plan when one is cached or can be made,
-else the plant's own open-loop flight (1.5 s).
+``--runs`` (3), each run's factor in ``rtf_runs``; ``load_1min`` is the host's load average
+before and after (the machine is shared: the factor moves with it). The reference is the
+default launch plan when one is cached or can be made, else the plant's own open-loop
+flight (1.5 s).
 
     python bench/hil_bench.py [--runs 3]
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import tempfile
 import time
@@ -42,6 +45,7 @@ def main() -> None:
     plant = flight.shared_plant()
     build_s = time.perf_counter() - t0
     ref, which = _reference()
+    load0 = os.getloadavg()[0]
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.runs):
@@ -57,6 +61,7 @@ def main() -> None:
                 "runs": args.runs,
                 "sim_s": round(med(r.sim_s for r in results), 3),
                 "rtf": round(med(r.realtime_factor for r in results), 2),
+                "rtf_runs": [round(r.realtime_factor, 2) for r in results],
                 "rtf_with_process_start": round(med(r.sim_s / r.total_wall_s for r in results), 2),
                 "goal_rtf": 20.0,
                 "us_per_tick": round(
@@ -68,6 +73,7 @@ def main() -> None:
                 "telemetry_frames": med(r.telemetry_frames for r in results),
                 "integrator": plant.integrator,
                 "plant_build_s": round(build_s, 3),
+                "load_1min": [round(load0, 2), round(os.getloadavg()[0], 2)],
             }
         )
     )

@@ -1,26 +1,17 @@
 """The flight computer's main loop: one :class:`Firmware` owns the board, services and core.
 
-``step()`` moves host bytes onto the UARTs' RX pins, brings the board clock up to date (see
-``board/clock.py``), servicing the board on the way (RX rings drained into the parsers,
-frames dispatched, control ticks run when due, telemetry scheduled), and hands the bytes
-that left the TX pins to the host. Nothing in here sleeps; the caller (the ``b2fc`` CLI, a
-test, a benchmark) decides when to call ``step()`` again (:meth:`Firmware.wait_hint_s`).
+``step()`` moves host bytes onto the UARTs' RX pins, brings the board clock up to date
+(``board/clock.py``) servicing the board on the way (RX rings drained into the parsers,
+frames dispatched, control ticks, telemetry), and hands the bytes that left the TX pins to
+the host. Nothing here sleeps; the caller decides when to step again (:meth:`wait_hint_s`).
 
-The loop services its UARTs on a 1 ms grid of board time (:data:`SUBSTEP_US`): a UART is
-drained at every multiple of 1 ms at which bytes have completed since it was last drained,
-so a host scheduling hiccup is never mistaken for firmware that failed to drain. The loop
-computes the next such point instead of stepping through idle milliseconds.
-
-* **Real time**: board time follows the host clock. Control ticks run every 10 ms of board
-  time with the newest HIL sample if one arrived since the last tick (else the core counts
-  a stale tick), each answered by one HIL_ACTUATOR_CONTROLS stamped with the last sample's
-  time.
-* **Lockstep**: board time follows the plant's ``time_usec`` and never the host's. Each
-  HIL_SENSOR + HIL_STATE_QUATERNION pair runs exactly one control tick at the pair's board
-  time, answered by exactly one HIL_ACTUATOR_CONTROLS with the pair's ``time_usec``; between
-  pairs the clock moves only while bytes are on the HIL wire. Telemetry is serviced on the
-  1 ms grid and at ticks only (not at the HIL wire's own events), so what the ground sees
-  is a function of the bytes the plant and the ground sent, whatever the host's timing.
+UARTs are serviced on a 1 ms grid of board time (:data:`SUBSTEP_US`), at the grid points
+where bytes have completed since the last drain (computed, not stepped through), so a host
+hiccup never looks like firmware that failed to drain. Real time: the clock follows the
+host, ticks every 10 ms. Lockstep: the clock follows the plant's ``time_usec`` only; one
+tick per HIL pair, answered by one HIL_ACTUATOR_CONTROLS; telemetry is serviced on its grid
+and at ticks only, so its bytes depend on what the plant and the ground sent, never on the
+host's timing (``docs/firmware.md``, "Clock and lockstep").
 """
 
 from __future__ import annotations
@@ -252,7 +243,8 @@ class Firmware:
                     if g == t:
                         self._drain_telem()
                         self._housekeeping()
-                    self._drain_hil()
+                    if h is not None:  # else nothing on the HIL wire nor in its ring
+                        self._drain_hil()
                 return
             if nxt == g:
                 self._drain_telem()
@@ -390,11 +382,8 @@ class Firmware:
         name = frame.name
         if name == "FILE_TRANSFER_PROTOCOL":
             reply = self.ftp.handle(bytes(f["payload"]))
-            to = {
-                "target_network": 0,
-                "target_system": frame.sysid,
-                "target_component": frame.compid,
-            }
+            to = {"target_network": 0, "target_system": frame.sysid,
+                  "target_component": frame.compid}  # fmt: skip
             self._send(Out("FILE_TRANSFER_PROTOCOL", {**to, "payload": reply}))
         elif name == "COMMAND_LONG":
             self._send_all(self.commands.handle(frame))

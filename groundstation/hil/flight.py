@@ -21,6 +21,7 @@ the sensor biases and noise, so a seed fixes the whole flight.
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 import time
 from collections.abc import Callable
@@ -176,6 +177,14 @@ class _Flight:
         return None
 
 
+def _scratch_dir() -> str | None:
+    """Where a flight's throwaway flash directory goes: RAM (``/dev/shm``) when there is
+    one, so the flight computer's atomic flash writes (fsync) cost nothing; else the
+    default temporary directory."""
+    shm = Path("/dev/shm")
+    return str(shm) if shm.is_dir() and os.access(shm, os.W_OK | os.X_OK) else None
+
+
 def fly(
     ref: Reference,
     cfg: FlightConfig | None = None,
@@ -195,7 +204,9 @@ def fly(
     fl = _Flight(ref, cfg, plant)
     total0 = time.perf_counter()
     with ExitStack() as stack:
-        flash = stack.enter_context(tempfile.TemporaryDirectory(prefix="b2fc-flash-"))
+        flash = stack.enter_context(
+            tempfile.TemporaryDirectory(prefix="b2fc-flash-", dir=_scratch_dir())
+        )
         fc = stack.enter_context(FcProcess(flash, command=list(cfg.b2fc) if cfg.b2fc else None))
         recorder = None
         if log_path is not None:
