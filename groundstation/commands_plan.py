@@ -181,6 +181,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="C optimization of the compiled collocation functions (write --jit-opt=-O1)",
     )
     launch.set_defaults(func=_plan_launch)
+    from groundstation.commands_turn import add_turn_parser  # noqa: PLC0415
+
+    add_turn_parser(maneuvers)  # b2gs plan turn (banked turn, 3D model)
 
     fit = sub.add_parser("fit-thrust", help="fit the pronation amplitude to load-cell data")
     fit.add_argument("data", help="CSV with columns time_s, fx_n, flap_hz (1 kHz)")

@@ -216,6 +216,9 @@ class Turn:
     roll0_deg: float = _angle(20.0, "paper: initial roll q_x0 = 20 deg starts the bank", -90, 90)
     yaw_final_deg: float = _angle(90.0, "paper: the turn changes the yaw by 90 deg", -360, 360)
     yaw_tolerance_deg: float = _p(1.0, "assumed: epsilon of the final-yaw condition (f4)")
+    sideslip_tolerance_ms: float = _p(
+        0.5, "assumed: at the end the robot flies along its new heading (|lateral speed|)"
+    )
     roll_max_deg: float = _angle(75.0, "assumed: bank limit |q_x|", 0, 90)
     angular_rate_max_rads: float = _p(30.0, "assumed: roll and yaw rate bounds, like pitch")
     tf_min_s: float = _p(0.3, "assumed: at least three flap cycles")

@@ -1,0 +1,386 @@
+"""Hermite-Simpson collocation of implicit (algebraic) dynamics, generic in the model.
+
+Some models are cheap to write as ``xdot = F(x, u, a, t)`` with algebraic variables ``a``
+tied by residual equations ``r(x, u, a, t) = 0``, and expensive to solve for ``a``: a
+mechanical system ``D(q) q'' + h = tau`` has ``a = q''`` and ``r = D q'' + h - tau``, and the
+explicit form needs ``D^-1`` (paper section III.D: the accelerations become decision
+variables and the dynamics are enforced implicitly, as in [18]).
+
+:class:`ImplicitProblem` is an :class:`~groundstation.planning.ocp.OptimalControlProblem`
+(same bounds, named groups and costs) that also carries ``implicit(x, u, a, t) -> (xdot, r)``;
+its explicit ``dynamics`` is still required, for re-simulation
+(:func:`groundstation.planning.verify.verify`) only: the transcription never evaluates it.
+
+:class:`ImplicitHermiteSimpson` transcribes it. Per knot the stage is
+``[x_k, u_k, a_k, am_k]`` (``am_k`` the algebraic variables at the midpoint of interval ``k``;
+unused and fixed at 0 on the last knot). With ``f_k = F(x_k, u_k, a_k, t_k)`` the midpoint
+state is eq. 5, the defect eq. 7 ``F(x_m, u_m, am_k, t_m) - xdot_m`` and the residual
+``r(x_m, u_m, am_k, t_m) = 0`` on every interval, ``r(x_k, u_k, a_k, t_k) = 0`` on every knot
+(named ``"implicit dynamics (<residual name>)"``). Nothing is inverted; every derivative is
+CasADi's exact sparse one. Solving, warm starts and results are the explicit method's.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from groundstation.errors import ParameterError
+from groundstation.planning import sparse_nlp
+from groundstation.planning.collocation import (
+    HermiteSimpson,
+    _Built,
+    _compiled,
+    _IterationCallback,
+)
+from groundstation.planning.layout import Layout, _Named, _set, _sx
+from groundstation.planning.ocp import OptimalControlProblem
+from groundstation.planning.sparse_nlp import Block
+
+
+@dataclass
+class ImplicitProblem(OptimalControlProblem):
+    """An OCP whose transcription uses ``implicit(x, u, a, t) -> (xdot[nx], r[nr])``.
+
+    ``algebraic_names`` name the ``a`` entries, ``residual_names`` the rows of ``r`` (default
+    ``r0, r1, ...``). ``algebraic_guess(x, u, t) -> a`` (optional ``casadi.Function``) makes the
+    initial ``a`` consistent with a state guess; without it ``a`` starts at 0.
+    ``algebraic_bounds`` (lower, upper) bound ``a`` at knots and midpoints (default free):
+    generous physical limits keep the solver's trial points in a sane region.
+    """
+
+    implicit: ca.Function | None = None
+    algebraic_names: Sequence[str] = ()
+    residual_names: Sequence[str] = ()
+    algebraic_guess: ca.Function | None = None
+    algebraic_bounds: tuple[Sequence[float], Sequence[float]] | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.implicit is None:
+            raise ParameterError("an ImplicitProblem needs implicit(x, u, a, t) -> (xdot, r)")
+        self.algebraic_names = tuple(self.algebraic_names)
+        fn = self.implicit
+        if fn.n_in() != 4 or fn.n_out() != 2:
+            raise ParameterError("implicit must map (x, u, a, t) to (xdot, r)")
+        sizes = (fn.numel_in(0), fn.numel_in(1), fn.numel_in(2), fn.numel_in(3), fn.numel_out(0))
+        if sizes != (self.nx, self.nu, self.na, 1, self.nx):
+            raise ParameterError(
+                f"implicit has (x, u, a, t) -> xdot sizes {sizes}; "
+                f"expected {(self.nx, self.nu, self.na, 1, self.nx)}"
+            )
+        nr = fn.numel_out(1)
+        names = tuple(self.residual_names) or tuple(f"r{i}" for i in range(nr))
+        if len(names) != nr:
+            raise ParameterError(f"{len(names)} residual names for {nr} residual rows")
+        self.residual_names = names
+
+    @property
+    def na(self) -> int:
+        return len(self.algebraic_names)
+
+    @property
+    def nr(self) -> int:
+        return len(self.residual_names)
+
+
+@dataclass
+class ImplicitLayout(Layout):
+    """Stage ``[x, u, a, xm, um, am]``; see the module docstring."""
+
+    na: int = 0
+    guess_fn: ca.Function | None = field(default=None, repr=False)
+
+    @property
+    def knot_width(self) -> int:
+        return self.ocp.nx + self.ocp.nu + self.na
+
+    @property
+    def stride(self) -> int:
+        return 2 * self.knot_width
+
+    def pack(self, x: np.ndarray, u: np.ndarray, tf: float) -> np.ndarray:
+        ocp = self.ocp
+        assert isinstance(ocp, ImplicitProblem) and ocp.implicit is not None
+        n, na = self.knots, self.na
+        t = self.times(tf)
+        h = (tf - ocp.t0) / (n - 1)
+        a = np.zeros((n, na))
+        if self.guess_fn is not None and na:
+            a = np.asarray(self.guess_fn.map(n)(x.T, u.T, t[None, :])).T
+        f = np.asarray(ocp.implicit.map(n)(x.T, u.T, a.T, t[None, :])[0]).T
+        xm = np.zeros_like(x)
+        um = np.zeros_like(u)
+        am = np.zeros((n, na))
+        xm[:-1] = 0.5 * (x[1:] + x[:-1]) + h / 8 * (f[:-1] - f[1:])  # eq. 5
+        um[:-1] = 0.5 * (u[1:] + u[:-1])
+        if self.guess_fn is not None and na:
+            tm = t[:-1] + h / 2
+            am[:-1] = np.asarray(self.guess_fn.map(n - 1)(xm[:-1].T, um[:-1].T, tm[None, :])).T
+        xu = np.hstack([x, u, a, xm, um, am]).ravel()
+        return np.concatenate([xu, [tf]]) if ocp.free_time else xu
+
+    def algebraic(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(a at knots (N, na), a at midpoints (N-1, na))`` from a solution vector."""
+        n, kw, na = self.knots, self.knot_width, self.na
+        st = w[: n * self.stride].reshape(n, self.stride)
+        return st[:, kw - na : kw].copy(), st[:-1, 2 * kw - na :].copy()
+
+
+def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
+    """Variables, blocks and named rows of the implicit Hermite-Simpson NLP.
+
+    The midpoint state and control are variables too (tied to eq. 5 and the control average
+    by linear rows), so that every nonlinear piece of the dynamics is one small residual
+    function of ``(x, u, a, t)``, evaluated at the 2N-1 knots and midpoints by one map: its
+    exact Hessian is over ~nx + nu + na variables rather than a whole interval's.
+    """
+    assert ocp.implicit is not None
+    nx, nu, na, nr, n = ocp.nx, ocp.nu, ocp.na, ocp.nr, knots
+    F = ocp.implicit
+    free = ocp.free_time
+    kw = nx + nu + na
+    s = 2 * kw
+    nw = n * s + (1 if free else 0)
+    t0 = float(ocp.t0)
+    tf_idx = [n * s] if free else []
+    tf_sym = ca.SX.sym("tf")
+    tf: Any = tf_sym if free else float(ocp.tf_guess)
+    tf_in = [tf_sym] if free else []
+    kk = ca.SX.sym("k")
+    h = (tf - t0) / (n - 1)
+
+    def sym(name: str) -> tuple[ca.SX, ca.SX, ca.SX]:
+        return ca.SX.sym(f"x{name}", nx), ca.SX.sym(f"u{name}", nu), ca.SX.sym(f"a{name}", na)
+
+    (xk, uk, ak), (xm, um, am), (xk1, uk1, ak1) = sym("k"), sym("m"), sym("k1")
+    tk = t0 + kk * h
+    tm, tk1 = tk + h / 2, tk + h
+    fk, _ = F(xk, uk, ak, tk)
+    fk1, _ = F(xk1, uk1, ak1, tk1)
+    fm, _ = F(xm, um, am, tm)
+    xm_interp = (xk + xk1) / 2 + h / 8 * (fk - fk1)  # eq. 5
+    zeta = fm - (-3 / (2 * h) * (xk - xk1) - (fk + fk1) / 4)  # eq. 7 with eq. 6
+
+    groups = ocp.groups
+    mid_groups = [g for g in groups if g.kind == "path" and g.midpoints]
+    knot_groups = [g for g in groups if g.kind == "path"]
+    int_groups = [g for g in groups if g.kind == "integral"]
+    bnd_groups = [g for g in groups if g.kind == "boundary"]
+
+    def quad(fn: Callable[..., Any], rule: str) -> ca.SX:
+        a, b = _sx(fn(xk, uk, tk)), _sx(fn(xk1, uk1, tk1))
+        if rule == "simpson":
+            return h / 6 * (a + 4 * _sx(fn(xm, um, tm)) + b)
+        return h / 2 * (a + b)
+
+    int_parts: list[ca.SX] = []
+    for grp in int_groups:
+        val = quad(grp.fn, grp.quadrature)
+        if grp.window is not None:
+            ta, tb = grp.window.bounds(t0, tf)
+            val = ca.fmax(0, ca.fmin(tb, tk1) - ca.fmax(ta, tk)) / h * val
+            length = tb - ta
+        else:
+            length = tf - t0
+        int_parts.append(val / length if grp.average else val)
+    cost = ca.SX(0)
+    for term in ocp.costs:
+        cost += term.weight * quad(term.fn, term.quadrature)[0]
+
+    # ---- rows: intervals [xm - eq5, um - avg, zeta], residuals (knots, then midpoints),
+    # knot paths, midpoint paths, integrals, boundary
+    n_per_int = 2 * nx + nu
+    n_kp = sum(g.size for g in knot_groups)
+    n_mp = sum(g.size for g in mid_groups)
+    n_integral = sum(g.size for g in int_groups)
+    r_res = (n - 1) * n_per_int
+    r_kp = r_res + (2 * n - 1) * nr
+    r_mp = r_kp + n * n_kp
+    r_integral = r_mp + (n - 1) * n_mp
+    r_bnd = r_integral + n_integral
+    ng = r_bnd + sum(g.size for g in bnd_groups)
+    ks, kn = np.arange(n - 1), np.arange(n)
+
+    g_int = ca.vertcat(xm - xm_interp, um - (uk + uk1) / 2, zeta, *int_parts)
+    z_int = ca.vertcat(xk, uk, ak, xm, um, am, xk1, uk1, ak1, *tf_in)
+    idx_int = np.array([list(range(k * s, (k + 1) * s + kw)) + tf_idx for k in ks], dtype=np.int64)
+    rows_int = np.hstack(
+        [
+            ks[:, None] * n_per_int + np.arange(n_per_int)[None, :],
+            np.tile(r_integral + np.arange(n_integral), (n - 1, 1)),
+        ]
+    ).astype(np.int64)
+    blocks = [
+        Block("interval", ca.Function("ihs_interval", [z_int, kk], [g_int, cost]), idx_int,
+              ks[:, None].astype(float), rows_int)
+    ]  # fmt: skip
+
+    # ---- one residual function for knots (c = k) and midpoints (c = k + 1/2)
+    xs, us, as_ = sym("")
+    cs = ca.SX.sym("c")
+    _, r_expr = F(xs, us, as_, t0 + cs * h)
+    fn_res = ca.Function("ihs_residual", [ca.vertcat(xs, us, as_, *tf_in), cs], [r_expr, ca.SX(0)])
+    at_knots = [list(range(k * s, k * s + kw)) + tf_idx for k in kn]
+    at_mids = [list(range(k * s + kw, k * s + 2 * kw)) + tf_idx for k in ks]
+    c_res = np.concatenate([kn, ks + 0.5])[:, None].astype(float)
+    rows_res = (r_res + np.arange(2 * n - 1)[:, None] * nr + np.arange(nr)[None, :]).astype(
+        np.int64
+    )
+    blocks.append(
+        Block("residual", fn_res, np.array(at_knots + at_mids, dtype=np.int64), c_res, rows_res)
+    )
+
+    # ---- path constraints at knots and (when asked) at the midpoint variables
+    for groups_here, base, count, offset_w, tag in (
+        (knot_groups, r_kp, n, 0, "knot"),
+        (mid_groups, r_mp, n - 1, kw, "mid"),
+    ):
+        if not groups_here:
+            continue
+        xs, us, _ = sym(tag)
+        t_here = t0 + cs * h
+        gp = ca.vertcat(*[_sx(g.fn(xs, us, t_here)) for g in groups_here])
+        width = sum(g.size for g in groups_here)
+        fn_p = ca.Function(f"ihs_{tag}_path", [ca.vertcat(xs, us, *tf_in), cs], [gp, ca.SX(0)])
+        inst = np.arange(count)
+        idx_p = np.array(
+            [list(range(k * s + offset_w, k * s + offset_w + nx + nu)) + tf_idx for k in inst],
+            dtype=np.int64,
+        )
+        c_p = (inst + (0.5 if tag == "mid" else 0.0))[:, None].astype(float)
+        rows_p = (base + inst[:, None] * width + np.arange(width)[None, :]).astype(np.int64)
+        blocks.append(Block(f"{tag} path", fn_p, idx_p, c_p, rows_p))
+
+    if bnd_groups or ocp.terminal:
+        x0s, xfs = ca.SX.sym("x0", nx), ca.SX.sym("xf", nx)
+        gb = ca.vertcat(*[_sx(g.fn(x0s, xfs, ca.SX(t0), tf)) for g in bnd_groups])
+        cb = ca.SX(0)
+        for terminal in ocp.terminal:
+            cb += ca.SX(terminal(xfs, tf))[0]
+        zb = ca.vertcat(x0s, xfs, *tf_in)
+        fn_b = ca.Function("ihs_boundary", [zb, ca.SX.sym("c", 0)], [gb, cb])
+        idx_b = np.array(
+            [list(range(nx)) + list(range((n - 1) * s, (n - 1) * s + nx)) + tf_idx],
+            dtype=np.int64,
+        )
+        rows_b = (r_bnd + np.arange(ng - r_bnd))[None, :].astype(np.int64)
+        blocks.append(Block("boundary", fn_b, idx_b, np.zeros((1, 0)), rows_b))
+
+    # ---- bounds: knots as the problem says, midpoints within the path bounds, the last
+    # knot's (unused) midpoint slot fixed at 0
+    xlo, xhi = ocp.state_bounds(n)
+    ulo, uhi = ocp.control_bounds(n)
+    xlo_all, xhi_all = ocp.state_bounds(3)
+    ulo_all, uhi_all = ocp.control_bounds(3)
+    if ocp.algebraic_bounds is None:
+        a_lo, a_hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
+    else:
+        a_lo = np.tile(np.asarray(ocp.algebraic_bounds[0], dtype=float), (n, 1))
+        a_hi = np.tile(np.asarray(ocp.algebraic_bounds[1], dtype=float), (n, 1))
+    mid_lo = np.hstack([np.tile(xlo_all[1], (n, 1)), np.tile(ulo_all[1], (n, 1)), a_lo])
+    mid_hi = np.hstack([np.tile(xhi_all[1], (n, 1)), np.tile(uhi_all[1], (n, 1)), a_hi])
+    mid_lo[-1] = mid_hi[-1] = 0.0
+    tlo, thi = ocp.tf_bounds
+    lbx = np.concatenate([np.hstack([xlo, ulo, a_lo, mid_lo]).ravel(), [tlo] if free else []])
+    ubx = np.concatenate([np.hstack([xhi, uhi, a_hi, mid_hi]).ravel(), [thi] if free else []])
+    lbg, ubg = np.zeros(ng), np.zeros(ng)
+
+    named: list[_Named] = []
+    for i, nm in enumerate(ocp.state_names):
+        named.append(_Named(f"dynamics ({nm})", ks * n_per_int + nx + nu + i, "interval", ks))
+        named.append(_Named(f"midpoint interpolation ({nm})", ks * n_per_int + i, "interval", ks))
+    for j, nm in enumerate(ocp.control_names):
+        named.append(_Named(f"midpoint control ({nm})", ks * n_per_int + nx + j, "interval", ks))
+    for i, nm in enumerate(ocp.residual_names):
+        named.append(_Named(f"implicit dynamics ({nm})", r_res + kn * nr + i, "knot", kn))
+        named.append(_Named(f"implicit dynamics ({nm})", r_res + (n + ks) * nr + i, "interval", ks))
+    for grps, base, count, kind, suffix in (
+        (knot_groups, r_kp, n, "knot", ""),
+        (mid_groups, r_mp, n - 1, "interval", " (midpoints)"),
+    ):
+        width, offset = sum(g.size for g in grps), 0
+        inst = np.arange(count)
+        for grp in grps:
+            rows_g = base + inst[:, None] * width + offset + np.arange(grp.size)[None, :]
+            _set(lbg, ubg, rows_g, grp)
+            named.append(_Named(grp.name + suffix, rows_g.ravel(), kind, np.repeat(inst, grp.size)))
+            offset += grp.size
+    for base, grps, kind in ((r_integral, int_groups, "integral"), (r_bnd, bnd_groups, "boundary")):
+        offset = 0
+        for grp in grps:
+            rows_g = base + offset + np.arange(grp.size)[None, :]
+            _set(lbg, ubg, rows_g, grp)
+            named.append(_Named(grp.name, rows_g.ravel(), kind, np.arange(grp.size)))
+            offset += grp.size
+    for i, nm in enumerate(ocp.state_names):
+        named.append(_Named(f"bound {nm}", kn * s + i, "knot", kn, True))
+        named.append(_Named(f"bound {nm}", ks * s + kw + i, "interval", ks, True))
+    for j, nm in enumerate(ocp.control_names):
+        named.append(_Named(f"bound {nm}", kn * s + nx + j, "knot", kn, True))
+        named.append(_Named(f"bound {nm}", ks * s + kw + nx + j, "interval", ks, True))
+    if free:
+        named.append(_Named("bound tf", np.array([n * s]), "tf", np.zeros(1), True))
+
+    report = ca.Function(
+        "ihs_report", [z_int, kk], [xm, um, ca.vertcat(zeta, xm - xm_interp), fk, fk1]
+    )
+    return ImplicitLayout(
+        ocp, n, nw, ng, lbx, ubx, lbg, ubg, blocks, named, report, False, na, ocp.algebraic_guess
+    )
+
+
+class ImplicitHermiteSimpson(HermiteSimpson):
+    """:class:`HermiteSimpson` for an :class:`ImplicitProblem` (same options; ``lifted`` is
+    meaningless here and refused). ``Result.defects`` covers the defects and the midpoint
+    residuals; ``Result.xdot`` holds ``F(x_k, u_k, a_k)``, so the algebraic variables at the
+    knots are readable there (for a mechanical system, the accelerations)."""
+
+    def __init__(self, knots: int = 101, **options: Any) -> None:
+        if options.get("lifted"):
+            raise ParameterError("lifted=True has no meaning for implicit collocation")
+        super().__init__(knots, **options)
+
+    def build(self, ocp: OptimalControlProblem) -> _Built:
+        if not isinstance(ocp, ImplicitProblem):
+            raise ParameterError("ImplicitHermiteSimpson transcribes an ImplicitProblem")
+        cached = self._cache.get(id(ocp))
+        if cached is not None and cached.version == ocp.version:
+            return cached
+        start = time.perf_counter()
+        layout = build_implicit_layout(ocp, self.knots)
+        derived = [sparse_nlp.derive(b.fn, self.hessian == "exact") for b in layout.blocks]
+        if self.jit:
+            derived = [_compiled(d, self.jit_optimization) for d in derived]
+        nlp = sparse_nlp.assemble(layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map)
+        opts = self._solver_options(layout)
+        opts["grad_f"] = nlp.grad_f
+        opts["jac_g"] = nlp.jac_g
+        if nlp.hess_lag is not None:
+            opts["hess_lag"] = nlp.hess_lag
+        callback = None
+        if self.progress is not None:
+            callback = _IterationCallback(layout, self.progress)
+            opts["iteration_callback"] = callback
+        solver = ca.nlpsol(
+            "implicit_hermite_simpson", self.solver, {"x": nlp.w, "f": nlp.f, "g": nlp.g}, opts
+        )
+        built = _Built(
+            ocp.version,
+            layout,
+            solver,
+            layout.report_function(self._map),
+            ca.Function("g", [nlp.w], [nlp.g]),
+            callback,
+            time.perf_counter() - start,
+        )
+        self._cache[id(ocp)] = built
+        return built
+
+
+__all__ = ["ImplicitHermiteSimpson", "ImplicitLayout", "ImplicitProblem", "build_implicit_layout"]
