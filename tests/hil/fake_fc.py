@@ -57,10 +57,15 @@ class FakeFc(threading.Thread):
 
     def _telemetry(self, t_us: int, pitch: float, rate: float) -> bytes:
         out = b""
-        try:
-            data = os.read(self.tel_m, 65536)
-        except BlockingIOError:
-            data = b""
+        data = b""
+        while True:  # until EAGAIN: an empty read flushes the pty's pending input first
+            try:
+                chunk = os.read(self.tel_m, 65536)
+            except BlockingIOError:
+                break
+            if not chunk:
+                break
+            data += chunk
         for m in self.tel.parse_buffer(data) or []:
             if m.get_type() == "COMMAND_LONG":
                 if m.command == 400:
