@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import io
 import importlib.util
+import io
 import os
 import shutil
 import sys
@@ -29,9 +29,10 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-os.environ.setdefault("MAVLINK20", "1")
+from protocols.errors import DialectError
 
-from protocols.errors import DialectError  # noqa: E402
+# pymavlink.mavutil reads MAVLINK20 when it is imported; set it before any pymavlink import.
+os.environ.setdefault("MAVLINK20", "1")
 
 DIALECT_NAME = "b2"
 XML_PATH = Path(__file__).with_name("b2.xml")
@@ -44,7 +45,7 @@ _lock = threading.Lock()
 
 
 def _pymavlink_dir() -> Path:
-    import pymavlink
+    import pymavlink  # noqa: PLC0415  (lazy: after MAVLINK20 is set)
 
     return Path(pymavlink.__file__).resolve().parent
 
@@ -65,7 +66,7 @@ def cache_dir() -> Path:
 
 def dialect_hash() -> str:
     """SHA-256 of the dialect XML and the pymavlink version the bindings are made with."""
-    from importlib.metadata import version
+    from importlib.metadata import version  # noqa: PLC0415
 
     h = hashlib.sha256(XML_PATH.read_bytes())
     h.update(version("pymavlink").encode())
@@ -89,7 +90,7 @@ def generated_path() -> Path:
     with _lock:
         if target.exists():
             return target
-        from pymavlink.generator import mavgen, mavparse
+        from pymavlink.generator import mavgen, mavparse  # noqa: PLC0415
 
         out_dir.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
@@ -120,7 +121,7 @@ def generated_path() -> Path:
 
 @cache
 def load() -> ModuleType:
-    """Import the generated bindings (a pymavlink dialect module: ``MAVLink``, ``MAVLink_*_message``)."""
+    """Import the generated bindings (a pymavlink dialect module with ``MAVLink``)."""
     path = generated_path()
     name = f"b2_mavlink_{dialect_hash()}"
     spec = importlib.util.spec_from_file_location(name, path)
@@ -145,7 +146,7 @@ def parsed() -> list[Any]:
     The flight computer's codec takes message layouts and CRC_EXTRA from here, never
     from hand-typed tables.
     """
-    from pymavlink.generator import mavparse
+    from pymavlink.generator import mavparse  # noqa: PLC0415
 
     xml_dir = definition_dir()
     files: list[Any] = []

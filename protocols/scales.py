@@ -72,7 +72,7 @@ def to_q(value: float, fmt: QFormat = Q16_16) -> int:
     if not math.isfinite(value):
         raise ValueError(f"{value!r} is not finite and has no {fmt.name} representation")
     scaled = value * fmt.scale
-    raw = int(math.floor(abs(scaled) + 0.5)) * (1 if scaled >= 0 else -1)
+    raw = math.floor(abs(scaled) + 0.5) * (1 if scaled >= 0 else -1)
     if not INT32_MIN <= raw <= INT32_MAX:
         raise ValueError(
             f"{value!r} is outside the {fmt.name} range [{fmt.min_value}, {fmt.max_value}]"

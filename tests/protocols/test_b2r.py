@@ -75,7 +75,9 @@ def test_encode_refuses_non_finite_naming_channel_and_sample(bad: float) -> None
 
 
 def test_encode_refuses_values_outside_the_q_range() -> None:
-    with pytest.raises(ReferenceValueError, match=r"channel 'alt' sample 1: 40000.0 outside the Q16.16"):
+    with pytest.raises(
+        ReferenceValueError, match=r"channel 'alt' sample 1: 40000.0 outside the Q16.16"
+    ):
         b2r.from_columns({"alt": [0.0, 40000.0]}, 10_000)
 
 
@@ -105,7 +107,7 @@ def test_decode_refuses_bad_magic() -> None:
 def test_decode_refuses_unknown_version() -> None:
     data = bytearray(b2r.encode(_table()))
     struct.pack_into("<H", data, 4, 9)
-    with pytest.raises(ReferenceFormatError, match="unknown .b2r version 9"):
+    with pytest.raises(ReferenceFormatError, match=r"unknown \.b2r version 9"):
         b2r.decode(bytes(data))
 
 

@@ -16,7 +16,9 @@ REPO = Path(__file__).resolve().parents[2]
 def _ids_in(xml_text: str) -> tuple[set[int], set[int]]:
     msgs = {int(m) for m in re.findall(r'<message id="(\d+)"', xml_text)}
     cmd_block = re.search(r'<enum name="MAV_CMD".*?</enum>', xml_text, re.S)
-    cmds = {int(v) for v in re.findall(r'value="(\d+)"', cmd_block.group(0))} if cmd_block else set()
+    cmds = (
+        {int(v) for v in re.findall(r'value="(\d+)"', cmd_block.group(0))} if cmd_block else set()
+    )
     return msgs, cmds
 
 
@@ -72,7 +74,9 @@ def test_bindings_generated_for_mavlink2_with_our_messages() -> None:
     assert decoded is not None and decoded[0].state == 4 and decoded[0].ref_crc32 == 2
 
 
-def test_bindings_cache_is_keyed_by_xml_hash(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_bindings_cache_is_keyed_by_xml_hash(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setenv("B2GS_CACHE_DIR", str(tmp_path))
     path = dialect.generated_path()
     assert path.parent.name == dialect.dialect_hash()

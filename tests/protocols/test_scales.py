@@ -17,10 +17,10 @@ def test_q16_16_edges() -> None:
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), 32768.0, -32768.01])
 def test_to_q_refuses(value: float) -> None:
-    with pytest.raises(ValueError, match="Q16.16|not finite"):
+    with pytest.raises(ValueError, match=r"Q16\.16|not finite"):
         to_q(value)
 
 
 def test_qformat_validates_bits() -> None:
-    with pytest.raises(ValueError, match="0..31"):
+    with pytest.raises(ValueError, match=r"0\.\.31"):
         QFormat(32)
