@@ -51,6 +51,8 @@ from firmware_emulator.services.telemetry_msgs import build_stream, control_fiel
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
 
 SUBSTEP_US = 1000
+#: Bytes a UART's wire may hold ahead of the line (1.4 s at 115200 baud); see step().
+HOST_RX_BACKLOG = 16384
 B2_FAULT_UART_OVERRUN = 4
 B2_FAULT_TX_DROP = 8
 B2_FAULT_FLASH = 32
@@ -187,8 +189,13 @@ class Firmware:
         # HIL first: once a byte of the plant's next pair is seen, everything the ground wrote
         # before it (it writes telemetry before the pair) is readable, so it goes on the
         # telemetry wire at the same board time whatever the host's scheduling.
-        self.hil_uart.line_receive(self.hil_port.read())
-        self.telem_uart.line_receive(self.telem_port.read())
+        # A peer writing faster than the line carries (a pty has no baud) waits in the host's
+        # buffer, not in the wire model: at most HOST_RX_BACKLOG bytes are on a wire (bounded
+        # memory); a lockstep peer never has that much outstanding, so timing is unchanged.
+        if self.hil_uart.rx_pending() < HOST_RX_BACKLOG:
+            self.hil_uart.line_receive(self.hil_port.read(HOST_RX_BACKLOG))
+        if self.telem_uart.rx_pending() < HOST_RX_BACKLOG:
+            self.telem_uart.line_receive(self.telem_port.read(HOST_RX_BACKLOG))
         if self.cfg.lockstep:
             self._run_lockstep()
         else:

@@ -15,7 +15,7 @@ from typing import Protocol
 
 
 class HostPort(Protocol):
-    def read(self) -> bytes: ...
+    def read(self, limit: int | None = None) -> bytes: ...
     def write(self, data: bytes) -> None: ...
 
 
@@ -40,11 +40,13 @@ class FdPort:
     def fileno(self) -> int:
         return self.fd
 
-    def read(self) -> bytes:
+    def read(self, limit: int | None = None) -> bytes:
+        """What the kernel holds now (at most ``limit`` bytes; the rest stays there)."""
         parts = []
-        while True:
+        left = limit if limit is not None else -1
+        while left:
             try:
-                chunk = os.read(self.fd, 65536)
+                chunk = os.read(self.fd, 65536 if left < 0 else min(left, 65536))
             except BlockingIOError:
                 break
             except OSError as exc:
@@ -54,6 +56,8 @@ class FdPort:
             if not chunk:
                 break
             parts.append(chunk)
+            if left > 0:
+                left -= len(chunk)
         return b"".join(parts)
 
     def write(self, data: bytes) -> None:
@@ -87,14 +91,18 @@ class MemoryPort:
         self._rx = rx
         self._tx = tx
 
-    def read(self) -> bytes:
+    def read(self, limit: int | None = None) -> bytes:
         rx = self._rx
         if not rx:
             return b""
         if len(rx) == 1:
-            return rx.popleft()
-        data = b"".join(rx)
-        rx.clear()
+            data = rx.popleft()
+        else:
+            data = b"".join(rx)
+            rx.clear()
+        if limit is not None and len(data) > limit:
+            rx.appendleft(data[limit:])  # the rest waits, as in a kernel buffer
+            data = data[:limit]
         return data
 
     def write(self, data: bytes) -> None:
@@ -112,7 +120,7 @@ def memory_pair() -> tuple[MemoryPort, MemoryPort]:
 class NullPort:
     """An unconnected UART: reads nothing, writes go nowhere."""
 
-    def read(self) -> bytes:
+    def read(self, limit: int | None = None) -> bytes:
         return b""
 
     def write(self, data: bytes) -> None:

@@ -33,8 +33,11 @@ _chunk_id = [0]
 
 
 def statustext(severity: int, text: str) -> Out:
-    """A STATUSTEXT event of at most 50 characters (longer: see :func:`statustexts`)."""
-    return Out("STATUSTEXT", {"severity": severity, "text": text[:STATUSTEXT_MAX].encode()})
+    """A STATUSTEXT event of at most 50 bytes of UTF-8 (longer: see :func:`statustexts`).
+    Cut in bytes, not characters: a name with non-ASCII bytes (decoded with U+FFFD, three
+    bytes each) must not overflow ``char[50]``."""
+    raw = text.encode("utf-8", "replace")[:STATUSTEXT_MAX]
+    return Out("STATUSTEXT", {"severity": severity, "text": raw})
 
 
 def statustexts(severity: int, text: str) -> list[Out]:

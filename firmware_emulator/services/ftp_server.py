@@ -22,7 +22,9 @@ Rules of this server:
 * paths are confined to the flash root (:class:`FlashStore`); ``..`` or a symlink out is
   refused with ``FailErrno``/``EACCES`` and counted in :attr:`FtpCounters.traversal_refused`;
 * only ``/ref/`` is writable, and ``/ref/active.b2r`` (replaced only by activation) is not:
-  writes and removals elsewhere are ``FileProtected``;
+  writes and removals elsewhere are ``FileProtected``; so are names starting with ``.``
+  (the flash's temporaries of atomic writes) and a directory named ``/ref/staged.b2r``
+  (it would block every upload and activation); ``/signing.bin`` (the key) is never read;
 * a write reaching past :data:`~firmware_emulator.board.REF_STORE_BYTES` (the RAM budget
   of the reference store) is ``FailErrno``/``ENOSPC``, counted in ``budget_refused``;
 * ``CreateFile`` truncates an existing file (as PX4 does); ``OpenFileWO`` creates it if
@@ -74,6 +76,8 @@ ERR_FILE_NOT_FOUND = 10
 
 WRITABLE_DIR = "ref"
 PROTECTED = frozenset({"/ref/active.b2r"})
+STAGED_FILE = "/ref/staged.b2r"  # a file only: CreateDirectory there is refused
+UNREADABLE = frozenset({"/signing.bin"})  # the signing key never leaves the board
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,6 +196,8 @@ class FtpServer:
         parts = path.strip("/").split("/")
         if path in PROTECTED or len(parts) < 2 or parts[0] != WRITABLE_DIR:
             raise _NakError(ERR_FILE_PROTECTED)
+        if any(p.startswith(".") for p in parts):
+            raise _NakError(ERR_FILE_PROTECTED)
 
     def _need_session(self, req: FtpRequest) -> _Session:
         s = self._session
@@ -219,6 +225,8 @@ class FtpServer:
                 raise _NakError(ERR_FAIL_ERRNO, exc.errno or errno.EIO) from None
             self._session = _Session(path, host, True, fd=fd)
             return 0, b""
+        if path in UNREADABLE:
+            raise _NakError(ERR_FILE_PROTECTED)
         try:
             data = host.read_bytes()
         except FileNotFoundError:
@@ -279,10 +287,14 @@ class FtpServer:
             self._check_writable(path)
             if host.exists():
                 raise _NakError(ERR_FILE_EXISTS)
+            if path == STAGED_FILE:
+                raise _NakError(ERR_FILE_PROTECTED)
             host.mkdir()
             return 0, b""
         if op == OP_CALC_FILE_CRC32:
-            _, host = self._path(req)
+            path, host = self._path(req)
+            if path in UNREADABLE:
+                raise _NakError(ERR_FILE_PROTECTED)
             try:
                 data = host.read_bytes()
             except FileNotFoundError:

@@ -50,7 +50,10 @@ class ReferenceStore:
     def boot_load(self) -> str | None:
         """Load ``/ref/active.b2r`` at boot; returns why a stored table was refused (None
         when it was loaded or when there is none)."""
-        data = self.flash.read(ACTIVE)
+        try:
+            data = self.flash.read(ACTIVE)
+        except OSError as exc:  # not a file (e.g. a directory): no table, say why
+            return f"active reference unreadable: {exc.strerror}"
         if data is None:
             return None
         try:
@@ -62,7 +65,11 @@ class ReferenceStore:
 
     def activate(self, expected_crc: int) -> str | None:
         """Validate the staged file and make it active; returns the refusal cause or None."""
-        data = self.flash.read(STAGED)
+        try:
+            data = self.flash.read(STAGED)
+        except OSError as exc:  # a directory made by FTP CreateDirectory, say
+            self.refusals += 1
+            return f"reference refused: staged file unreadable ({exc.strerror})"
         try:
             if data is not None and len(data) <= self.budget:
                 crc = file_crc32(data)
@@ -75,7 +82,11 @@ class ReferenceStore:
             self.refusals += 1
             return f"reference refused: {exc}"
         assert data is not None
-        self.flash.write_atomic(ACTIVE, data)
+        try:
+            self.flash.write_atomic(ACTIVE, data)
+        except OSError as exc:
+            self.refusals += 1
+            return f"reference refused: flash write failed ({exc.strerror})"
         self.active, self.crc32, self.ref_id = view, file_crc32(data), view.ref_id
         self.activations += 1
         return None

@@ -1,0 +1,412 @@
+"""Seeded generator of hostile telemetry-link traffic, and the oracle of what it may change.
+
+Each chunk is a byte stream of ``n`` items drawn from these kinds (weights in ``WEIGHTS``):
+
+=============  ==============================================================================
+garbage        random bytes (1..300), rich in 0xFD/0xFE start markers
+random_valid   any message id of the dialect, random payload, correct CRC (right CRC_EXTRA)
+resized        a valid frame whose payload is cut (zero-extension!) or extended, CRC right
+ftp            well-formed FTP: random opcodes, sessions, sizes, offsets, hostile paths,
+               repeated requests (the retry cache)
+param          PARAM_REQUEST_* with random indexes/names; PARAM_SET refused by construction:
+               out of range, NaN/inf bit patterns, wrong type, not allowed, unknown names
+command        COMMAND_LONG: every supported command with bad or random params, unknown
+               commands, random confirmations
+mavlink1       MAVLink 1 frames with correct CRCs (refused: MAVLink 2 only)
+wrong_target   in-range PARAM_SET / commands addressed to another system or component
+mutated        any of the above, then bit flips, byte edits, insertions, deletions,
+               truncation, splices, bad length or incompat byte
+unauth         (signing on) frames signed with a wrong key, with a broken signature, or
+               replays of frames the flight computer accepted before
+=============  ==============================================================================
+
+plus, rarely, ``effect`` items: an in-range PARAM_SET of a parameter without cross-checks
+(signed when signing is on), preceded by 280 zero bytes so that no pending candidate can
+swallow it. These are the only requests meant to change anything; :class:`ParamOracle`
+applies them in stream order, using the ranges of ``docs/firmware.md`` written out here
+(not the firmware's table). Random payloads never carry a SETUP_SIGNING for us (its target
+is forced elsewhere) and SET_MESSAGE_INTERVAL never switches HEARTBEAT off (both are valid
+requests that would end the campaign's own measurements).
+"""
+
+from __future__ import annotations
+
+import random
+import struct
+from collections import Counter
+from dataclasses import dataclass, field
+
+from bench.reliability import wire
+
+FLUSH = bytes(280)  # longer than any frame: whatever candidate is pending completes and fails
+
+#: name: (min, max, default, allowed) from the table in docs/firmware.md
+DOC_PARAMS: dict[str, tuple[int, int, int, tuple[int, ...]]] = {
+    "PD_KP_PITCH": (0, 1048576, 65536, ()),
+    "PD_KD_PITCH": (0, 1048576, 3277, ()),
+    "PD_KP_ALT": (0, 1048576, 13107, ()),
+    "PD_KD_ALT": (0, 1048576, 6554, ()),
+    "TAIL_SIGN": (-1, 1, 1, (-1, 1)),
+    "TAIL_LIM": (0, 102944, 34315, ()),
+    "TAIL_ROT_LIM": (0, 102944, 17157, ()),
+    "SRV_TRIM_L": (-200, 200, 0, ()),
+    "SRV_TRIM_R": (-200, 200, 0, ()),
+    "SRV_DIR_L": (-1, 1, 1, (-1, 1)),
+    "SRV_DIR_R": (-1, 1, 1, (-1, 1)),
+    "SRV_MIN": (1000, 1500, 1000, ()),
+    "SRV_MAX": (1500, 2000, 2000, ()),
+    "THR_MAX": (1000, 2000, 2000, ()),
+    "TRIG_ACC": (65536, 10485760, 983040, ()),
+    "TRIG_COUNT": (1, 50, 3, ()),
+    "BARO_WIN": (1, 64, 8, ()),
+    "BARO_ZERO_N": (1, 200, 10, ()),
+    "PITCH_ABORT": (1, 205887, 68629, ()),
+    "SENS_TO": (1, 100, 10, ()),
+    "ARM_PITCH_WIN": (0, 102944, 0, ()),
+}
+#: Parameters whose acceptance depends on their own range only (no cross-parameter check).
+SIMPLE = ("TRIG_COUNT", "SRV_TRIM_L", "SRV_TRIM_R", "BARO_WIN", "BARO_ZERO_N", "SENS_TO",
+          "PD_KP_PITCH", "PD_KD_ALT")  # fmt: skip
+
+WEIGHTS: dict[str, float] = {
+    "garbage": 8, "random_valid": 18, "resized": 10, "ftp": 16, "param": 12, "command": 10,
+    "mavlink1": 3, "wrong_target": 3, "mutated": 20,
+}  # fmt: skip
+UNAUTH_WEIGHT = 8.0
+#: Kinds whose frame arrives whole with a valid CRC (with signing on: each one refused).
+INTACT = frozenset({"random_valid", "resized", "ftp", "param", "command", "wrong_target",
+                    "unauth"})  # fmt: skip
+EFFECT_RATE = 0.004
+PROBE_BASE = 31_000  # probe: unsupported COMMAND_LONG 31000 + k -> COMMAND_ACK UNSUPPORTED
+
+NAN_BITS = (0x7FC00000, 0xFFC00000, 0x7F800000, 0xFF800000, 0x7FA00000, 0x7F800001)
+FTP_PATHS = (
+    b"/ref/staged.b2r", b"/ref/active.b2r", b"/params.bin", b"/signing.bin", b"/", b"/ref",
+    b"/ref/a.b2r", b"/ref/b", b"/ref/.active.b2r.tmp", b"../../etc/passwd", b"/ref/../../x",
+    b"//ref//a.b2r", b"/ref/./a.b2r", b"/etc/passwd", b"/ref/a\0b", b"\xff\xfe/ref/x",
+    b"/ref/" + b"x" * 230, b"",
+)  # fmt: skip
+COMMANDS = (400, 246, 511, 512, 520, 45300, 45301, 176, 179, 31, 0, 65535)
+STREAM_IDS = (30, 29, 36, 52501, 52500, 148, 0, 99, 65535)
+
+
+@dataclass
+class Chunk:
+    data: bytes
+    kinds: Counter[str]
+    effects: list[tuple[str, int]]  # accepted PARAM_SETs in order (name, value)
+    probe: int  # the COMMAND_ACK command id that answers this chunk's closing probe
+    intact_refusable: int = 0  # signing on: CRC-valid frames that must be refused
+    replays: int = 0
+
+
+@dataclass
+class ParamOracle:
+    """Expected parameter values: defaults, then every accepted effect in order."""
+
+    values: dict[str, int] = field(default_factory=lambda: {k: v[2] for k, v in DOC_PARAMS.items()})
+
+    def apply(self, effects: list[tuple[str, int]]) -> None:
+        for name, value in effects:
+            self.values[name] = value
+
+
+class FuzzStream:
+    """Chunks of hostile traffic (see module docstring); same seed, same bytes."""
+
+    def __init__(self, seed: int, *, key: bytes | None = None, ts0: int = 0) -> None:
+        self.rng = random.Random(seed)
+        self.key = key  # signing on: the flight computer's key (effects and probes signed)
+        self.ts = ts0  # next signing timestamp of our (255, 190, link 0) stream
+        self.seq = 0
+        self.probes = 0
+        self._ftp_seq = 0
+        self._last_ftp: bytes | None = None
+        self._accepted: list[bytes] = []  # signed frames accepted before (replay material)
+        self.mutated_intact = False
+        kinds = dict(WEIGHTS)
+        if key is not None:
+            kinds["unauth"] = UNAUTH_WEIGHT
+        self._kinds = list(kinds)
+        self._weights = list(kinds.values())
+
+    # --- framing --------------------------------------------------------------------
+    def _seq(self) -> int:
+        self.seq = (self.seq + 1) & 0xFF
+        return self.seq
+
+    def _frame(self, msgid: int, payload: bytes) -> bytes:
+        return wire.frame_v2(msgid, payload, seq=self._seq(), src=self._src())
+
+    def _src(self) -> tuple[int, int]:
+        r = self.rng.random()
+        return wire.GCS if r < 0.7 else (self.rng.randrange(256), self.rng.randrange(256))
+
+    def signed(self, msgid: int, payload: bytes) -> bytes:
+        """A frame signed with the true key (an authenticated request)."""
+        assert self.key is not None
+        self.ts += 1
+        return wire.sign(msgid, payload, self.key, self.ts, seq=self._seq())
+
+    def advance_ts(self, ts: int) -> None:
+        """Keep our stream's timestamps near the flight computer's clock (never back)."""
+        self.ts = max(self.ts, ts)
+
+    def _request(self, msgid: int, payload: bytes) -> bytes:
+        """An effect/probe frame: signed when signing is on."""
+        if self.key is not None:
+            raw = self.signed(msgid, payload)
+            self._accepted.append(raw)
+            del self._accepted[:-64]
+            return raw
+        return wire.frame_v2(msgid, payload, seq=self._seq())
+
+    # --- kinds ----------------------------------------------------------------------
+    def garbage(self) -> bytes:
+        rng = self.rng
+        n = rng.randint(1, 300)
+        data = bytearray(rng.randbytes(n))
+        for _ in range(rng.randint(0, 6)):
+            data[rng.randrange(n)] = rng.choice((0xFD, 0xFE))
+        return bytes(data)
+
+    def random_payload(self) -> tuple[int, bytes]:
+        rng = self.rng
+        msgid = rng.choice(wire.known_ids()) if rng.random() < 0.6 else rng.choice(
+            (20, 21, 23, 76, 110, 256, 75, 11, 43, 44, 45, 47, 51, 66, 69, 109, 111, 300)
+        )  # fmt: skip
+        if msgid not in wire.known_ids():
+            msgid = 76
+        payload = bytearray(rng.randbytes(wire.payload_len(msgid)))
+        if msgid == 256 and len(payload) >= 10:  # SETUP_SIGNING: never for us
+            payload[8] = rng.randrange(2, 255)
+        return msgid, bytes(payload)
+
+    def random_valid(self) -> bytes:
+        return self._frame(*self.random_payload())
+
+    def resized(self) -> bytes:
+        rng = self.rng
+        msgid, payload = self.random_payload() if rng.random() < 0.5 else self._semantic()
+        if rng.random() < 0.5:
+            payload = payload[: rng.randint(0, len(payload))]
+        else:
+            payload = payload + rng.randbytes(rng.randint(1, max(1, 255 - len(payload))))
+            payload = payload[:255]
+        if msgid == 256 and len(payload) >= 10:
+            payload = payload[:8] + bytes((rng.randrange(2, 255),)) + payload[9:]
+        return self._frame(msgid, payload)
+
+    def _semantic(self) -> tuple[int, bytes]:
+        r = self.rng.random()
+        if r < 0.4:
+            return 110, self._ftp_body()
+        if r < 0.7:
+            return self._param_msg()
+        return self._command_msg()
+
+    def _ftp_body(self) -> bytes:
+        rng = self.rng
+        if self._last_ftp is not None and rng.random() < 0.1:
+            return self._last_ftp  # a retry: answered from the cache
+        r = rng.random()
+        op = rng.choice((0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)) if r < 0.85 else (
+            rng.randrange(256)
+        )  # fmt: skip
+        self._ftp_seq = (self._ftp_seq + rng.choice((1, 2, 2, 2, 0, 7))) & 0xFFFF
+        session = 0 if rng.random() < 0.8 else rng.randrange(256)
+        if op in (3, 4, 6, 8, 9, 11, 14, 10, 12, 13):
+            data = rng.choice(FTP_PATHS)
+            if rng.random() < 0.15:
+                data = rng.randbytes(rng.randint(0, 239))
+        else:
+            data = rng.randbytes(rng.randint(0, 239))
+        size = None if rng.random() < 0.7 else rng.randrange(256)
+        offset = rng.choice((0, 0, rng.randrange(4096), rng.randrange(65536 - 300, 65536 + 300),
+                             rng.randrange(1 << 32)))  # fmt: skip
+        body = wire.ftp_payload(self._ftp_seq, op, session=session, size=size, offset=offset,
+                                data=data, burst=rng.randrange(2))  # fmt: skip
+        target = wire.FC if rng.random() < 0.9 else (0, 0)
+        payload = struct.pack("<BBB", rng.choice((0, 0, 7)), *target) + body
+        self._last_ftp = payload
+        return payload
+
+    def ftp(self) -> bytes:
+        return self._frame(110, self._ftp_body())
+
+    def _bad_value(self, name: str) -> int:
+        lo, hi, _d, allowed = DOC_PARAMS[name]
+        rng = self.rng
+        r = rng.random()
+        if r < 0.3:
+            return wire.int32_bits(rng.choice((lo - 1, hi + 1, lo - rng.randint(1, 1 << 20),
+                                               hi + rng.randint(1, 1 << 20))))  # fmt: skip
+        if r < 0.55:
+            return rng.choice(NAN_BITS)
+        if r < 0.7 and allowed:
+            return 0  # inside min..max but not allowed
+        if r < 0.85:
+            return rng.choice((0x80000000, 0x7FFFFFFF, wire.float_bits(1.5), wire.float_bits(-0.0)))
+        return wire.int32_bits(hi + 1 + rng.randrange(1 << 24))
+
+    def _param_msg(self) -> tuple[int, bytes]:
+        rng = self.rng
+        r = rng.random()
+        names = list(DOC_PARAMS)
+        if r < 0.15:
+            return wire.pack("PARAM_REQUEST_LIST", *rng.choice((wire.FC, (0, 0), (1, 0))))
+        if r < 0.4:
+            index = rng.choice((-1, -1, rng.randrange(21), 21, 32767, -32768, rng.randint(-5, 40)))
+            asked = rng.choice((rng.choice(names).encode(), rng.randbytes(16), b"", b"NOPE"))
+            return wire.param_read(index, asked)
+        name = rng.choice(names)
+        raw = name.encode()
+        if rng.random() < 0.15:
+            raw = rng.choice((raw.lower(), raw + b"X", raw[:-1], rng.randbytes(16), b"\0" + raw))
+            if raw.split(b"\0", 1)[0].decode("ascii", "replace") in DOC_PARAMS:
+                raw = b"UNKNOWN_" + raw[:8]
+            return wire.param_set(raw[:16], rng.randrange(1 << 32), ptype=6)
+        if rng.random() < 0.15:
+            lo, hi, _d, allowed = DOC_PARAMS[name]
+            ok = rng.choice(allowed) if allowed else rng.randint(lo, hi)
+            ptype = rng.choice((1, 2, 3, 4, 5, 7, 8, 9, 10, 0, 255))
+            return wire.param_set(raw, wire.int32_bits(ok), ptype=ptype)
+        return wire.param_set(raw, self._bad_value(name))
+
+    def param(self) -> bytes:
+        return self._frame(*self._param_msg())
+
+    def _command_msg(self) -> tuple[int, bytes]:
+        rng = self.rng
+        cmd = rng.choice(COMMANDS) if rng.random() < 0.8 else rng.randrange(65536)
+        odd = (float("nan"), float("inf"), -1.0, 2.0, 0.5, 1e30, 65536.0, 3.0)
+
+        def p() -> float:
+            return rng.choice(odd) if rng.random() < 0.5 else rng.uniform(-1e6, 1e6)
+
+        params = [p() for _ in range(7)]
+        if cmd == 511:  # SET_MESSAGE_INTERVAL: never switch the heartbeat off
+            params[0] = float(rng.choice((*STREAM_IDS[:-3], 99, 65535)))
+            params[1] = rng.choice((-1.0, 0.0, 1.0, 1000.0, 1e6, 1e9, float("nan")))
+        elif cmd in (400, 246):
+            params[0] = rng.choice((0.0, 1.0, 2.0, 3.0, float("nan"), -1.0))
+        elif cmd == 45300:
+            params[0], params[1] = float(rng.randrange(65536)), float(rng.randrange(65536))
+        elif cmd == 512:
+            params[0] = float(rng.choice(STREAM_IDS))
+        return wire.command_long(cmd, *params, confirmation=rng.randrange(256) if
+                                 rng.random() < 0.3 else 0)  # fmt: skip
+
+    def command(self) -> bytes:
+        return self._frame(*self._command_msg())
+
+    def mavlink1(self) -> bytes:
+        rng = self.rng
+        msgid = rng.choice((0, 20, 21, 23, 76, 110))
+        payload = rng.randbytes(wire.payload_len(msgid))
+        return wire.frame_v1(msgid, payload, seq=self._seq())
+
+    def wrong_target(self) -> bytes:
+        rng = self.rng
+        target = rng.choice(((2, 1), (1, 2), (255, 190), (rng.randrange(2, 256), 0),
+                             (0, rng.randrange(2, 256))))  # fmt: skip
+        if rng.random() < 0.6:
+            name = rng.choice(SIMPLE)
+            lo, hi, _d, _a = DOC_PARAMS[name]
+            return self._frame(*wire.param_set(name.encode(), rng.randint(lo, hi), target=target))
+        cmd = rng.choice((45301, 246, 400, 45300, 511))
+        return self._frame(*wire.command_long(cmd, 1.0, target=target))
+
+    def mutated(self) -> bytes:
+        rng = self.rng
+        orig = getattr(self, rng.choice(("random_valid", "ftp", "param", "command")))()
+        base = bytearray(orig)
+        for _ in range(rng.randint(1, 3)):
+            n = len(base)
+            op = rng.randrange(9)
+            if op == 0 and n:
+                for _ in range(rng.randint(1, 8)):
+                    base[rng.randrange(n)] ^= 1 << rng.randrange(8)
+            elif op == 1 and n:
+                base[rng.randrange(n)] = rng.randrange(256)
+            elif op == 2:
+                at = rng.randrange(n + 1)
+                base[at:at] = rng.randbytes(rng.randint(1, 20))
+            elif op == 3 and n > 1:
+                at = rng.randrange(n)
+                del base[at : at + rng.randint(1, 20)]
+            elif op == 4 and n > 1:
+                del base[rng.randrange(1, n) :]
+            elif op == 5 and n > 2:
+                base[1] = rng.randrange(256)  # length byte
+            elif op == 6 and n > 3:
+                base[2] = rng.choice((0x02, 0x80, 0xFF, 0x01))  # incompat flags
+            elif op == 7:  # the start of another frame, never all of it
+                other = self.random_valid()
+                base += other[: rng.randint(1, min(30, len(other) - 1))]
+            elif op == 8 and n > 10:
+                base[7:10] = rng.randbytes(3)  # message id
+        self.mutated_intact = orig in base  # edits only before or after the frame
+        return bytes(base)
+
+    def unauth(self) -> bytes:
+        """Signing on: a forged or replayed frame (all must be refused and counted)."""
+        rng = self.rng
+        r = rng.random()
+        if r < 0.35 and self._accepted:
+            return rng.choice(self._accepted)  # replay, byte for byte
+        name = rng.choice(SIMPLE)
+        lo, hi, _d, _a = DOC_PARAMS[name]
+        msgid, payload = wire.param_set(name.encode(), rng.randint(lo, hi))
+        if r < 0.7:
+            wrong = rng.randbytes(32)
+            return wire.sign(msgid, payload, wrong, self.ts + rng.randrange(1, 1000),
+                             seq=self._seq())  # fmt: skip
+        assert self.key is not None
+        raw = bytearray(wire.sign(msgid, payload, self.key, self.ts + 5, seq=self._seq()))
+        raw[-1 - rng.randrange(6)] ^= 1 << rng.randrange(8)  # a broken signature
+        return bytes(raw)
+
+    # --- chunks ---------------------------------------------------------------------
+    def effect(self) -> tuple[bytes, tuple[str, int]]:
+        rng = self.rng
+        name = rng.choice(SIMPLE)
+        lo, hi, _d, _a = DOC_PARAMS[name]
+        value = rng.randint(lo, hi)
+        target = rng.choice((wire.FC, (0, 0), (1, 0), (0, 1)))
+        return FLUSH + self._request(*wire.param_set(name.encode(), value, target=target)), (
+            name,
+            value,
+        )
+
+    def probe(self) -> tuple[bytes, int]:
+        """A closing request whose answer (COMMAND_ACK of an unsupported command) proves
+        the flight computer got through everything before it."""
+        cmd = PROBE_BASE + self.probes % 1000
+        self.probes += 1
+        return FLUSH + self._request(*wire.command_long(cmd)), cmd
+
+    def chunk(self, n: int) -> Chunk:
+        rng = self.rng
+        parts: list[bytes] = []
+        kinds: Counter[str] = Counter()
+        effects: list[tuple[str, int]] = []
+        refusable = replays = 0
+        signing = self.key is not None
+        for kind in rng.choices(self._kinds, self._weights, k=n):
+            if rng.random() < EFFECT_RATE:
+                raw, eff = self.effect()
+                parts.append(raw)
+                effects.append(eff)
+                kinds["effect"] += 1
+            before = self._accepted[:] if kind == "unauth" else None
+            raw = getattr(self, kind)()
+            parts.append(raw)
+            kinds[kind] += 1
+            if signing and (kind in INTACT or (kind == "mutated" and self.mutated_intact)):
+                refusable += 1
+                if kind == "unauth" and before is not None and raw in before:
+                    replays += 1
+        raw, cmd = self.probe()
+        parts.append(raw)
+        return Chunk(b"".join(parts), kinds, effects, cmd, refusable, replays)
