@@ -53,6 +53,10 @@ from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
 SUBSTEP_US = 1000
 #: Bytes a UART's wire may hold ahead of the line (1.4 s at 115200 baud); see step().
 HOST_RX_BACKLOG = 16384
+#: A frame still incomplete after the RX line has been idle this long is abandoned (the IDLE
+#: flag after DMA reception, as STM32 firmware uses it). Longer than the 1 ms gaps a USB
+#: full-speed serial adapter leaves between the 64-byte packets of one frame.
+RX_IDLE_ABANDON_US = 5000
 B2_FAULT_UART_OVERRUN = 4
 B2_FAULT_TX_DROP = 8
 B2_FAULT_FLASH = 32
@@ -293,8 +297,18 @@ class Firmware:
             self._send_actuators(self.latest.time_usec if self.latest else 0)
         self._housekeeping()
 
+    def _abandon_on_idle(self) -> None:
+        """Give up a partial frame once its UART has been idle (see RX_IDLE_ABANDON_US)."""
+        if self.telem_parser.pending and self.telem_uart.rx_idle_us() >= RX_IDLE_ABANDON_US:
+            for frame in self.telem_parser.abandon_partial():
+                self._on_telem(frame)
+        if self.hil_parser.pending and self.hil_uart.rx_idle_us() >= RX_IDLE_ABANDON_US:
+            for frame in self.hil_parser.abandon_partial():
+                self._on_hil(frame)
+
     def _housekeeping(self) -> None:
         """Telemetry streams due, board faults, signing timestamp, a requested reboot."""
+        self._abandon_on_idle()
         now = self.clock.now_us
         for mid in self.sched.due(now):
             self._send_stream(mid)

@@ -72,6 +72,7 @@ class Uart:
         self.overruns = 0
         self.rx_lost_bytes = 0
         self.rx_bytes = 0
+        self._rx_last_us = 0  # completion time of the last byte received
         # TX queue and shift register
         self._hi: deque[bytes] = deque()
         self._lo: deque[bytes] = deque()
@@ -157,6 +158,16 @@ class Uart:
         self.rx_bytes += n
         del wire[:n]
         self._rx_started += n
+        self._rx_last_us = self._done_at(self._rx_t0, self._rx_started)
+
+    def rx_idle_us(self) -> int:
+        """How long the RX line has been idle at board time now (0 while bytes are on the
+        wire). The USART's IDLE flag is this reaching one character time."""
+        now = self.clock.now_us
+        self._service_rx(now)
+        if self._rx_wire:
+            return 0
+        return max(now - self._rx_last_us, 0)
 
     def rx_count(self) -> int:
         """Bytes waiting in the RX buffer at board time now."""

@@ -117,6 +117,24 @@ class Parser:
         self._buf.clear()
         self._ready.clear()
 
+    def abandon_partial(self) -> list[Frame]:
+        """The line went idle with an incomplete frame pending: give it up and rescan.
+
+        A sender writes each frame back to back, so a candidate still incomplete once the
+        line is idle has a corrupt length (a flipped LEN byte, or a 0xFD in noise); waiting
+        for the bytes it claims would hold every frame behind it until that many more bytes
+        arrive. Its start byte is dropped (counted in ``dropped_bytes``) and the rest is
+        parsed again, repeatedly, until nothing is pending. Firmware calls this on the
+        UART's idle-line condition, as STM32 code does with the USART IDLE flag.
+        """
+        frames: list[Frame] = []
+        while self._buf:
+            rest = bytes(self._buf[1:])
+            self._c[6] += 1
+            self._buf.clear()
+            frames += self.feed(rest)
+        return frames
+
     def parse_char(self, b: int) -> Frame | None:
         """Feed one byte; returns a frame completed by it, if any.
 

@@ -115,10 +115,38 @@ class FlightComputer:
                 f"upload of the reference failed: {exc}; the previous reference stays active"
             ) from exc
         try:
-            self.command(commands.activate_reference(result.crc32))
+            self._activate(result.crc32)
         except (LinkError, CommandRefused) as exc:
             raise type(exc)(f"{exc}; the previous reference stays active") from exc
         return ReferenceUpload(result, table.ref_id, table.n_samples, len(table.channels))
+
+    def _activate(self, crc32: int, *, rounds: int = 2, status_timeout_s: float = 2.0) -> None:
+        """Activate the staged table, confirmed by COMMAND_ACK or by the flight computer's
+        own B2_FC_STATUS reporting that CRC as active.
+
+        On a lossy link the ACK can be lost after the activation happened; activation is
+        idempotent (the same staged file, the same CRC), so when no ACK comes the status
+        stream decides, and only then is the command sent again. A refusal (DENIED) is
+        final at once.
+        """
+        last: LinkTimeout | None = None
+        for _ in range(rounds):
+            try:
+                self.command(commands.activate_reference(crc32))
+                return
+            except LinkTimeout as exc:
+                last = exc
+            try:
+                self.wait_for(
+                    B2FcStatus,
+                    status_timeout_s,
+                    lambda ev: getattr(ev.message, "ref_crc32", None) == crc32,
+                )
+                return
+            except LinkTimeout:
+                continue
+        assert last is not None
+        raise last
 
     # ---- status and signing --------------------------------------------------------
 
