@@ -2,8 +2,11 @@
 
 Fed received frames and clock ticks; returns the state changes to publish. Packet loss is
 counted from the MAVLink sequence numbers per (sysid, compid), the way ``mavutil`` and
-QGroundControl do: a jump of ``k`` in the 8-bit sequence means ``k - 1`` frames lost. A
-jump of more than 128 is taken as a duplicate or a restarted sender, not as loss.
+QGroundControl do: a jump of ``k`` in the 8-bit sequence means ``k - 1`` frames missing.
+Unlike them, a missing number that arrives late (a sender whose priority queue lets an ACK
+or a heartbeat overtake queued telemetry, as the flight computer's does) is taken back: a
+frame counts as lost only once it is ``REORDER_WINDOW`` numbers overdue. A step back that
+fills no gap is a duplicate or a restarted sender, not loss.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ from dataclasses import dataclass, field
 from groundstation.link.events import LinkState, LinkStateEvent
 
 LOST_AFTER_S = 5.0
+#: A missing sequence number not seen within this many later numbers is lost.
+REORDER_WINDOW = 32
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,7 +37,30 @@ class SourceStats:
 class _Source:
     next_seq: int
     received: int = 0
-    lost: int = 0
+    lost: int = 0  # confirmed: overdue by more than REORDER_WINDOW
+    missing: dict[int, int] = field(default_factory=dict)  # seq -> arrival count when missed
+
+    def on_seq(self, seq: int) -> None:
+        self.received += 1
+        gap = (seq - self.next_seq) % 256
+        if gap == 0:
+            self.next_seq = (seq + 1) % 256
+        elif gap <= 128:
+            for k in range(gap):
+                self.missing[(self.next_seq + k) % 256] = self.received
+            self.next_seq = (seq + 1) % 256
+        elif self.missing.pop(seq, None) is not None:
+            return  # a late frame: reordered, not lost
+        if self.missing:
+            overdue = [m for m, at in self.missing.items() if self.received - at > REORDER_WINDOW]
+            for m in overdue:
+                del self.missing[m]
+            self.lost += len(overdue)
+
+    @property
+    def lost_so_far(self) -> int:
+        """Confirmed losses plus the numbers still missing (overdue or not)."""
+        return self.lost + len(self.missing)
 
 
 @dataclass
@@ -55,11 +83,7 @@ class LinkMonitor:
         if src is None:
             self._sources[(sysid, compid)] = _Source(next_seq=(seq + 1) % 256, received=1)
         else:
-            gap = (seq - src.next_seq) % 256
-            if gap <= 128:
-                src.lost += gap
-            src.received += 1
-            src.next_seq = (seq + 1) % 256
+            src.on_seq(seq)
         if self.state is LinkState.CLOSED:
             return []
         reason = "packets arriving again" if self.state is LinkState.LOST else "first packet"
@@ -88,6 +112,6 @@ class LinkMonitor:
 
     def sources(self) -> tuple[SourceStats, ...]:
         return tuple(
-            SourceStats(sysid, compid, s.received, s.lost)
+            SourceStats(sysid, compid, s.received, s.lost_so_far)
             for (sysid, compid), s in sorted(self._sources.items())
         )
