@@ -181,7 +181,46 @@ class ParamReadAll(_ParamService[dict[str, Param]]):
         return {p.name: p for _, p in sorted(self.params.items())}
 
 
-class ParamRead(_ParamService[Param]):
+class _OneParam(_ParamService[Param]):
+    """One request answered by one PARAM_VALUE of ``name``, re-sent on silence."""
+
+    def __init__(self, name: str, target: tuple[int, int], timeout_s: float, retries: int) -> None:
+        super().__init__(target)
+        self.name = name
+        self.timeout = timeout_s
+        self.retries = retries
+        self._tries = 0
+        self._param: Param | None = None
+
+    def _message(self) -> ParamRequestRead | ParamSet:
+        raise NotImplementedError
+
+    def _silence(self) -> LinkTimeout:
+        raise NotImplementedError
+
+    def _request(self, now: float) -> Outgoing:
+        self.deadline = now + self.timeout
+        return [self._message()]
+
+    def start(self, now: float) -> Outgoing:
+        return self._request(now)
+
+    def poll(self, now: float) -> Outgoing:
+        if self.done or self.deadline is None or now < self.deadline:
+            return []
+        self._tries += 1
+        if self._tries > self.retries:
+            return self._fail(self._silence())
+        return self._request(now)
+
+    def result(self) -> Param:
+        if self._error is not None:
+            raise self._error
+        assert self._param is not None
+        return self._param
+
+
+class ParamRead(_OneParam):
     """Read one parameter by name; result: :class:`Param`."""
 
     def __init__(
@@ -192,19 +231,16 @@ class ParamRead(_ParamService[Param]):
         timeout_s: float = 0.5,
         retries: int = 3,
     ) -> None:
-        super().__init__(target)
-        self.name = name
-        self.timeout = timeout_s
-        self.retries = retries
-        self._tries = 0
-        self._param: Param | None = None
+        super().__init__(name, target, timeout_s, retries)
 
-    def _request(self, now: float) -> Outgoing:
-        self.deadline = now + self.timeout
-        return [ParamRequestRead(self.target[0], self.target[1], self.name, -1)]
+    def _message(self) -> ParamRequestRead:
+        return ParamRequestRead(self.target[0], self.target[1], self.name, -1)
 
-    def start(self, now: float) -> Outgoing:
-        return self._request(now)
+    def _silence(self) -> LinkTimeout:
+        return LinkTimeout(
+            f"no answer for parameter {self.name!r} after {self.retries} retries: "
+            f"check the name with 'b2gs params list'"
+        )
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
         msg = self._from_target(event)
@@ -214,27 +250,8 @@ class ParamRead(_ParamService[Param]):
             self.deadline = None
         return []
 
-    def poll(self, now: float) -> Outgoing:
-        if self.done or self.deadline is None or now < self.deadline:
-            return []
-        self._tries += 1
-        if self._tries > self.retries:
-            return self._fail(
-                LinkTimeout(
-                    f"no answer for parameter {self.name!r} after {self.retries} retries: "
-                    f"check the name with 'b2gs params list'"
-                )
-            )
-        return self._request(now)
 
-    def result(self) -> Param:
-        if self._error is not None:
-            raise self._error
-        assert self._param is not None
-        return self._param
-
-
-class ParamWrite(_ParamService[Param]):
+class ParamWrite(_OneParam):
     """Set one parameter, confirmed by the echo; result: the echoed :class:`Param`."""
 
     def __init__(
@@ -247,34 +264,29 @@ class ParamWrite(_ParamService[Param]):
         timeout_s: float = 0.5,
         retries: int = 3,
     ) -> None:
-        super().__init__(target)
         if len(name.encode()) > 16:
             raise ValueError(f"parameter name {name!r} is longer than 16 characters")
-        self.name = name
+        super().__init__(name, target, timeout_s, retries)
         self.value = value
         self.param_type = param_type
         self.wire_value = encode_value(value, param_type)
         self.raw_bits = int(value) & 0xFFFFFFFF if param_type == MAV_PARAM_TYPE_INT32 else None
-        self.timeout = timeout_s
-        self.retries = retries
-        self._tries = 0
-        self._param: Param | None = None
 
-    def _request(self, now: float) -> Outgoing:
-        self.deadline = now + self.timeout
-        return [
-            ParamSet(
-                self.target[0],
-                self.target[1],
-                self.name,
-                self.wire_value,
-                self.param_type,
-                raw_value=self.raw_bits,
-            )
-        ]
+    def _message(self) -> ParamSet:
+        return ParamSet(
+            self.target[0],
+            self.target[1],
+            self.name,
+            self.wire_value,
+            self.param_type,
+            raw_value=self.raw_bits,
+        )
 
-    def start(self, now: float) -> Outgoing:
-        return self._request(now)
+    def _silence(self) -> LinkTimeout:
+        return LinkTimeout(
+            f"no PARAM_VALUE echo for {self.name} after {self.retries} retries: "
+            f"check the name with 'b2gs params list'"
+        )
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
         msg = self._from_target(event)
@@ -291,22 +303,3 @@ class ParamWrite(_ParamService[Param]):
             return []
         self._param = echoed
         return []
-
-    def poll(self, now: float) -> Outgoing:
-        if self.done or self.deadline is None or now < self.deadline:
-            return []
-        self._tries += 1
-        if self._tries > self.retries:
-            return self._fail(
-                LinkTimeout(
-                    f"no PARAM_VALUE echo for {self.name} after {self.retries} retries: "
-                    f"check the name with 'b2gs params list'"
-                )
-            )
-        return self._request(now)
-
-    def result(self) -> Param:
-        if self._error is not None:
-            raise self._error
-        assert self._param is not None
-        return self._param
