@@ -82,7 +82,7 @@
       <field type="uint16_t" name="ref_index">Reference sample index in use.</field>
       <field type="int32_t" name="pitch_meas">Measured pitch, Q16.16 rad.</field>
       <field type="int32_t" name="pitch_ref">Reference pitch, Q16.16 rad.</field>
-      <field type="int32_t" name="alt_meas">Filtered barometric altitude above the arming point, Q16.16 m.</field>
+      <field type="int32_t" name="alt_meas">Filtered barometric altitude, Q16.16 m: above the point where it was zeroed at arming; before the first arming, the standard-atmosphere altitude of the pressure read.</field>
       <field type="int32_t" name="alt_ref">Reference altitude, Q16.16 m.</field>
       <field type="int32_t" name="pitch_err">Pitch error (reference - measured), Q16.16 rad.</field>
       <field type="int32_t" name="alt_err">Altitude error (reference - measured), Q16.16 m.</field>
