@@ -62,3 +62,17 @@ def test_hil_flight_on_the_arm_core_alone(sim_ref: reference.Reference, tmp_path
     assert res.outcome == "landed" and res.fc_state == "DONE"
     m = _summary(stdout)
     assert m.group(4) is None and int(m.group(1)) > 100
+
+
+def test_arm_core_flight_gives_the_same_tlog_as_the_python_core(
+    sim_ref: reference.Reference, tmp_path: Path
+) -> None:
+    """Lockstep flights are deterministic (board time is the plant's time_usec), so the
+    same seed flown on the Python core and on the ARM core must log the same bytes."""
+    py, _ = _fly(sim_ref, "python", tmp_path / "python.tlog")
+    arm, stdout = _fly(sim_ref, "arm", tmp_path / "arm.tlog")
+    assert py.outcome == arm.outcome == "landed" and py.fc_state == arm.fc_state == "DONE"
+    assert int(_summary(stdout).group(1)) > 100  # the ARM core really flew the ticks
+    py_bytes = (tmp_path / "python.tlog").read_bytes()
+    assert len(py_bytes) > 10_000
+    assert (tmp_path / "arm.tlog").read_bytes() == py_bytes
