@@ -37,6 +37,10 @@ class Block:
     index: np.ndarray
     params: np.ndarray
     rows: np.ndarray
+    #: optional ``(inner, outer)`` with ``fn(z, c) == outer(z, c, inner(z, c))``: when ``z``
+    #: reaches the expensive part of ``fn`` only through a few intermediates ``y = inner(z,
+    #: c)``, the exact Hessian is built by the chain rule through ``y`` (see :func:`derive`)
+    split: tuple[ca.Function, ca.Function] | None = None
 
     @property
     def instances(self) -> int:
@@ -56,8 +60,15 @@ class BlockFunctions:
     hess_sp: ca.Sparsity | None
 
 
-def derive(fn: ca.Function, exact_hessian: bool) -> BlockFunctions:
-    """Symbolic local derivatives of a block function (SX)."""
+def derive(
+    fn: ca.Function,
+    exact_hessian: bool,
+    split: tuple[ca.Function, ca.Function] | None = None,
+) -> BlockFunctions:
+    """Symbolic local derivatives of a block function (SX). With ``split`` (see
+    :attr:`Block.split`) the Hessian of the Lagrangian ``L(z, y(z))`` is assembled as
+    ``L_zz + L_zy J + J' L_yz + J' L_yy J + sum_i L_{y_i} y_i''`` (``J = dy/dz``): the
+    expensive ``L_yy`` then costs one sweep per ``y`` instead of one per entry of ``z``."""
     z = ca.SX.sym("z", fn.numel_in(0))
     c = ca.SX.sym("c", fn.numel_in(1))
     g, cost = fn(z, c)
@@ -72,8 +83,11 @@ def derive(fn: ca.Function, exact_hessian: bool) -> BlockFunctions:
     if exact_hessian:
         lam = ca.SX.sym("lam", g.numel())
         sigma = ca.SX.sym("sigma")
-        lag = sigma * cost + ca.dot(lam, g)
-        h = ca.triu(ca.hessian(lag, z)[0])
+        if split is None:
+            lag = sigma * cost + ca.dot(lam, g)
+            h = ca.triu(ca.hessian(lag, z)[0])
+        else:
+            h = ca.triu(_chain_hessian(split, z, c, lam, sigma))
         hess_sp = h.sparsity()
         hess = ca.Function(
             f"{fn.name()}_hess",
@@ -83,6 +97,27 @@ def derive(fn: ca.Function, exact_hessian: bool) -> BlockFunctions:
             ["h"],
         )
     return BlockFunctions(fn, jac, grad, hess, jg.sparsity(), gc.sparsity(), hess_sp)
+
+
+def _chain_hessian(
+    split: tuple[ca.Function, ca.Function], z: ca.SX, c: ca.SX, lam: ca.SX, sigma: ca.SX
+) -> ca.SX:
+    inner, outer = split
+    y = inner(z, c)
+    ys = ca.SX.sym("y", y.numel())
+    g, cost = outer(z, c, ys)
+    lag = sigma * cost + ca.dot(lam, g)
+    l_yy, l_y = ca.hessian(lag, ys)
+    l_zz = ca.hessian(lag, z)[0]
+    l_zy = ca.jacobian(ca.gradient(lag, z), ys)
+    jy = ca.jacobian(y, z)
+    cross = ca.mtimes(l_zy, jy)
+    h = l_zz + cross + cross.T + ca.mtimes([jy.T, l_yy, jy])
+    for i in range(y.numel()):
+        y_zz = ca.hessian(y[i], z)[0]
+        if y_zz.nnz():
+            h = h + l_y[i] * y_zz
+    return ca.substitute(h, ys, y)
 
 
 def _nonzeros(expr: ca.SX) -> ca.SX:
@@ -176,6 +211,12 @@ def assemble(
             hess_vals.append(ca.vec(hn))
     f = ca.sum1(ca.vertcat(*f_terms)) if f_terms else ca.MX(0)
     f_g = ca.sum1(ca.vertcat(*f_grad_terms)) if f_grad_terms else ca.MX(0)
+    # dense vectors: nlpsol copies a user function's output nonzeros into IPOPT's dense
+    # arrays as they come, so a structurally sparse gradient (a variable no block touches, or
+    # whose cost derivative is structurally zero) would leave entries unwritten (garbage, NaN)
+    # and shift the later ones (e.g. the tf entry) into the wrong slots
+    grad_total = ca.densify(grad_total)
+    g_total = ca.densify(g_total)
     grad_f = ca.Function("grad_f", [w, p], [f_g, grad_total], ["x", "p"], ["f", "grad_f_x"])
     jac = _sparse_matrix(ng, nw, jac_rows, jac_cols, jac_vals)
     jac_g = ca.Function("jac_g", [w, p], [g_total, jac], ["x", "p"], ["g", "jac_g_x"])
