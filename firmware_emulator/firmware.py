@@ -315,7 +315,9 @@ class Firmware:
         self._check_board_faults()
         if self.signing.config is not None:
             self.signing.config.advance_from_board_clock(now)
+            self.signing.save_periodically(now)
         if self._reboot:
+            self.signing.save()  # else the timestamp restarts from the last save
             self._boot()
 
     def tx_drops(self) -> int:

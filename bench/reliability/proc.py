@@ -40,6 +40,7 @@ class FcChild:
             start_new_session=True,
         )
         self.paths: dict[str, str] = {}
+        self._err: str | None = None
         if wait_paths:
             self._read_paths(wait_paths)
 
@@ -65,9 +66,13 @@ class FcChild:
             self.paths[key] = value
 
     def stderr(self) -> str:
-        if self.proc.poll() is None or self.proc.stderr is None:
+        """What b2fc wrote on stderr (once it has exited; else "")."""
+        if self.proc.poll() is None:
             return ""
-        return self.proc.stderr.read().decode("utf-8", "replace").strip()[-2000:]
+        if self._err is None:
+            f = self.proc.stderr
+            self._err = f.read().decode("utf-8", "replace") if f and not f.closed else ""
+        return self._err.strip()[-2000:]
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -86,6 +91,7 @@ class FcChild:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(timeout=10)
+        self.stderr()  # keep it: the pipes are closed next
         for f in (self.proc.stdout, self.proc.stderr):
             if f is not None:
                 f.close()

@@ -5,9 +5,12 @@ from then on every frame on the telemetry link must be signed (the parser counts
 frames: ``bad_signature``, ``unsigned_refused``, ``replayed``) and every frame sent is
 signed with link id 0. An all-zero key turns signing off, as the spec has it. The key and the
 last timestamp are kept in ``/signing.bin`` (32-byte key, uint64 timestamp, CRC32), written
-atomically on setup and at shutdown; the timestamp restarts from the stored one after a
+atomically on setup, at shutdown, before a commanded reboot and every
+:data:`SAVE_PERIOD_US` of board time; the timestamp restarts from the stored one after a
 reboot, advanced by board time (``SigningConfig.advance_from_board_clock``), so it never goes
-back.
+back. The stream table is not kept: after a reboot a new stream may lag the local timestamp
+by one minute (the spec's rule), so a frame captured in the last minute (plus one save
+period after a power loss) before the reboot could be replayed once; older ones cannot.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from firmware_emulator.services import SEV_INFO, SEV_NOTICE, Out, statustext
 
 SIGNING_PATH = "/signing.bin"
 LINK_ID = 0
+SAVE_PERIOD_US = 10_000_000
 _REC = struct.Struct("<32sQ")
 
 
@@ -30,6 +34,7 @@ class SigningStore:
     def __init__(self, flash: FlashStore) -> None:
         self.flash = flash
         self.config: SigningConfig | None = None
+        self._saved_us: int | None = None
 
     def load(self) -> list[str]:
         data = self.flash.read(SIGNING_PATH)
@@ -57,6 +62,15 @@ class SigningStore:
         self.config.advance_from_board_clock(board_us)
         self.save()
         return [statustext(SEV_INFO, "signing enabled, unsigned frames refused")]
+
+    def save_periodically(self, board_us: int) -> None:
+        """Save every SAVE_PERIOD_US of board time (bounds the replay window after a power
+        loss, when no shutdown saved it)."""
+        if self._saved_us is None or board_us < self._saved_us:
+            self._saved_us = board_us
+        elif board_us - self._saved_us >= SAVE_PERIOD_US:
+            self._saved_us = board_us
+            self.save()
 
     def save(self) -> None:
         sc = self.config

@@ -98,13 +98,18 @@ class SeqCounter:
     The flight computer numbers frames when it queues them and sends priority frames (ACKs,
     FTP, parameters) ahead of queued telemetry, so sequence numbers can arrive out of order
     without loss. Each number is unwrapped to the nearest value of a running counter; lost =
-    numbers in the covered span never seen.
+    numbers in the covered span never seen. Numbers more than ``WINDOW`` below the top are
+    only counted (no frame is overtaken by that many), so memory stays bounded however long
+    the session.
     """
+
+    WINDOW = 1024
 
     def __init__(self) -> None:
         self.top: int | None = None
         self.first = 0
         self.seen: set[int] = set()
+        self.folded = 0  # distinct numbers >= first seen and dropped from ``seen``
 
     def add(self, seq: int) -> None:
         if self.top is None:
@@ -115,12 +120,18 @@ class SeqCounter:
         value = self.top + delta if delta < 128 else self.top + delta - 256
         self.top = max(self.top, value)
         self.seen.add(value)
+        if len(self.seen) > 4 * self.WINDOW:
+            floor = self.top - self.WINDOW
+            old = {v for v in self.seen if v < floor}
+            self.folded += sum(1 for v in old if v >= self.first)
+            self.seen -= old
 
     @property
     def lost(self) -> int:
         if self.top is None:
             return 0
-        return self.top - self.first + 1 - len({v for v in self.seen if v >= self.first})
+        seen = self.folded + sum(1 for v in self.seen if v >= self.first)
+        return self.top - self.first + 1 - seen
 
 
 class WaitHeartbeat(Service[Heartbeat]):

@@ -86,6 +86,7 @@ class CommandService(Service[CommandResult]):
         self.deadline = None
         self.attempts = 0
         self._texts: list[str] = []
+        self._chunked: dict[int, int] = {}  # STATUSTEXT chunk id -> its text in _texts
         self._final: CommandAck | None = None
         self._in_progress = False
         self._error: Exception | None = None
@@ -104,7 +105,13 @@ class CommandService(Service[CommandResult]):
             return []
         msg = event.message
         if isinstance(msg, StatusText):
-            self._texts.append(msg.text)
+            k = self._chunked.get(msg.id) if msg.id else None
+            if k is None:
+                self._texts.append(msg.text)
+                if msg.id:
+                    self._chunked[msg.id] = len(self._texts) - 1
+            else:  # a MAVLink 2 STATUSTEXT chunk: the same text goes on
+                self._texts[k] += msg.text
             if self._final is not None:
                 self._finish()
             return []

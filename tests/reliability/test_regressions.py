@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import select
 import struct
 import time
 from pathlib import Path
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -165,3 +167,44 @@ def test_real_b2fc_rss_stays_flat_under_a_flood(tmp_path: Path) -> None:
             os.close(fd)
     # the line takes 11.5 kB/s: the writer was held back by the pty, not absorbed in RAM
     assert written < 400_000 and grown < 4096
+
+
+def test_a_chunked_refusal_is_quoted_whole() -> None:
+    """The ground quoted MAVLink 2 STATUSTEXT chunks joined by "; " ("is not v; alid")."""
+    from groundstation.errors import CommandRefused  # noqa: PLC0415
+    from groundstation.link.commands import CommandService  # noqa: PLC0415
+    from groundstation.link.events import MessageEvent  # noqa: PLC0415
+    from groundstation.link.messages import CommandAck, StatusText  # noqa: PLC0415
+
+    svc = CommandService(45300, (1.0, 2.0))
+    svc.start(0.0)
+    text = "reference refused: channel 1 name 'PITCH' is not valid"
+    chunks = [text[:50], text[50:]]
+    for k, c in enumerate(chunks):
+        svc.handle(MessageEvent(StatusText(3, c, id=7, chunk_seq=k), 1, 1, k, False, 0.1), 0.1)
+    svc.handle(MessageEvent(StatusText(3, "another", id=0), 1, 1, 2, False, 0.1), 0.1)
+    svc.handle(MessageEvent(CommandAck(45300, 2, target_system=255), 1, 1, 3, False, 0.1), 0.1)
+    assert svc.done
+    with pytest.raises(CommandRefused, match=re.escape(f"(DENIED): {text}; another")):
+        svc.result()
+
+
+def test_sequence_counter_memory_is_bounded_and_still_exact() -> None:
+    """SeqCounter (the HIL ground's loss count) kept every sequence number ever seen: a
+    30-minute session held ~250,000 of them."""
+    from groundstation.hil.ground import SeqCounter  # noqa: PLC0415
+
+    def skipped(v: int) -> bool:
+        return v % 97 == 5 or v % 1013 == 0
+
+    c = SeqCounter()
+    lost = 0
+    for v in range(1, 250_000):  # (0 would be skipped: loss before the first is unseen)
+        if skipped(v):
+            lost += 1
+            continue
+        c.add(v % 256)
+        if v % 50 == 0 and v > 3 and not skipped(v - 3):
+            c.add((v - 3) % 256)  # a repeat behind the top: not loss, not counted twice
+    assert c.lost == lost
+    assert len(c.seen) <= 4 * SeqCounter.WINDOW + 1
