@@ -1,17 +1,21 @@
 """Launch planner benchmark: prints one JSON object.
 
 For each knot count: the transcription's build time (first, which may compile, and cached),
-one fixed-t_f solve at the optimum (seconds, IPOPT iterations) and the whole plan (the t_f
-search plus verification), with the launch angle and final time to show grid convergence.
+one fixed-t_f solve at the optimum from the linear guess (seconds, IPOPT iterations) and the
+whole ``plan_launch`` (wall time of the call: build, the t_f search, verification; and its
+build + search part), with the launch angle and final time to show grid convergence. With
+``--cold-cache`` the jit cache is a fresh empty directory (the first-ever build).
 
-    python bench/plan_bench.py [--knots 51 101 201] [--opt=-O0|--opt=-O1]
+    python bench/plan_bench.py [--knots 51 101 201] [--opt=-O0|--opt=-O1] [--cold-cache]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import tempfile
 import time
 
 import casadi as ca
@@ -48,16 +52,19 @@ def run(knots: list[int], opt: str) -> dict[str, object]:
         "benchmark": "launch plan (eq. 9), Hermite-Simpson, IPOPT/MUMPS exact Hessian",
         "jit_optimization": opt,
         "lifted": True,
-        "casadi": ca.__version__,
+        "casadi": ca.CasadiMeta.version(),
         "machine": platform.machine(),
         "goal": "build + solve <= 2 s at N = 101",
+        "load_average": [round(x, 2) for x in os.getloadavg()],
     }
     rows = []
     for n in knots:
         opts = LaunchOptions(knots=n, jit_optimization=opt)
         _, first = _transcription(params, opts)
         fixed, cached = _transcription(params, opts)
+        start = time.perf_counter()
         plan = plan_launch(opts, params)
+        whole = time.perf_counter() - start
         single = fixed.solve(plan.tf, linear_guess(params, opts, plan.tf))
         rows.append(
             {
@@ -67,6 +74,9 @@ def run(knots: list[int], opt: str) -> dict[str, object]:
                 "solve_seconds_one_tf": round(single.solve_seconds, 3),
                 "iterations_one_tf": single.iterations,
                 "build_plus_solve_one_tf": round(cached + single.solve_seconds, 3),
+                "plan_seconds_whole": round(whole, 3),
+                "plan_build_plus_solve": round(plan.build_seconds + plan.solve_seconds, 3),
+                "plan_verify_seconds": round(whole - plan.build_seconds - plan.solve_seconds, 3),
                 "plan_solve_seconds": round(plan.solve_seconds, 3),
                 "plan_iterations": plan.iterations,
                 "plan_tf_evaluations": len(plan.searched),
@@ -90,8 +100,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--knots", type=int, nargs="+", default=[51, 101, 201])
     ap.add_argument("--opt", default="-O0", choices=["-O0", "-O1", "-O2"])
+    ap.add_argument("--cold-cache", action="store_true", help="compile into an empty jit cache")
     args = ap.parse_args()
-    print(json.dumps(run(args.knots, args.opt)))
+    if args.cold_cache:
+        with tempfile.TemporaryDirectory() as tmp:
+            os.environ["B2GS_CACHE_DIR"] = tmp
+            print(json.dumps(run(args.knots, args.opt)))
+    else:
+        print(json.dumps(run(args.knots, args.opt)))
 
 
 if __name__ == "__main__":

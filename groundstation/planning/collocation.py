@@ -33,6 +33,15 @@ __all__ = ["ArrayGuess", "Guess", "HermiteSimpson", "LinearGuess", "ProgressFn"]
 ProgressFn = Callable[[Progress], Any]
 SOLVERS = ("ipopt", "fatrop")
 HESSIANS = ("exact", "limited-memory")
+#: IPOPT options of the primal-dual warm start (``solve(..., warm_start=True)``): start at the
+#: given multipliers, barely pushed off the bounds, with a small barrier parameter
+WARM_START_OPTIONS = {
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-6,
+    "warm_start_slack_bound_push": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+    "mu_init": 1e-4,
+}
 
 
 class _IterationCallback(ca.Callback):
@@ -88,6 +97,9 @@ class _Built:
     g_fn: ca.Function
     callback: _IterationCallback | None
     build_seconds: float
+    nlp: dict[str, ca.MX] | None = None  # what the solver was built from, for warm_solver
+    options: dict[str, Any] | None = None
+    warm_solver: ca.Function | None = None  # built on the first warm-started solve
 
 
 class HermiteSimpson:
@@ -158,7 +170,8 @@ class HermiteSimpson:
             )
         start = time.perf_counter()
         layout = build_layout(ocp, self.knots, self.lifted)
-        derived = [sparse_nlp.derive(b.fn, self.hessian == "exact") for b in layout.blocks]
+        exact = self.hessian == "exact"
+        derived = [sparse_nlp.derive(b.fn, exact, b.split) for b in layout.blocks]
         if self.jit:
             derived = [_compiled(d, self.jit_optimization) for d in derived]
         nlp = sparse_nlp.assemble(layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map)
@@ -177,7 +190,15 @@ class HermiteSimpson:
         g_fn = ca.Function("g", [nlp.w], [nlp.g])
         report = layout.report_function(self._map)
         built = _Built(
-            ocp.version, layout, solver, report, g_fn, callback, time.perf_counter() - start
+            ocp.version,
+            layout,
+            solver,
+            report,
+            g_fn,
+            callback,
+            time.perf_counter() - start,
+            {"x": nlp.w, "f": nlp.f, "g": nlp.g},
+            opts,
         )
         self._cache[id(ocp)] = built
         return built
@@ -199,23 +220,47 @@ class HermiteSimpson:
         return opts
 
     # ----------------------------------------------------------------- solve
+    def _warm_solver(self, built: _Built) -> ca.Function | None:
+        """The IPOPT solver of ``built`` with :data:`WARM_START_OPTIONS` (same functions)."""
+        if built.warm_solver is None and built.nlp is not None and built.options is not None:
+            if self.solver != "ipopt":
+                return None
+            opts = dict(built.options)
+            opts["ipopt"] = {**WARM_START_OPTIONS, **opts["ipopt"]}
+            built.warm_solver = ca.nlpsol("hermite_simpson_warm", "ipopt", built.nlp, opts)
+        return built.warm_solver
+
     def solve(
-        self, ocp: OptimalControlProblem, guess: Guess | None = None, *, check: bool = False
+        self,
+        ocp: OptimalControlProblem,
+        guess: Guess | None = None,
+        *,
+        check: bool = False,
+        warm_start: bool = False,
     ) -> Result:
         """Transcribe (or reuse the cached transcription of) ``ocp`` and solve from ``guess``:
         a :class:`LinearGuess`, an :class:`ArrayGuess`, an earlier :class:`Result` (warm start,
         resampled on the new knots, ``tf`` included), or ``None`` (states mid-bounds or 0,
-        controls 0). With ``check``, a failed solve raises :class:`PlanInfeasible`."""
+        controls 0). With ``warm_start`` and a ``Result`` of the same knot count that carries
+        multipliers, IPOPT starts from its primal-dual point (:data:`WARM_START_OPTIONS`;
+        typically half the iterations for a neighbouring problem). With ``check``, a failed
+        solve raises :class:`PlanInfeasible`."""
         built = self.build(ocp)
         layout = built.layout
         x0, u0, tf0 = knot_guess(ocp, self.knots, guess)
         w0 = layout.pack(x0, u0, tf0)
         if built.callback is not None:
             built.callback.iteration = 0
+        solver, duals = built.solver, {}
+        if warm_start and isinstance(guess, Result) and guess.multipliers is not None:
+            lam_x, lam_g = guess.multipliers
+            warm = self._warm_solver(built)
+            if warm is not None and lam_x.size == layout.nw and lam_g.size == layout.ng:
+                solver, duals = warm, {"lam_x0": lam_x, "lam_g0": lam_g}
         start = time.perf_counter()
-        sol = built.solver(x0=w0, lbx=layout.lbx, ubx=layout.ubx, lbg=layout.lbg, ubg=layout.ubg)
+        sol = solver(x0=w0, lbx=layout.lbx, ubx=layout.ubx, lbg=layout.lbg, ubg=layout.ubg, **duals)
         solve_seconds = time.perf_counter() - start
-        stats = built.solver.stats()
+        stats = solver.stats()
         w = np.asarray(sol["x"]).ravel()
         g = np.asarray(built.g_fn(w)).ravel()
         violations = tuple(layout.violations(w, g, self.violation_tol))
@@ -245,6 +290,7 @@ class HermiteSimpson:
             solve_seconds=solve_seconds,
             solver=self.solver,
             history=history,
+            multipliers=(np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()),
         )
         if check and not result.success:
             raise PlanInfeasible(result.explain())

@@ -45,7 +45,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
@@ -61,6 +61,9 @@ from groundstation.planning.verify import Verification, verify
 
 DEG = math.pi / 180.0
 AVERAGING_CYCLES = 2
+#: a t_f evaluation starts from the primal-dual solution of the nearest earlier success
+#: within this distance (else, or if that fails, from the paper's linear guess)
+WARM_RANGE_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -286,11 +289,15 @@ class _FixedTime:
         self.layout = hs.build(ocp).layout
         self.lo, self.hi = float(self.layout.lbx[-1]), float(self.layout.ubx[-1])
 
-    def solve(self, tf: float | None, guess: LinearGuess | Result) -> Result:
+    def solve(
+        self, tf: float | None, guess: LinearGuess | Result, *, warm_start: bool = False
+    ) -> Result:
         lo, hi = (self.lo, self.hi) if tf is None else (tf, tf)
         self.layout.lbx[-1], self.layout.ubx[-1] = lo, hi
+        if tf is not None and isinstance(guess, Result):
+            guess = replace(guess, tf=tf)  # same knot values, stretched onto the new t_f
         try:
-            return self.hs.solve(self.ocp, guess)
+            return self.hs.solve(self.ocp, guess, warm_start=warm_start)
         finally:
             self.layout.lbx[-1], self.layout.ubx[-1] = self.lo, self.hi
 
@@ -327,12 +334,19 @@ def plan_launch(
     def objective(tf: float) -> float:
         nonlocal iterations
         tf = float(tf)
-        r = fixed.solve(tf, linear_guess(params, options, tf))
-        iterations += r.iterations
+        near = [t for t, r in tried.items() if r.success and abs(t - tf) <= WARM_RANGE_S]
+        r = None
+        if near:  # primal-dual warm start from the nearest success (half the iterations)
+            r = fixed.solve(tf, tried[min(near, key=lambda t: abs(t - tf))], warm_start=True)
+            iterations += r.iterations
+        if r is None or not r.success:
+            r = fixed.solve(tf, linear_guess(params, options, tf))
+            iterations += r.iterations
         tried[tf] = r
         if log is not None:
             state = "ok" if r.success else "failed"
-            log(f"t_f = {tf:.3f} s: {state}, cost {r.cost:.4g}, {r.iterations} iterations")
+            how = "warm" if near else "linear guess"
+            log(f"t_f = {tf:.3f} s ({how}): {state}, cost {r.cost:.4g}, {r.iterations} iterations")
         # failed solves are worse than any success; their cost still points downhill
         return r.cost if r.success else 1e6 + r.cost + 1e3 * _violation(r)
 
@@ -362,7 +376,7 @@ def plan_launch(
         params=params,
         options=options,
         searched=tuple(sorted((t, r.cost) for t, r in tried.items())),
-        build_seconds=build_seconds + best.build_seconds,
+        build_seconds=build_seconds,  # the one transcription, reused by every t_f solve
         solve_seconds=solve_seconds,
         iterations=iterations,
     )
@@ -371,13 +385,16 @@ def plan_launch(
 def _search(
     fn: Callable[[float], float], lo: float, hi: float, *, guess: float, step: float, tol: float
 ) -> float:
-    """Minimise ``fn`` on ``[lo, hi]`` from ``guess``: walk downhill with steps of one flap
-    period, then two, until the value rises (a bracket ``a < b < c`` with ``fn(b)`` lowest),
-    bisect the bracket down to about two periods, then up to three parabolic steps through
-    the three best points (the cost rises much faster towards short flights, so a parabola
-    is only trusted on a narrow bracket). The cost is smooth only
-    to about 1% (the end's flap phase still matters a little), so a finer search buys
-    nothing."""
+    """Minimise ``fn`` on ``[lo, hi]`` from ``guess``: walk downhill in steps of one flap
+    period (first towards shorter flights, which the time weight favours) until the value
+    rises (a bracket ``a < b < c`` with ``fn(b)`` lowest), bisect a bracket wider than about
+    two periods, then up to three parabolic steps through the three best points (the cost
+    rises much faster towards short flights, so a parabola is only trusted on a narrow
+    bracket). The cost is smooth only to about 1 % (the end's flap phase still matters a
+    little: between neighbouring t_f 5 ms apart the optimal cost jitters by ~0.5 % and the
+    launch angle by ~0.2 deg), so a finer search buys nothing. Each step is one period, not
+    more: the steps are cheap when warm-started from the previous one, and a longer step
+    overshoots into the steep short-flight side."""
     cache: dict[float, float] = {}
 
     def f(t: float) -> float:
@@ -389,25 +406,25 @@ def _search(
     def clip(t: float) -> float:
         return round(min(max(t, lo), hi), 4)
 
+    width = 2.5 * step
     b = clip(guess)
-    c = clip(b + step)
-    if c == b or f(c) >= f(b):
-        c = clip(b - step)
-        if c == b or f(c) >= f(b):
-            a, c = clip(b - step), clip(b + step)
-            return _refine(f, (a, b, c), tol, cache)
-        step = -step
+    down, up = clip(b - step), clip(b + step)
+    f(b)  # the guess first, from the linear guess; the neighbours warm-start from it
+    if down != b and f(down) < f(b):
+        c, step = down, -step
+    elif up != b and f(up) < f(b):
+        c = up
+    else:
+        return _refine(f, (down, b, up), tol, cache)
     a = b
-    limit = 2 * abs(step)
     while f(c) < f(b):
         a, b = b, c
-        step = math.copysign(min(2 * abs(step), limit), step)
         nxt = clip(c + step)
         if nxt == c:  # the bound is the best point
             return min(cache, key=cache.__getitem__)
         c = nxt
     a, c = min(a, c), max(a, c)
-    while c - a > 2.5 * abs(limit) / 2:  # wider than about two flap periods: bisect
+    while c - a > width:  # wider than about two flap periods: bisect
         x = 0.5 * (a + b) if b - a >= c - b else 0.5 * (b + c)
         if f(x) < f(b):
             a, b, c = (a, x, b) if x < b else (b, x, c)

@@ -143,8 +143,12 @@ def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -
     else:
         fk, fk1 = f(xk, uk, tk), f(xk1, uk1, tk1)
         stage_k, stage_k1 = ca.vertcat(xk, uk), ca.vertcat(xk1, uk1)
-    xm = (xk + xk1) / 2 + h / 8 * (fk - fk1)  # eq. 5
-    um = (uk + uk1) / 2
+    xm_e = (xk + xk1) / 2 + h / 8 * (fk - fk1)  # eq. 5
+    um_e = (uk + uk1) / 2
+    # the interval function reaches f's arguments at the midpoint only through (xm, um, tm):
+    # built on symbols for them, and composed below (sparse_nlp's chain-rule Hessian)
+    tm_e = tm
+    xm, um, tm = ca.SX.sym("xm", nx), ca.SX.sym("um", nu), ca.SX.sym("tm")
     fm = f(xm, um, tm)
     xdot_m = -3 / (2 * h) * (xk - xk1) - (fk + fk1) / 4  # eq. 6
     zeta = fm - xdot_m  # eq. 7
@@ -178,6 +182,11 @@ def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -
         cost += term.weight * quad(term.fn, term.quadrature)[0]
     g_int = ca.vertcat(zeta, *[_sx(g.fn(xm, um, tm)) for g in mid_groups], *int_parts)
     z_int = ca.vertcat(stage_k, stage_k1, *([tf_sym] if free else []))
+    y_mid = ca.vertcat(xm, um, tm)
+    inner = ca.Function("hs_interval_mid", [z_int, kk], [ca.vertcat(xm_e, um_e, tm_e)])
+    outer = ca.Function("hs_interval_outer", [z_int, kk, y_mid], [g_int, cost])
+    g_int, cost = outer(z_int, kk, inner(z_int, kk))
+    xm, um, zeta = (ca.substitute(e, y_mid, inner(z_int, kk)) for e in (xm, um, zeta))
     fn_int = ca.Function("hs_interval", [z_int, kk], [g_int, cost])
     n_per_int = nx + sum(g.size for g in mid_groups)
     n_lift = nx if lifted else 0
@@ -197,7 +206,9 @@ def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -
             np.tile(r_integral + np.arange(n_integral), (n - 1, 1)),
         ]
     ).astype(np.int64)
-    blocks = [Block("interval", fn_int, idx_int, ks[:, None].astype(float), rows_int)]
+    blocks = [
+        Block("interval", fn_int, idx_int, ks[:, None].astype(float), rows_int, (inner, outer))
+    ]
 
     # ---- knot block (path constraints at every knot)
     if knot_groups or lifted:

@@ -86,6 +86,11 @@ class Result:
     method: str = "hermite-simpson"
     solver: str = "ipopt"
     history: tuple[Progress, ...] = field(default=(), repr=False)
+    #: the solver's final ``(lam_x, lam_g)`` (bound and constraint multipliers), for a
+    #: primal-dual warm start of a neighbouring solve; ``None`` when not available
+    multipliers: tuple[np.ndarray, np.ndarray] | None = field(
+        default=None, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "u", "xdot", "x_mid", "u_mid", "defects"):
