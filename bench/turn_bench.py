@@ -48,6 +48,7 @@ def main() -> None:
     ap.add_argument("--jit", action="store_true", help="also try compiled derivatives")
     ap.add_argument("--no-effort", action="store_true", help="skip the minimum-effort solve")
     args = ap.parse_args()
+    load_start = [round(v, 2) for v in os.getloadavg()]
     p = B2Params()
     t0 = time.perf_counter()
     dyn = turn_dynamics(build_model3d(p))
@@ -71,12 +72,13 @@ def main() -> None:
         ocp, r0 = feas
         cost = effort(p)
         ocp.running_cost(lambda x, u, t: cost(u), weight=TurnSpec().cost_weight)
-        hs = solver(DEFAULT_KNOTS, parallel=2)
-        t = time.perf_counter()
-        hs.build(ocp)
-        build = time.perf_counter() - t
-        r = _solve(hs, ocp, r0)
-        rows.append(_row("minimum effort (warm start), sx, 2 threads", r, build))
+        for name, jit in [("sx", False)] + ([("jit -O0", True)] if args.jit else []):
+            hs = solver(DEFAULT_KNOTS, jit=jit, parallel=2)
+            t = time.perf_counter()
+            hs.build(ocp)
+            build = time.perf_counter() - t
+            r = _solve(hs, ocp, r0)
+            rows.append(_row(f"minimum effort (warm start), {name}, 2 threads", r, build))
     print(
         json.dumps(
             {
@@ -85,6 +87,8 @@ def main() -> None:
                 "cpus": os.cpu_count(),
                 "model_build_s": round(model_s, 3),
                 "goal_s": 10.0,
+                "load_average_start": load_start,
+                "load_average_end": [round(v, 2) for v in os.getloadavg()],
                 "runs": rows,
             }
         )

@@ -53,8 +53,10 @@ IPOPT_OPTIONS = {"max_iter": 400, "tol": 1e-6, "acceptable_tol": 1e-4}
 #: feasible point is optimal, so IPOPT stops at the first iterate whose violation is below
 #: 1e-8 (reported as "solved to an acceptable level") instead of driving the barrier
 #: parameter to zero along a degenerate manifold.
+#: A feasible turn takes 25-35 iterations from the arc guess; 150 leaves room for harder
+#: specs while an impossible one is refused in seconds rather than after 400 iterations.
 FEASIBILITY_OPTIONS = {
-    "max_iter": 400, "acceptable_iter": 1, "acceptable_tol": 1e20,
+    "max_iter": 150, "acceptable_iter": 1, "acceptable_tol": 1e20,
     "acceptable_constr_viol_tol": 1e-8, "acceptable_dual_inf_tol": 1e20,
     "acceptable_compl_inf_tol": 1e20, "acceptable_obj_change_tol": 1e20,
 }  # fmt: skip
@@ -241,9 +243,11 @@ def solver(knots: int, *, feasibility: bool = False, **options: object) -> Impli
     return ImplicitHermiteSimpson(knots, solver_options=opts, **options)
 
 
-#: IPOPT sometimes stops with "invalid number" at a trial point far from the iterate (seen
-#: with this model only in long runs); restarting from the last iterate continues the solve.
-RESTARTS = 2
+#: A guard, not a workaround: the "invalid number" stops of earlier versions came from a
+#: sparse gradient vector handed to IPOPT (fixed in sparse_nlp.assemble; iterates are now
+#: deterministic and jit and SX agree). Should a trial point still produce NaN, restarting
+#: from the last iterate continues the solve.
+RESTARTS = 1
 
 
 def _solve(method: ImplicitHermiteSimpson, ocp: ImplicitProblem, guess: Guess) -> Result:

@@ -80,7 +80,7 @@ def test_reference_table_round_trips(plan: TurnPlan, tmp_path) -> None:
 
 def test_cli_refuses_an_impossible_turn_naming_constraints(tmp_path, capsys) -> None:
     out = tmp_path / "bad.b2r"
-    code = main(["plan", "turn", "--yaw", "180", "--tmax", "0.5", "--knots", "41",
+    code = main(["plan", "turn", "--yaw", "180", "--tmax", "0.5", "--knots", "21",
                  "--out", str(out)])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 1
