@@ -410,6 +410,11 @@ class Firmware:
             self._send(Out("FILE_TRANSFER_PROTOCOL", {**to, "payload": reply}))
         elif name == "COMMAND_LONG":
             self._send_all(self.commands.handle(frame))
+        elif name == "COMMAND_INT":  # unsupported (COMMAND_LONG carries every command): say so
+            self.commands.counters.unsupported += 1
+            ack = {"command": f["command"], "result": 3, "target_system": frame.sysid,
+                   "target_component": frame.compid}  # fmt: skip
+            self._send(Out("COMMAND_ACK", ack))
         elif name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             version = self.params.version
             self._send_all(self.param_service.handle(frame, self.core_state.fc_state))

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.reliability.faults import table
-from bench.reliability.fuzzgen import DOC_PARAMS
+from bench.reliability.oracle import DOC_PARAMS
 from bench.reliability.proc import FcChild
 from bench.reliability.rig import decode_params_bin
 from groundstation.errors import B2Error
@@ -251,8 +251,10 @@ def campaign(trials: int, seed: int = 0) -> dict[str, Any]:
             (0.1, 0.3, 0.5, 0.7, 0.9, 0.99, "activate", "activate", "ack")))
             for k in range(trials)]  # fmt: skip
         params = [param_kill_trial(seed + k, work) for k in range(max(1, trials // 3))]
-        flights = [flight_kill_trial(seed + k, work, after_s=0.2 + 0.3 * k)
-                   for k in range(max(1, trials // 5))]  # fmt: skip
+        flights = [
+            flight_kill_trial(seed + k, work, after_s=0.1 + 0.15 * (k % 8))
+            for k in range(max(1, trials // 5))
+        ]  # fmt: skip (the flight lasts ~1.4 s)
         grounds = [ground_kill_trial(seed + k, work) for k in range(max(1, trials // 5))]
     return {"campaign": "crash (SIGKILL)", "uploads": uploads, "params": params,
             "flights": flights, "ground": grounds}  # fmt: skip

@@ -39,6 +39,7 @@ from protocols.vlink import FaultConfig
 
 STAGED = "/ref/staged.b2r"
 B2_CONTROL_BYTES = 12 + 50  # header+CRC and payload of B2_CONTROL (unsigned)
+BURST_LEN = 10
 
 
 def table(n: int, ref_id: int, phase: float = 0.0) -> bytes:
@@ -61,7 +62,7 @@ def faults(kind: str, rate: float) -> FaultConfig | None:
     if kind == "flip":
         return FaultConfig(bitflip=rate)
     if kind == "burst":
-        return FaultConfig(burst_prob=rate / 10, burst_len=10)
+        return FaultConfig(burst_prob=rate / BURST_LEN, burst_len=BURST_LEN)
     raise ValueError(f"unknown fault kind {kind!r}")
 
 
@@ -211,7 +212,6 @@ def flight_trial(
     sent = vb.fc_out.frames["B2_CONTROL"]
     got = vb.ground.received.get("B2Control", 0)
     gap = _largest_gap_s([r.time_us for r, _ in rows if r.link == 0])
-    p_byte = 0.0 if kind == "burst" else rate
     return {
         "kind": kind,
         "rate": rate,
@@ -225,9 +225,7 @@ def flight_trial(
         "b2_control_sent": sent,
         "b2_control_received": got,
         "b2_control_loss": round(1 - got / sent, 4) if sent else None,
-        "b2_control_loss_predicted": None
-        if kind == "burst" or cut_s
-        else round(1 - (1 - p_byte) ** B2_CONTROL_BYTES, 4),
+        "b2_control_loss_predicted": None if cut_s else round(_predicted_loss(kind, rate), 4),
         "seq_lost": vb.ground.seq.lost,
         "frames_sent_by_fc": sum(vb.fc_out.frames.values()),
         "frames_received": sum(vb.ground.received.values()),
@@ -238,6 +236,15 @@ def flight_trial(
         "largest_rx_gap_s": gap,
         "tx_dropped": vb.fw.tx_drops(),
     }
+
+
+def _predicted_loss(kind: str, rate: float, n: int = B2_CONTROL_BYTES) -> float:
+    """Independent faults per byte: a frame of n bytes survives with (1 - p)^n. Bursts of
+    L lost bytes starting with probability q per byte: a frame is hit when one starts in
+    it or in the L - 1 bytes before it, 1 - (1 - q)^(n + L - 1)."""
+    if kind == "burst":
+        return 1 - (1 - rate / BURST_LEN) ** (n + BURST_LEN - 1)
+    return 1 - (1 - rate) ** n
 
 
 def _largest_gap_s(times_us: list[int]) -> float:

@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from bench.reliability import wire
-from bench.reliability.fuzzgen import FuzzStream, ParamOracle
+from bench.reliability.fuzzgen import FuzzStream
+from bench.reliability.oracle import ParamOracle
 from bench.reliability.rig import InProcessFc, decode_params_bin, rss_kib
 from protocols import b2r
 

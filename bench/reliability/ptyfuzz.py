@@ -20,7 +20,8 @@ from typing import Any
 
 from bench.reliability import wire
 from bench.reliability.fuzz import SIGNING_TS0, fuzz_key, reference, setup_signing_frame
-from bench.reliability.fuzzgen import FuzzStream, ParamOracle
+from bench.reliability.fuzzgen import FuzzStream
+from bench.reliability.oracle import ParamOracle
 from bench.reliability.proc import FcChild, PtyReader, open_raw, write_all
 from bench.reliability.rig import OutputTally, decode_params_bin, rss_kib
 

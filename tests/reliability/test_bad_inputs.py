@@ -15,7 +15,8 @@ import pytest
 
 from bench.reliability import wire
 from bench.reliability.faults import table
-from bench.reliability.fuzzgen import DOC_PARAMS, NAN_BITS
+from bench.reliability.fuzzgen import NAN_BITS
+from bench.reliability.oracle import DOC_PARAMS
 from bench.reliability.rig import InProcessFc, decode_params_bin
 from bench.reliability.vrig import VirtualBench
 from groundstation.errors import CommandRefused
@@ -194,3 +195,14 @@ def test_unknown_commands_wrong_ids_and_mavlink1_are_refused_and_counted(
     rig.run_until_idle()
     rig.step()
     assert rig.out.acks[0] >= 1
+
+
+def test_command_int_is_answered_unsupported(tmp_path: Path) -> None:
+    """COMMAND_INT used to be ignored silently (the ground would retry into a timeout)."""
+    rig = _rig(tmp_path)
+    for target in (1, 2):  # the second is not for us
+        payload = struct.pack("<4fiifHBBBBB", 1, 0, 0, 0, 0, 0, 0, 45301, target, 1, 0, 0, 0)
+        rig.send(wire.frame_v2(75, payload))
+    rig.run_until_idle()
+    rig.step()
+    assert rig.out.acks == {3: 1} and rig.fw.wrong_target == 1

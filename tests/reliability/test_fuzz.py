@@ -11,7 +11,8 @@ import pytest
 
 from bench.reliability import wire
 from bench.reliability.fuzz import inprocess
-from bench.reliability.fuzzgen import DOC_PARAMS, FuzzStream
+from bench.reliability.fuzzgen import FuzzStream
+from bench.reliability.oracle import DOC_PARAMS
 from bench.reliability.ptyfuzz import over_pty
 from firmware_emulator.services.params import PARAMS
 
