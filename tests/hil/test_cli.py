@@ -31,8 +31,9 @@ def test_hil_flies_and_records(ref_file: Path, tmp_path: Path, capsys: pytest.Ca
     log, plot = tmp_path / "f.tlog", tmp_path / "f.png"
     code = main(["hil", "--ref", str(ref_file), "--seed", "4", "--log", str(log),
                  "--plot", str(plot)])  # fmt: skip
-    out = capsys.readouterr().out
-    assert code == 0
+    captured = capsys.readouterr()
+    out = captured.out
+    assert code == 0, captured.err
     assert "trigger: t = " in out and "pitch error: RMS" in out and "real time" in out
     assert plot.stat().st_size > 10_000
     assert len(list(read_records(log))) > 100
@@ -63,8 +64,9 @@ def test_monte_carlo_draws_figure_6(ref_file: Path, tmp_path: Path,
                                     capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
     code = main(["hil", "--ref", str(ref_file), "--runs", "3", "--workers", "2",
                  "--out", str(tmp_path), "--log-all"])  # fmt: skip
-    out = capsys.readouterr().out
-    assert code == 0
+    captured = capsys.readouterr()
+    out = captured.out
+    assert code == 0, captured.err
     assert "3/3 flights triggered" in out
     assert (tmp_path / "fig6.png").stat().st_size > 10_000
     assert sorted(p.name for p in (tmp_path / "tlogs").iterdir()) == [

@@ -18,6 +18,7 @@ from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
 from groundstation.link.events import LinkState, LinkStateEvent
 from groundstation.link.ftp import FtpUpload
+from groundstation.link.messages import B2FcStatus
 from groundstation.link.service import run_service
 from protocols import b2r
 from protocols.vlink import FaultConfig
@@ -130,8 +131,9 @@ def test_signing_refuses_unsigned_and_wrong_key_commands(
     with Connection(relay.ground.slave_path) as good:
         good.enable_signing(key)
         client = FlightComputer(good)
-        status = client.wait_status(3.0)
-        assert status.signing == 1 and status.rx_bad_signature >= before + 8
+        # B2_FC_STATUS comes at 2 Hz: wait for one sent after the last refused frame
+        ev = client.wait_for(B2FcStatus, 5.0, lambda ev: ev.message.rx_bad_signature >= before + 8)
+        assert isinstance(ev.message, B2FcStatus) and ev.message.signing == 1
         assert client.read_param("TRIG_COUNT").value == 3
 
 
