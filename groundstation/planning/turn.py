@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError, PlanInfeasible
+from groundstation.planning.collocation import ProgressFn
 from groundstation.planning.guesses import ArrayGuess, Guess
 from groundstation.planning.implicit import ImplicitHermiteSimpson, ImplicitProblem
 from groundstation.planning.model3d import build_model3d
@@ -277,21 +278,30 @@ def plan_turn(
     jit: bool = False,
     parallel: int = 2,
     dynamics: TurnDynamics | None = None,
+    progress: ProgressFn | None = None,
 ) -> TurnPlan:
-    """Solve the turn; raises :class:`PlanInfeasible` naming the violated constraints."""
+    """Solve the turn; raises :class:`PlanInfeasible` naming the violated constraints.
+
+    ``progress`` is called with each IPOPT iteration of both solves (feasibility, then
+    effort: the iteration count restarts), as in ``plan_launch``.
+    """
     dyn = dynamics or turn_dynamics(build_model3d(params))
     ocp = turn_problem(params, spec, dyn)
     yaw = params.turn.yaw_final_deg if spec.yaw_deg is None else float(spec.yaw_deg)
     roll0 = params.turn.roll0_deg if spec.roll0_deg is None else float(spec.roll0_deg)
     guess = arc_guess(params, yaw, roll0, ocp.tf_guess)
-    feas = _solve(solver(spec.knots, feasibility=True, jit=jit, parallel=parallel), ocp, guess)
+    feas = _solve(
+        solver(spec.knots, feasibility=True, jit=jit, parallel=parallel, progress=progress),
+        ocp,
+        guess,
+    )
     if not feas.success:
         raise PlanInfeasible(_infeasible(f"a {yaw:g} deg turn from a {roll0:g} deg bank", feas))
     result = feas
     if spec.cost:
         cost_fn = effort(params)
         ocp.running_cost(lambda x, u, t: cost_fn(u), weight=spec.cost_weight)
-        method = solver(spec.knots, jit=jit, parallel=parallel)
+        method = solver(spec.knots, jit=jit, parallel=parallel, progress=progress)
         result = _solve(method, ocp, feas)
         if not result.success:
             raise PlanInfeasible(_infeasible("the minimum-effort turn", result))
