@@ -118,6 +118,9 @@ class PlanOptions:
     altitude: float = 1.0  # m above the launch point at the end of the maneuver
     speed: float = 9.0  # m/s launch speed (the paper's hand launch)
     knots: int = 31
+    yaw: float = 90.0  # deg, banked turn: final yaw (positive right)
+    roll0: float = 20.0  # deg, banked turn: initial bank (positive right wing down)
+    feasibility_only: bool = True  # banked turn: skip the slow minimum-effort solve
 
 
 @dataclass(frozen=True)
@@ -143,6 +146,10 @@ class PlanSummary:
     tail: tuple[float, ...]
     sim_gap: float | None = None
     handle: object = field(default=None, compare=False, repr=False)
+    maneuver: str = "launch"
+    roll: tuple[float, ...] = ()  # the turn's extra channels at the knots (rad, empty else)
+    yaw: tuple[float, ...] = ()
+    tail_rot: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)

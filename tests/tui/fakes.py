@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from groundstation.errors import CommandRefused
@@ -49,6 +50,20 @@ def plan_curve(n: int = 61, duration: float = 1.5) -> PlanSummary:
         alt=tuple(1.0 * (x / duration) ** 2 * (3 - 2 * x / duration) for x in t),
         tail=tuple(-0.3 * math.cos(2 * math.pi * x / duration) for x in t),
         sim_gap=0.0042,
+    )
+
+
+def turn_curve(n: int = 61, duration: float = 2.0) -> PlanSummary:
+    """A launch-like curve plus the turn's roll, yaw and tail rotation (rad)."""
+    base = plan_curve(n, duration)
+    t = base.t
+    return replace(
+        base,
+        message="feasible 90 deg turn, t_f 2.00 s",
+        maneuver="banked turn",
+        roll=tuple(0.35 * math.cos(math.pi * x / duration) for x in t),
+        yaw=tuple(math.pi / 2 * (x / duration) for x in t),
+        tail_rot=tuple(0.02 * math.sin(2 * math.pi * x / duration) for x in t),
     )
 
 
@@ -102,11 +117,11 @@ class FakeBackend(Backend):
     def maneuvers(self) -> Sequence[ManeuverInfo]:
         return (
             ManeuverInfo("launch", True),
-            ManeuverInfo("banked turn", False, "not in this planner yet"),
+            ManeuverInfo("banked turn", True),
         )
 
     def plan(self, options: PlanOptions, progress: ProgressFn) -> PlanSummary:
-        return plan_curve()
+        return turn_curve() if options.maneuver == "banked turn" else plan_curve()
 
     def save_plan(self, plan: PlanSummary, path: Path) -> Path:
         return path

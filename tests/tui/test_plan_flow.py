@@ -8,8 +8,10 @@ import math
 from pathlib import Path
 
 from textual.pilot import Pilot
-from textual.widgets import Button, Input
+from textual.widgets import Button, Checkbox, Input, RadioSet
 
+from groundstation.planning.pfl3d import STATE_NAMES
+from groundstation.planning.turn import TurnPlan
 from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.screens.help import HelpScreen
@@ -80,4 +82,76 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         assert math.isclose(table.column("pitch")[0], summary.pitch[0], abs_tol=1e-4)
         assert math.isclose(table.column("alt")[-1], summary.alt[-1], abs_tol=1e-3)
         # the Upload screen is ready to send it
+        assert app.upload_pane.query_one("#b2r-path", Input).value == str(target)
+
+
+TURN_KNOTS = 21
+TURN_YAW = 30.0  # feasible in 21 knots (the 90 deg default needs more knots)
+TURN_CHANNELS = ("roll", "yaw", "fold_r", "fold_l", "tail_rot")
+
+
+@run_async
+async def test_turn_refusal_progress_plot_and_save(tmp_path: Path) -> None:
+    app: B2App = make_app(TuiConfig(plan_dir=tmp_path, log_dir=tmp_path / "logs"))
+    async with app.run_test(size=(100, 30)) as pilot:
+        pane = app.plan_pane
+        await wait_until(pilot, lambda: app.focused is not None, "the initial focus")
+        radios = pane.query_one("#maneuver", RadioSet)
+        radios.focus()
+        await wait_until(pilot, lambda: radios.has_focus, "focus on the maneuvers")
+        await pilot.press("down", "enter")
+        await wait_until(pilot, lambda: pane.maneuver() == "banked turn", "the turn chosen")
+        assert pane.query_one("#turn-options").display
+        assert not pane.query_one("#launch-options").display
+        assert pane.query_one("#feasibility", Checkbox).value  # the fast solve by default
+        assert pane.query_one("#save-path", Input).value == str(tmp_path / "turn.b2r")
+
+        # a bank beyond turn.roll_max_deg: refused by the planner, naming the limit
+        await type_into(pilot, pane.query_one("#turn-knots", Input), str(TURN_KNOTS))
+        await type_into(pilot, pane.query_one("#yaw", Input), f"{TURN_YAW:g}")
+        roll0 = pane.query_one("#roll0", Input)
+        await type_into(pilot, roll0, "80", submit=True)
+        await wait_until(
+            pilot, lambda: any("Planner failed" in n for n in notifications(pilot)), "refusal", 60
+        )
+        assert any("roll_max_deg" in n for n in notifications(pilot)), notifications(pilot)
+        assert pane.summary is None and pane.query_one("#save", Button).disabled
+
+        # a feasible turn: IPOPT progress shown while solving, then plotted
+        await type_into(pilot, roll0, "20", submit=True)
+        await wait_until(pilot, lambda: pane.last_progress is not None, "IPOPT progress", 60)
+        await wait_until(pilot, lambda: pane.summary is not None, "the turn", 120)
+        summary = pane.summary
+        assert summary is not None and summary.success and summary.maneuver == "banked turn"
+        assert pane.live_updates >= 1
+        assert len(summary.t) == TURN_KNOTS == len(summary.roll) == len(summary.yaw)
+        assert math.isclose(math.degrees(summary.roll[0]), 20.0, abs_tol=1e-6)
+        assert abs(math.degrees(summary.yaw[-1]) - TURN_YAW) <= 1.0 + 1e-6  # yaw tolerance
+        attitude = pane.query_one("#plot-pitch", BraillePlot)
+        assert attitude.title == "attitude"
+        assert [s.name for s in attitude.series] == ["pitch", "roll", "yaw"]
+        assert math.isclose(attitude.series[2].y[-1], math.degrees(summary.yaw[-1]))
+        tail = pane.query_one("#plot-tail", BraillePlot)
+        assert [s.name for s in tail.series] == ["tail", "rot"]
+
+        await pilot.press("ctrl+s")
+        target = tmp_path / "turn.b2r"
+        await wait_until(pilot, lambda: any("saved" in n for n in notifications(pilot)), "save")
+        table = b2r.decode(target.read_bytes())
+        b2r.validate_for_flight(table)
+        names = [c.name for c in table.channels]
+        assert all(name in names for name in TURN_CHANNELS), names
+        duration = summary.t[-1] - summary.t[0]
+        assert table.n_samples == math.floor(duration * 100 + 1e-9) + 1
+        assert math.isclose(table.column("roll")[0], summary.roll[0], abs_tol=1e-4)
+        # the last sample (at most 10 ms before t_f) against the plan's own interpolant there
+        plan = summary.handle
+        assert isinstance(plan, TurnPlan)
+        t_last = plan.result.t0 + table.column("time")[-1]
+        state = plan.result.state(t_last)
+        for channel, name in (("yaw", "q_z"), ("roll", "q_x"), ("fold_r", "q_FO_r")):
+            expected = float(state[STATE_NAMES.index(name)])
+            assert math.isclose(table.column(channel)[-1], expected, abs_tol=1e-4), channel
+        assert math.isclose(table.column("pitch")[0], summary.pitch[0], abs_tol=1e-4)
+        assert target.with_suffix(".csv").exists()  # the planner's exporter writes both
         assert app.upload_pane.query_one("#b2r-path", Input).value == str(target)

@@ -47,6 +47,17 @@ async def plan(pilot: Pilot[int], app: B2App) -> None:
     await wait_until(pilot, lambda: app.plan_pane.summary is not None, "the fake plan")
 
 
+async def plan_turn(pilot: Pilot[int], app: B2App) -> None:
+    """The banked turn chosen from the keyboard: its own fields, then its plot."""
+    radios = app.plan_pane.query_one("#maneuver")
+    radios.focus()
+    await wait_until(pilot, lambda: radios.has_focus, "focus on the maneuvers")
+    await pilot.press("down", "enter")
+    await wait_until(pilot, lambda: app.plan_pane.maneuver() == "banked turn", "the turn")
+    await pilot.press("ctrl+p")
+    await wait_until(pilot, lambda: app.plan_pane.summary is not None, "the fake turn")
+
+
 async def flight(pilot: Pilot[int], app: B2App) -> None:
     await pilot.press("f5")
     await wait_until(pilot, lambda: app.flight_pane.draw_count > 0, "a redraw")
@@ -77,6 +88,7 @@ async def help_screen(pilot: Pilot[int], app: B2App) -> None:
 
 SCENES: dict[str, Scene] = {
     "plan": plan,
+    "plan-turn": plan_turn,
     "flight": flight,
     "params": params,
     "upload": upload,

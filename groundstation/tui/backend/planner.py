@@ -1,9 +1,13 @@
 """The planning side of the backend: maneuvers, the solve with live progress, ``.b2r`` export.
 
-The launch is :func:`groundstation.planning.launch.plan_launch`. The ``.b2r`` comes from the
+The launch is :func:`groundstation.planning.launch.plan_launch`. Its ``.b2r`` comes from the
 planner's own exporter (``groundstation.planning.reference_export``) when this build has one,
 else from the HIL layer's 100 Hz sampling of the plan's Hermite-Simpson interpolant (the same
 bytes ``b2gs hil`` flies by default).
+
+The banked turn is :func:`groundstation.planning.turn.plan_turn` (feasibility, then the
+minimum-effort solve unless ``feasibility_only``); its ``.b2r`` (and the CSV beside it) comes
+from :func:`groundstation.planning.turn_export.write_reference`, as ``b2gs plan turn`` writes.
 """
 
 from __future__ import annotations
@@ -16,7 +20,8 @@ from typing import Any
 
 from groundstation.errors import B2Error
 from groundstation.hil.plan_source import sample_plan
-from groundstation.planning import launch
+from groundstation.planning import launch, turn, turn_export
+from groundstation.planning.params import load_params
 from groundstation.planning.result import Progress
 from groundstation.tui.model import (
     ManeuverInfo,
@@ -29,22 +34,21 @@ from groundstation.tui.model import (
 EXPORT_MODULE = "groundstation.planning.reference_export"
 EXPORTER_NAMES = ("reference_bytes", "to_b2r_bytes", "encode_plan")
 STATE_PITCH, STATE_ALT, STATE_TAIL = "q_y", "p_z", "q_DV"
+LAUNCH, TURN = "launch", "banked turn"
 
 
 def maneuvers() -> Sequence[ManeuverInfo]:
-    return (
-        ManeuverInfo("launch", True),
-        ManeuverInfo("banked turn", False, "planner gives no live progress or .b2r yet"),
-    )
+    return (ManeuverInfo(LAUNCH, True), ManeuverInfo(TURN, True))
 
 
 def plan(options: PlanOptions, progress: ProgressFn) -> PlanSummary:
-    if options.maneuver != "launch":
-        raise B2Error(f"the {options.maneuver} maneuver cannot be planned from the TUI yet")
-
     def relay(p: Progress) -> None:
         progress(PlanProgress(p.iteration, p.cost, p.inf_pr, p.inf_du))
 
+    if options.maneuver == TURN:
+        return _plan_turn(options, relay)
+    if options.maneuver != LAUNCH:
+        raise B2Error(f"the {options.maneuver} maneuver cannot be planned from the TUI")
     opts = launch.LaunchOptions(
         altitude_m=options.altitude, speed_ms=options.speed, knots=options.knots
     )
@@ -70,6 +74,41 @@ def plan(options: PlanOptions, progress: ProgressFn) -> PlanSummary:
     )
 
 
+def _plan_turn(options: PlanOptions, relay: Callable[[Progress], None]) -> PlanSummary:
+    spec = turn.TurnSpec(
+        yaw_deg=options.yaw,
+        roll0_deg=options.roll0,
+        knots=options.knots,
+        cost=not options.feasibility_only,
+    )
+    # PlanInfeasible (violated constraints named) and ParameterError reach the UI as they are
+    plan_obj = turn.plan_turn(load_params(None), spec, progress=relay)
+    r = plan_obj.result
+    check = turn_export.resimulate(plan_obj)
+    solve = "feasible" if options.feasibility_only else "min-effort"
+    iterations = r.iterations + (0 if options.feasibility_only else plan_obj.feasibility.iterations)
+
+    def column(name: str) -> tuple[float, ...]:
+        return tuple(float(v) for v in plan_obj.column(name))
+
+    return PlanSummary(
+        success=bool(r.success),
+        message=f"{solve} {plan_obj.yaw_deg:g} deg turn, t_f {plan_obj.duration_s:.2f} s",
+        cost=float(r.cost),
+        iterations=int(iterations),
+        t=tuple(float(v) for v in r.t),
+        pitch=column(STATE_PITCH),
+        alt=column(STATE_ALT),
+        tail=column(STATE_TAIL),
+        sim_gap=max(check.deviation(n).max_abs for n in ("p_x", "p_y", "p_z")),  # m
+        handle=plan_obj,
+        maneuver=TURN,
+        roll=column("q_x"),
+        yaw=column("q_z"),
+        tail_rot=column("q_RO"),
+    )
+
+
 def _exporter() -> Callable[[Any], bytes] | None:
     try:
         module = importlib.import_module(EXPORT_MODULE)
@@ -87,12 +126,15 @@ def _exporter() -> Callable[[Any], bytes] | None:
 def save(summary: PlanSummary, path: Path) -> Path:
     """Write the plan's ``.b2r`` to ``path`` atomically; returns the path."""
     plan_obj = summary.handle
-    if not isinstance(plan_obj, launch.LaunchPlan):
-        raise B2Error("nothing to save: plan a launch first")
-    exporter = _exporter()
-    data = bytes(exporter(plan_obj)) if exporter else sample_plan(plan_obj.result)
     if path.suffix != ".b2r":
         path = path.with_suffix(".b2r")
+    if isinstance(plan_obj, turn.TurnPlan):
+        written, _csv, _table = turn_export.write_reference(plan_obj, path)  # atomic, + .csv
+        return written
+    if not isinstance(plan_obj, launch.LaunchPlan):
+        raise B2Error("nothing to save: plan a maneuver first")
+    exporter = _exporter()
+    data = bytes(exporter(plan_obj)) if exporter else sample_plan(plan_obj.result)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_bytes(data)

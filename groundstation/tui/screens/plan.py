@@ -1,5 +1,8 @@
 """Plan: choose a maneuver and its options, run the planner in a worker with live IPOPT
-progress, look at the planned pitch, altitude and tail angle, save the ``.b2r``."""
+progress, look at the planned pitch, altitude and tail angle (and, for the banked turn, roll,
+yaw and tail rotation), save the ``.b2r``.
+
+Each maneuver has its own option fields; only the chosen maneuver's are shown and checked."""
 
 from __future__ import annotations
 
@@ -11,7 +14,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.validation import Integer, Number
-from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Static
+from textual.widgets import Button, Checkbox, Input, Label, RadioButton, RadioSet, Static
 
 from groundstation.tui.messages import PlanProgressed
 from groundstation.tui.model import Backend, PlanOptions, PlanProgress, PlanSummary
@@ -20,12 +23,23 @@ from groundstation.tui.widgets.plot import BraillePlot, Series
 
 DEG = 180.0 / math.pi
 
-#: (input id, label, validator, default) of the maneuver options.
-FIELDS = (
-    ("altitude", "Final altitude [m]", Number(-2.0, 20.0), "1.0"),
-    ("speed", "Launch speed [m/s]", Number(1.0, 20.0), "9.0"),
-    ("knots", "Knots", Integer(11, 401), "31"),
-)
+TURN = "banked turn"
+#: (input id, label, validator, default) of each maneuver's options; ``*knots`` is
+#: PlanOptions.knots.
+Field = tuple[str, str, Number | Integer, str]
+FIELDS: dict[str, tuple[Field, ...]] = {
+    "launch": (
+        ("altitude", "Final altitude [m]", Number(-2.0, 20.0), "1.0"),
+        ("speed", "Launch speed [m/s]", Number(1.0, 20.0), "9.0"),
+        ("knots", "Knots", Integer(11, 401), "31"),
+    ),
+    TURN: (
+        ("yaw", "Final yaw [deg]", Number(-180.0, 180.0), "90"),
+        ("roll0", "Initial roll [deg]", Number(-90.0, 90.0), "20"),
+        ("turn-knots", "Knots", Integer(11, 401), "141"),
+    ),
+}
+EFFORT_NOTE = "unticked: + minimum effort, 40-50 s at 141 knots"
 
 
 def progress_text(p: PlanProgress) -> str:
@@ -37,6 +51,8 @@ class PlanPane(Pane):
     PlanPane RadioSet, PlanPane RadioSet:focus { border: none; height: auto; padding: 0; }
     PlanPane #plots { height: 1fr; }
     PlanPane #plan-progress { height: 2; }
+    PlanPane #turn-options { display: none; }
+    PlanPane .options { height: auto; }
     """
     BINDINGS = [  # noqa: RUF012
         Binding("ctrl+p", "run_plan", "Plan", priority=True),
@@ -54,6 +70,7 @@ class PlanPane(Pane):
     def compose(self) -> ComposeResult:
         maneuvers = list(self.backend.maneuvers())
         notes = [f"{m.name}: {m.note}" for m in maneuvers if not m.available and m.note]
+        names = {m.name for m in maneuvers}
         with Horizontal():
             with Vertical(classes="form"):
                 yield Label("Maneuver")
@@ -67,9 +84,17 @@ class PlanPane(Pane):
                         )
                 if notes:
                     yield Static("\n".join(notes), classes="note", id="maneuver-note")
-                for key, text, validator, default in FIELDS:
-                    yield Label(text, markup=False)
-                    yield Input(default, id=key, validators=[validator], compact=True)
+                for maneuver, fields in FIELDS.items():
+                    if maneuver not in names:
+                        continue
+                    group = "turn-options" if maneuver == TURN else "launch-options"
+                    with Vertical(id=group, classes="options"):
+                        for key, text, validator, default in fields:
+                            yield Label(text, markup=False)
+                            yield Input(default, id=key, validators=[validator], compact=True)
+                        if maneuver == TURN:
+                            yield Checkbox("feasibility only", True, id="feasibility", compact=True)
+                            yield Static(EFFORT_NOTE, classes="note", id="effort-note")
                 with Horizontal(classes="buttons"):
                     yield Button("Plan", id="run", variant="primary", compact=True)
                     yield Button("Save", id="save", disabled=True, compact=True)
@@ -82,24 +107,47 @@ class PlanPane(Pane):
                 yield BraillePlot("tail", "deg", id="plot-tail")
 
     # ------------------------------------------------------------------ inputs
+    def maneuver(self) -> str | None:
+        pressed = self.query_one(RadioSet).pressed_button
+        return None if pressed is None else pressed.name
+
     def options(self) -> PlanOptions:
-        """The form's options; raises ValueError naming the first invalid field."""
+        """The chosen maneuver's options; raises ValueError naming the first invalid field."""
+        maneuver = self.maneuver()
+        if maneuver is None or maneuver not in FIELDS:
+            raise ValueError("choose a maneuver")
         values: dict[str, str] = {}
-        for key, text, _validator, _default in FIELDS:
+        for key, text, _validator, _default in FIELDS[maneuver]:
             widget = self.query_one(f"#{key}", Input)
             result = widget.validate(widget.value)
             if result is not None and not result.is_valid:
                 raise ValueError(f"{text}: {'; '.join(result.failure_descriptions)}")
             values[key] = widget.value
-        pressed = self.query_one(RadioSet).pressed_button
-        if pressed is None or pressed.name is None:
-            raise ValueError("choose a maneuver")
+        if maneuver == TURN:
+            return PlanOptions(
+                maneuver=maneuver,
+                knots=int(values["turn-knots"]),
+                yaw=float(values["yaw"]),
+                roll0=float(values["roll0"]),
+                feasibility_only=self.query_one("#feasibility", Checkbox).value,
+            )
         return PlanOptions(
-            maneuver=pressed.name,
+            maneuver=maneuver,
             altitude=float(values["altitude"]),
             speed=float(values["speed"]),
             knots=int(values["knots"]),
         )
+
+    def on_radio_set_changed(self, event: RadioSet.Changed) -> None:
+        """Show the chosen maneuver's fields; follow it in a save path left at its default."""
+        turn = event.pressed.name == TURN
+        for group, shown in (("#launch-options", not turn), ("#turn-options", turn)):
+            for widget in self.query(group):
+                widget.display = shown
+        box = self.query_one("#save-path", Input)
+        defaults = {str(self.plan_dir / n): n for n in ("launch.b2r", "turn.b2r")}
+        if box.value in defaults:
+            box.value = str(self.plan_dir / ("turn.b2r" if turn else "launch.b2r"))
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "run":
@@ -169,13 +217,19 @@ class PlanPane(Pane):
         )
         t = summary.t
         x_range = (t[0], t[-1]) if t else None
-        self.query_one("#plot-pitch", BraillePlot).set_series(
-            [Series("pitch", t, [v * DEG for v in summary.pitch], "cyan")], x_range
-        )
+        attitude = [Series("pitch", t, [v * DEG for v in summary.pitch], "cyan")]
+        tail = [Series("tail", t, [v * DEG for v in summary.tail], "magenta")]
+        if summary.roll:
+            attitude.append(Series("roll", t, [v * DEG for v in summary.roll], "yellow"))
+        if summary.yaw:
+            attitude.append(Series("yaw", t, [v * DEG for v in summary.yaw], "red"))
+        if summary.tail_rot:
+            tail.append(Series("rot", t, [v * DEG for v in summary.tail_rot], "blue"))
+        pitch_plot = self.query_one("#plot-pitch", BraillePlot)
+        pitch_plot.title = "attitude" if len(attitude) > 1 else "pitch"
+        pitch_plot.set_series(attitude, x_range)
         self.query_one("#plot-alt", BraillePlot).set_series(
             [Series("alt", t, summary.alt, "green")], x_range
         )
-        self.query_one("#plot-tail", BraillePlot).set_series(
-            [Series("tail", t, [v * DEG for v in summary.tail], "magenta")], x_range
-        )
+        self.query_one("#plot-tail", BraillePlot).set_series(tail, x_range)
         self.query_one("#save", Button).disabled = not summary.success

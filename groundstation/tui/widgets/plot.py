@@ -210,6 +210,7 @@ class BraillePlot(Widget):
             last = next((v for v in reversed(s.y) if math.isfinite(v)), math.nan)
             out.append("  ")
             out.append(f"━ {s.name} {fmt(last)}", style=s.color)
+        out.truncate(max(width, 1))  # a long legend is cut, never wrapped onto the plot
         rows = height - 2
         cols = width - LABEL_WIDTH
         if rows < 1 or cols < 4:
