@@ -22,6 +22,9 @@ from groundstation.link.service import run_service
 from groundstation.link.signing import setup_signing_message
 from protocols import b2r
 
+#: B2_FC_STATE values in which the flight computer is armed (ARMED, FLYING).
+_ARMED_STATES = (3, 4)
+
 STAGED_PATH = "/ref/staged.b2r"
 
 
@@ -73,11 +76,47 @@ class FlightComputer:
     def command(self, service: CommandService) -> CommandResult:
         return run_service(self.conn, service)
 
-    def arm(self) -> CommandResult:
-        return self.command(commands.arm(True))
+    def arm(self) -> None:
+        """Arm; confirmed by COMMAND_ACK, or by B2_FC_STATUS when the ACK is lost."""
+        self._confirmed(lambda: commands.arm(True), lambda st: st.state in _ARMED_STATES)
 
-    def disarm(self) -> CommandResult:
-        return self.command(commands.arm(False))
+    def disarm(self) -> None:
+        """Disarm; confirmed by COMMAND_ACK, or by B2_FC_STATUS when the ACK is lost."""
+        self._confirmed(lambda: commands.arm(False), lambda st: st.state not in _ARMED_STATES)
+
+    def _confirmed(
+        self,
+        make: Callable[[], CommandService],
+        done: Callable[[B2FcStatus], bool],
+        *,
+        rounds: int = 2,
+        status_timeout_s: float = 2.0,
+    ) -> None:
+        """Run an idempotent command, confirmed by its COMMAND_ACK or by the flight
+        computer's own B2_FC_STATUS showing its effect.
+
+        On a lossy link the ACK can be lost after the command took effect; the status
+        stream then decides, and only when it does not show the effect is the command
+        sent again. A refusal (DENIED, ...) is final at once.
+        """
+        last: LinkTimeout | None = None
+        for _ in range(rounds):
+            try:
+                self.command(make())
+                return
+            except LinkTimeout as exc:
+                last = exc
+            try:
+                self.wait_for(
+                    B2FcStatus,
+                    status_timeout_s,
+                    lambda ev: isinstance(ev.message, B2FcStatus) and done(ev.message),
+                )
+                return
+            except LinkTimeout:
+                continue
+        assert last is not None
+        raise last
 
     def clear_faults(self) -> CommandResult:
         return self.command(CommandService(commands.MAV_CMD_B2_CLEAR_FAULTS))
@@ -120,33 +159,11 @@ class FlightComputer:
             raise type(exc)(f"{exc}; the previous reference stays active") from exc
         return ReferenceUpload(result, table.ref_id, table.n_samples, len(table.channels))
 
-    def _activate(self, crc32: int, *, rounds: int = 2, status_timeout_s: float = 2.0) -> None:
-        """Activate the staged table, confirmed by COMMAND_ACK or by the flight computer's
-        own B2_FC_STATUS reporting that CRC as active.
-
-        On a lossy link the ACK can be lost after the activation happened; activation is
-        idempotent (the same staged file, the same CRC), so when no ACK comes the status
-        stream decides, and only then is the command sent again. A refusal (DENIED) is
-        final at once.
-        """
-        last: LinkTimeout | None = None
-        for _ in range(rounds):
-            try:
-                self.command(commands.activate_reference(crc32))
-                return
-            except LinkTimeout as exc:
-                last = exc
-            try:
-                self.wait_for(
-                    B2FcStatus,
-                    status_timeout_s,
-                    lambda ev: getattr(ev.message, "ref_crc32", None) == crc32,
-                )
-                return
-            except LinkTimeout:
-                continue
-        assert last is not None
-        raise last
+    def _activate(self, crc32: int) -> None:
+        """Activate the staged table (idempotent: the same staged file, the same CRC)."""
+        self._confirmed(
+            lambda: commands.activate_reference(crc32), lambda st: st.ref_crc32 == crc32
+        )
 
     # ---- status and signing --------------------------------------------------------
 

@@ -39,7 +39,8 @@ def test_realtime_session_arms_throws_and_keeps_ticking() -> None:
             fc = FlightComputer(conn)
             conn.wait_heartbeat(5.0)
             fc.upload_reference(ref)
-            assert fc.arm().result == 0
+            fc.arm()  # raises unless the ACK or the status confirms it
+            assert fc.wait_status(2.0).state in (3, 4)  # ARMED (or FLYING already)
             rt.throw()
             d = rt.driver
             assert wait_until(lambda: any(r.act.throttle > 0 for r in d.records), 10.0)
