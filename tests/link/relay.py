@@ -73,7 +73,10 @@ class Relay:
             for model, fd in ((self.up, b), (self.down, a)):
                 out = model.read()
                 if out:
-                    _write_all(fd, out)
+                    try:
+                        _write_all(fd, out)
+                    except OSError:
+                        return  # a pty closed under us (a test unplugging it, or shutdown)
 
     def cut_up(self) -> None:
         self._cut.set()
