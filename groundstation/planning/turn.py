@@ -238,8 +238,17 @@ def arc_guess(params: B2Params, yaw_deg: float, roll0_deg: float, tf: float) -> 
     return ArrayGuess(s * tf, x, np.zeros((n, len(CONTROL_NAMES))), tf=tf)
 
 
+#: MUMPS without its own row/column scaling (``mumps_scaling`` 0, ``mumps_permuting_scaling``
+#: 0) and with the AMF ordering (``mumps_pivot_order`` 2). With MUMPS's automatic scaling the
+#: minimum-effort solve crept along (112 iterations, stopped at the 1e-4 "acceptable" level at
+#: a cost 200x above the optimum); with these it converges to ``tol`` in 50-60 iterations,
+#: and each factorization is ~2x cheaper (docs/turn.md, Benchmark).
+MUMPS_OPTIONS = {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mumps_pivot_order": 2}
+
+
 def solver(knots: int, *, feasibility: bool = False, **options: object) -> ImplicitHermiteSimpson:
     opts: dict[str, object] = dict(FEASIBILITY_OPTIONS if feasibility else IPOPT_OPTIONS)
+    opts.update(MUMPS_OPTIONS)
     opts.update(options.pop("solver_options", {}) or {})  # type: ignore[call-overload]
     return ImplicitHermiteSimpson(knots, solver_options=opts, **options)
 

@@ -22,7 +22,10 @@ def test_3d_launch_reproduces_the_longitudinal_launch() -> None:
     p = B2Params()
     options = LaunchOptions(knots=KNOTS)
     long_ocp = launch_problem(p, options)
-    hs = HermiteSimpson(KNOTS, jit=False, solver_options={"max_iter": 200})
+    # both solves to a tight tolerance: the optimum is flat, and at the default tol the point
+    # where IPOPT stops depends on the linear algebra (MUMPS options), not only on the model
+    tight = {"max_iter": 200, "tol": 1e-9}
+    hs = HermiteSimpson(KNOTS, jit=False, solver_options=tight)
     guess = linear_guess(p, options, TF)
     r_long = _FixedTime(hs, long_ocp).solve(TF, guess)
     assert r_long.success, r_long.explain()
@@ -32,7 +35,7 @@ def test_3d_launch_reproduces_the_longitudinal_launch() -> None:
     x0[list(LONG_INDEX)], xf[list(LONG_INDEX)] = guess.x0, guess.xf
     for name in ("q_FO_r", "q_FO_l"):
         x0[STATE_NAMES.index(name)] = xf[STATE_NAMES.index(name)] = p.wing.span_m
-    r3 = solver(KNOTS, solver_options={"max_iter": 200}).solve(
+    r3 = solver(KNOTS, solver_options=tight).solve(
         ocp3, LinearGuess(x0.tolist(), xf.tolist(), 0.0, TF)
     )
     assert r3.success, r3.explain()
@@ -43,4 +46,4 @@ def test_3d_launch_reproduces_the_longitudinal_launch() -> None:
     assert np.abs(r3.u[:, 0] - r_long.u[:, 0]).max() < 1e-2 * np.abs(r_long.u).max()
     assert abs(r3.cost - r_long.cost) < 1e-5 * abs(r_long.cost)
     lateral = [STATE_NAMES.index(n) for n in ("q_x", "q_z", "p_y", "dq_x", "dq_z", "dp_y")]
-    assert np.abs(r3.x[:, lateral]).max() < 1e-9
+    assert np.abs(r3.x[:, lateral]).max() < 1e-7  # round-off of the KKT solves, not motion
