@@ -49,7 +49,10 @@ DEFAULT_KNOTS = 141  # paper section III.D
 ANGULAR_ACCEL_MAX = 3000.0
 LINEAR_ACCEL_MAX = 400.0
 SPEED_MAX = 25.0
-IPOPT_OPTIONS = {"max_iter": 400, "tol": 1e-6, "acceptable_tol": 1e-4}
+#: The minimum-effort solve. ``mu_strategy adaptive`` (with :data:`MUMPS_OPTIONS`): 38 instead
+#: of 50 iterations from the feasibility point, and a lower cost (the optimum is flat and not
+#: unique; docs/turn.md, Benchmark).
+IPOPT_OPTIONS = {"max_iter": 400, "tol": 1e-6, "acceptable_tol": 1e-4, "mu_strategy": "adaptive"}
 #: The feasibility problem (J = 0) is solved when the constraints hold: with no cost, every
 #: feasible point is optimal, so IPOPT stops at the first iterate whose violation is below
 #: 1e-8 (reported as "solved to an acceptable level") instead of driving the barrier
