@@ -49,8 +49,8 @@ DEFAULT_KNOTS = 141  # paper section III.D
 ANGULAR_ACCEL_MAX = 3000.0
 LINEAR_ACCEL_MAX = 400.0
 SPEED_MAX = 25.0
-#: The minimum-effort solve. ``mu_strategy adaptive`` (with :data:`MUMPS_OPTIONS`): 38 instead
-#: of 50 iterations from the feasibility point, and a lower cost (the optimum is flat and not
+#: The minimum-effort solve. ``mu_strategy adaptive`` (with :data:`MUMPS_OPTIONS`): 43 instead
+#: of 60 iterations from the feasibility point, and a lower cost (the optimum is flat and not
 #: unique; docs/turn.md, Benchmark).
 IPOPT_OPTIONS = {"max_iter": 400, "tol": 1e-6, "acceptable_tol": 1e-4, "mu_strategy": "adaptive"}
 #: The feasibility problem (J = 0) is solved when the constraints hold: with no cost, every
@@ -245,13 +245,16 @@ def arc_guess(params: B2Params, yaw_deg: float, roll0_deg: float, tf: float) -> 
 #: 0) and with the AMF ordering (``mumps_pivot_order`` 2). With MUMPS's automatic scaling the
 #: minimum-effort solve crept along (112 iterations, stopped at the 1e-4 "acceptable" level at
 #: a cost 200x above the optimum); with these it converges to ``tol`` in 50-60 iterations,
-#: and each factorization is ~2x cheaper (docs/turn.md, Benchmark).
+#: and each factorization is ~2x cheaper (docs/turn.md, Benchmark). Effort phase only: the
+#: feasibility solve gains little (29 instead of 30 iterations), and an impossible turn's 150
+#: iterations took 55 s instead of 33 s at 141 knots (slower factorizations far from feasible).
 MUMPS_OPTIONS = {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mumps_pivot_order": 2}
 
 
 def solver(knots: int, *, feasibility: bool = False, **options: object) -> ImplicitHermiteSimpson:
     opts: dict[str, object] = dict(FEASIBILITY_OPTIONS if feasibility else IPOPT_OPTIONS)
-    opts.update(MUMPS_OPTIONS)
+    if not feasibility:
+        opts.update(MUMPS_OPTIONS)
     opts.update(options.pop("solver_options", {}) or {})  # type: ignore[call-overload]
     return ImplicitHermiteSimpson(knots, solver_options=opts, **options)
 
