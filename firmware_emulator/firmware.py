@@ -54,9 +54,11 @@ SUBSTEP_US = 1000
 #: Bytes a UART's wire may hold ahead of the line (1.4 s at 115200 baud); see step().
 HOST_RX_BACKLOG = 16384
 #: A frame still incomplete after the RX line has been idle this long is abandoned (the IDLE
-#: flag after DMA reception, as STM32 firmware uses it). Longer than the 1 ms gaps a USB
-#: full-speed serial adapter leaves between the 64-byte packets of one frame.
-RX_IDLE_ABANDON_US = 5000
+#: flag after DMA reception, as STM32 firmware uses it). Well above the 1 ms gaps a USB
+#: full-speed serial adapter leaves between the 64-byte packets of one frame, and above the
+#: scheduling stalls of a loaded host feeding a pty; below the 50 ms FTP ACK timeout, so a
+#: corrupt LEN costs at most the first retry.
+RX_IDLE_ABANDON_US = 20_000
 B2_FAULT_UART_OVERRUN = 4
 B2_FAULT_TX_DROP = 8
 B2_FAULT_FLASH = 32
