@@ -51,6 +51,8 @@ def test_effort_is_lower_than_at_the_feasible_point(plan: TurnPlan) -> None:
 
 
 def test_effort_plan_resimulates_within_bounds(plan: TurnPlan) -> None:
+    # the same bounds as the feasibility plan (test_turn.py). The effort optimum drifts 0.498 m
+    # in p_x open loop (it flies with almost no control): this bound has almost no margin
     check = resimulate(plan)
     for name in ("q_x", "q_y", "q_z"):
         assert check.deviation(name).max_abs < 10 * DEG, name
