@@ -38,6 +38,11 @@ from protocols.b2r import file_crc32
 
 ACK_TIMEOUT_S = 0.05
 RETRIES = 6
+#: After each timeout with no answer at all the ACK timeout doubles, up to this (TCP-style
+#: backoff); any answer resets it. A busy host (the emulator, a loaded bench PC) that
+#: pauses for a few hundred ms is not taken for a dead link, and a dead link is still
+#: declared within about 3 s.
+MAX_ACK_TIMEOUT_S = 1.0
 MAX_SENDS_PER_CHUNK = 64  # fast retransmits included: beyond this the link is unusable
 FRAMING = 10 + 3 + HEADER.size + 2  # MAVLink 2 header, FTP target bytes, FTP header, CRC
 CHUNK_SIZES = (16, 24, 32, 40, 48, 64, 80, 96, 128, 160, 200, MAX_DATA)
@@ -158,6 +163,7 @@ class FtpUpload(Service[UploadResult]):
         self.frames_sent = 0
         self.retransmissions = 0
         self.timeouts = 0
+        self._silent = 0  # consecutive timeouts without any answer (backoff exponent)
 
     # ---- framing and pacing --------------------------------------------------------
 
@@ -174,6 +180,7 @@ class FtpUpload(Service[UploadResult]):
         self._wire_free = start + self._wire_time(len(payload.data))
         self._tx_no += 1
         timeout = self.crc_timeout if payload.opcode == Op.CALC_FILE_CRC32 else self.ack_timeout
+        timeout = min(timeout * (1 << min(self._silent, 8)), max(timeout, MAX_ACK_TIMEOUT_S))
         flight = _InFlight(chunk, payload, self._tx_no, self._wire_free + timeout)
         if chunk >= 0:
             self._inflight[payload.seq] = flight
@@ -235,6 +242,7 @@ class FtpUpload(Service[UploadResult]):
         reply = FtpPayload.decode(msg.payload)
         if reply.opcode not in (Op.ACK, Op.NAK):
             return []
+        self._silent = 0  # the flight computer answers: back to the service's ACK timeout
         req_seq = (reply.seq - 1) & 0xFFFF
         if self._control is not None and self._control.payload.seq == req_seq:
             return self._on_control_reply(reply, now)
@@ -393,6 +401,7 @@ class FtpUpload(Service[UploadResult]):
         if ctl is not None and now >= ctl.timeout_at:
             self._control_tries += 1
             self.timeouts += 1
+            self._silent += 1
             if self._control_tries > self.retries:
                 return self._fail(
                     LinkTimeout(
@@ -409,6 +418,7 @@ class FtpUpload(Service[UploadResult]):
             chunk = self.chunks[f.chunk]
             chunk.timeouts += 1
             self.timeouts += 1
+            self._silent += 1
             self.sizer.outcome(False, chunk.length)
             if chunk.timeouts > self.retries:
                 return [

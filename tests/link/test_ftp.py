@@ -107,7 +107,10 @@ def test_a_silent_peer_gives_up_after_six_retries() -> None:
         sim.run(up)
     creates = [m for m in peer.received if m.get_type() == "FILE_TRANSFER_PROTOCOL"]
     assert len(creates) == 7
-    assert 7 * 0.05 < sim.now < 7 * 0.05 + 0.05
+    # the 50 ms ACK timeout doubles after each silent try, capped at 1 s
+    waited = sum(min(0.05 * 2**k, 1.0) for k in range(7))
+    assert waited == pytest.approx(3.55)
+    assert waited < sim.now < waited + 0.05
 
 
 def test_a_peer_that_stops_mid_upload_fails_on_silence() -> None:
