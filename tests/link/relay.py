@@ -55,7 +55,10 @@ class Relay:
     def _run(self) -> None:
         a, b = self.ground.master_fd, self.fc.master_fd
         while not self._stop.is_set():
-            readable, _, _ = select.select([a, b], [], [], 0.002)
+            try:
+                readable, _, _ = select.select([a, b], [], [], 0.002)
+            except (OSError, ValueError):
+                return  # a pty closed under us (a test unplugging it, or shutdown)
             self.clock.advance_to(self._now_us())
             for fd in readable:
                 try:
