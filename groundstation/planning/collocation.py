@@ -174,6 +174,15 @@ class HermiteSimpson:
         derived = [sparse_nlp.derive(b.fn, exact, b.split) for b in layout.blocks]
         if self.jit:
             derived = [_compiled(d, self.jit_optimization) for d in derived]
+        built = self._assemble(ocp, layout, derived, "hermite_simpson", start)
+        self._cache[id(ocp)] = built
+        return built
+
+    def _assemble(
+        self, ocp: Any, layout: Any, derived: list[Any], name: str, start: float
+    ) -> _Built:
+        """The NLP from a layout's derived blocks, its IPOPT solver and the built record
+        (shared by the explicit and the implicit transcriptions)."""
         nlp = sparse_nlp.assemble(layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map)
         opts = self._solver_options(layout)
         opts["grad_f"] = nlp.grad_f
@@ -184,24 +193,19 @@ class HermiteSimpson:
         if self.progress is not None:
             callback = _IterationCallback(layout, self.progress)
             opts["iteration_callback"] = callback
-        solver = ca.nlpsol(
-            "hermite_simpson", self.solver, {"x": nlp.w, "f": nlp.f, "g": nlp.g}, opts
-        )
-        g_fn = ca.Function("g", [nlp.w], [nlp.g])
-        report = layout.report_function(self._map)
-        built = _Built(
+        problem = {"x": nlp.w, "f": nlp.f, "g": nlp.g}
+        solver = ca.nlpsol(name, self.solver, problem, opts)
+        return _Built(
             ocp.version,
             layout,
             solver,
-            report,
-            g_fn,
+            layout.report_function(self._map),
+            ca.Function("g", [nlp.w], [nlp.g]),
             callback,
             time.perf_counter() - start,
-            {"x": nlp.w, "f": nlp.f, "g": nlp.g},
+            problem,
             opts,
         )
-        self._cache[id(ocp)] = built
-        return built
 
     def _solver_options(self, layout: Layout) -> dict[str, Any]:
         generic = set(ca.nlpsol_options(self.solver))

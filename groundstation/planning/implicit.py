@@ -36,7 +36,6 @@ from groundstation.planning.collocation import (
     HermiteSimpson,
     _Built,
     _compiled,
-    _IterationCallback,
 )
 from groundstation.planning.layout import Layout, _Named, _set, _sx
 from groundstation.planning.ocp import OptimalControlProblem
@@ -357,28 +356,7 @@ class ImplicitHermiteSimpson(HermiteSimpson):
         derived = [sparse_nlp.derive(b.fn, self.hessian == "exact") for b in layout.blocks]
         if self.jit:
             derived = [_compiled(d, self.jit_optimization) for d in derived]
-        nlp = sparse_nlp.assemble(layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map)
-        opts = self._solver_options(layout)
-        opts["grad_f"] = nlp.grad_f
-        opts["jac_g"] = nlp.jac_g
-        if nlp.hess_lag is not None:
-            opts["hess_lag"] = nlp.hess_lag
-        callback = None
-        if self.progress is not None:
-            callback = _IterationCallback(layout, self.progress)
-            opts["iteration_callback"] = callback
-        solver = ca.nlpsol(
-            "implicit_hermite_simpson", self.solver, {"x": nlp.w, "f": nlp.f, "g": nlp.g}, opts
-        )
-        built = _Built(
-            ocp.version,
-            layout,
-            solver,
-            layout.report_function(self._map),
-            ca.Function("g", [nlp.w], [nlp.g]),
-            callback,
-            time.perf_counter() - start,
-        )
+        built = self._assemble(ocp, layout, derived, "implicit_hermite_simpson", start)
         self._cache[id(ocp)] = built
         return built
 
