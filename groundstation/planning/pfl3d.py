@@ -76,7 +76,10 @@ def turn_dynamics(model: Model3D) -> TurnDynamics:
     q_nom = np.zeros(12)
     q_nom[10:12] = p.wing.span_m
     scale = np.diag(np.asarray(model.mass_matrix(q_nom)))[list(UNACTUATED)]
-    r = model.residual(q, qd, full_accel(p, a, u, t)) / ca.DM(scale)
+    # common subexpression elimination: the Lagrangian's terms repeat the same products of
+    # sines and cosines; merged, the residual is ~40% fewer operations, and so are the exact
+    # Jacobian and Hessian derived from it (docs/turn.md, Benchmark)
+    r = ca.cse(model.residual(q, qd, full_accel(p, a, u, t)) / ca.DM(scale))
     xdot = ca.vertcat(x[NP:], a, u)
     implicit = ca.Function(
         "turn_implicit", [x, u, a, t], [xdot, r], ["x", "u", "a", "t"], ["xdot", "r"]

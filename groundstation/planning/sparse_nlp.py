@@ -121,8 +121,9 @@ def _chain_hessian(
 
 
 def _nonzeros(expr: ca.SX) -> ca.SX:
-    """The structural nonzeros of ``expr`` as a dense column."""
-    return ca.densify(expr.nz[:]) if expr.nnz() else ca.SX(0, 1)
+    """The structural nonzeros of ``expr`` as a dense column (common subexpressions merged:
+    symbolic derivatives repeat many products)."""
+    return ca.cse(ca.densify(expr.nz[:])) if expr.nnz() else ca.SX(0, 1)
 
 
 def _scatter(n_out: int, targets: np.ndarray) -> tuple[ca.DM, np.ndarray]:
