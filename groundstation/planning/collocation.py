@@ -22,8 +22,9 @@ import numpy as np
 
 from groundstation.errors import ParameterError, PlanInfeasible
 from groundstation.planning import sparse_nlp
+from groundstation.planning.derivcache import cached_derive
 from groundstation.planning.guesses import ArrayGuess, Guess, LinearGuess, knot_guess
-from groundstation.planning.jitcache import compile_functions
+from groundstation.planning.jitcache import compile_functions, resolve_jit
 from groundstation.planning.layout import Layout, build_layout
 from groundstation.planning.ocp import OptimalControlProblem
 from groundstation.planning.result import ConstraintViolation, Progress, Result
@@ -110,8 +111,9 @@ class HermiteSimpson:
     that are not generic ``nlpsol`` options get the plugin prefix (``{"max_iter": 500}`` means
     ``ipopt.max_iter``). ``hessian``: ``"exact"`` (assembled from per-interval symbolic
     Hessians) or ``"limited-memory"`` (L-BFGS). ``jit``: compile the per-interval derivative
-    functions with gcc at ``jit_optimization`` (cached under ``~/.cache/b2gs/jit`` by a hash of
-    the generated C: the first build pays the compiler, later builds load the library).
+    functions with gcc at ``jit_optimization`` (``"auto"``: when gcc is on PATH; cached under
+    ``~/.cache/b2gs/jit`` by the derivative cache's key: the first build pays the compiler,
+    later builds load the library).
     ``parallel``: evaluate mapped instances on that many threads. ``lifted``: make the knot
     derivatives ``f_k`` decision variables (one ``f`` per interval instead of three; cheaper
     exact Hessian, more variables). ``progress``: called with a :class:`Progress` each
@@ -126,7 +128,7 @@ class HermiteSimpson:
         solver: str = "ipopt",
         solver_options: Mapping[str, Any] | None = None,
         hessian: str = "exact",
-        jit: bool = False,
+        jit: bool | str = False,
         jit_optimization: str = "-O0",
         parallel: int = 1,
         lifted: bool = False,
@@ -143,7 +145,7 @@ class HermiteSimpson:
         self.solver = solver
         self.solver_options = dict(solver_options or {})
         self.hessian = hessian
-        self.jit = jit
+        self.jit = resolve_jit(jit)
         self.jit_optimization = jit_optimization
         self.parallel = max(1, int(parallel))
         self.lifted = bool(lifted)
@@ -170,10 +172,7 @@ class HermiteSimpson:
             )
         start = time.perf_counter()
         layout = build_layout(ocp, self.knots, self.lifted)
-        exact = self.hessian == "exact"
-        derived = [sparse_nlp.derive(b.fn, exact, b.split) for b in layout.blocks]
-        if self.jit:
-            derived = [_compiled(d, self.jit_optimization) for d in derived]
+        derived = _derived(layout.blocks, self.hessian == "exact", self.jit, self.jit_optimization)
         built = self._assemble(ocp, layout, derived, "hermite_simpson", start)
         self._cache[id(ocp)] = built
         return built
@@ -301,11 +300,24 @@ class HermiteSimpson:
         return result
 
 
-def _compiled(d: sparse_nlp.BlockFunctions, optimization: str) -> sparse_nlp.BlockFunctions:
+def _derived(
+    blocks: list[sparse_nlp.Block], exact: bool, jit: bool, optimization: str
+) -> list[sparse_nlp.BlockFunctions]:
+    """Each block's derivative functions (from the derivative cache), compiled with ``jit``."""
+    out = []
+    for block in blocks:
+        d, key = cached_derive(block, exact)
+        out.append(_compiled(d, optimization, key) if jit else d)
+    return out
+
+
+def _compiled(
+    d: sparse_nlp.BlockFunctions, optimization: str, key: str | None = None
+) -> sparse_nlp.BlockFunctions:
     """Compile the derivative functions; the value function stays SX so that CasADi can still
     differentiate ``f`` and ``g`` where it wants to (final multipliers)."""
     fns = [d.jac, d.grad] + ([d.hess] if d.hess is not None else [])
-    out = compile_functions(fns, optimization=optimization)
+    out = compile_functions(fns, optimization=optimization, key=key)
     hess = out[2] if d.hess is not None else None
     return sparse_nlp.BlockFunctions(d.value, out[0], out[1], hess, d.jac_sp, d.grad_sp, d.hess_sp)
 

@@ -29,31 +29,42 @@ def jit_dir() -> Path:
     return cache_dir() / "jit"
 
 
+def resolve_jit(jit: bool | str, compiler: str = "gcc") -> bool:
+    """``jit=True``/``False`` as given; ``"auto"`` compiles when ``compiler`` is on PATH (a
+    machine with only Python falls back to CasADi's virtual machine: same results, slower)."""
+    if isinstance(jit, bool):
+        return jit
+    if jit == "auto":
+        return shutil.which(compiler) is not None
+    raise ParameterError(f"jit must be True, False or 'auto', not {jit!r}")
+
+
 def compile_functions(
     functions: Sequence[ca.Function],
     compiler: str = "gcc",
     optimization: str = DEFAULT_OPTIMIZATION,
+    key: str | None = None,
 ) -> list[ca.Function]:
-    """Return ``functions`` as compiled ``casadi.external`` functions (same names, same I/O)."""
+    """Return ``functions`` as compiled ``casadi.external`` functions (same names, same I/O).
+
+    The library is named by a hash of the generated C, or, when the caller passes ``key``
+    (a hash that already determines ``functions``, e.g. :func:`derivcache.block_key`), by
+    that key: a warm build then loads the library without generating the C."""
     flags = (optimization, "-fPIC", "-shared")
     cc = shutil.which(compiler)
     if cc is None:
         raise ParameterError(f"jit=True needs a C compiler; {compiler!r} is not on PATH")
-    gen = ca.CodeGenerator("b2gs_jit", {"with_header": False})
-    for fn in functions:
-        gen.add(fn)
-    source = gen.dump()
-    key = hashlib.sha256(
-        (
-            source
-            + " ".join(flags)
-            + compiler
-            + str(ca.Function.__module__)
-            + ca.CasadiMeta.version()
-        ).encode()
-    )
-    target = jit_dir() / f"{key.hexdigest()[:24]}.so"
+    names = " ".join(fn.name() for fn in functions)
+    salt = " ".join(flags) + compiler + ca.CasadiMeta.version()
+    source = None
+    if key is None:
+        source = _source(functions)
+        digest = hashlib.sha256((source + salt).encode()).hexdigest()
+    else:
+        digest = hashlib.sha256(f"{key} {names} {salt}".encode()).hexdigest()
+    target = jit_dir() / f"{digest[:24]}.so"
     if not target.exists():
+        source = source if source is not None else _source(functions)
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
             src = Path(tmp) / "b2gs_jit.c"
@@ -71,3 +82,10 @@ def compile_functions(
                 )
             os.replace(out, target)
     return [ca.external(fn.name(), str(target)) for fn in functions]
+
+
+def _source(functions: Sequence[ca.Function]) -> str:
+    gen = ca.CodeGenerator("b2gs_jit", {"with_header": False})
+    for fn in functions:
+        gen.add(fn)
+    return str(gen.dump())

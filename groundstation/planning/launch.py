@@ -83,7 +83,7 @@ class LaunchOptions:
     tf_guess_s: float = 1.0
     tf_tol_s: float = 0.02
     launch_guess_deg: float = 20.0
-    jit: bool = True
+    jit: bool | str = "auto"  # compile when gcc is on PATH (jitcache.resolve_jit)
     lifted: bool = True
     jit_optimization: str = "-O0"
     max_iter: int = 150  # per t_f evaluation; feasible ones take 12-20
