@@ -1,7 +1,7 @@
 """``b2gs plan turn``: plan the banked turn and write its reference table.
 
 ``b2gs plan turn [--yaw DEG] [--roll0 DEG] [--tmax S] [--knots N] [--params FILE]
---out FILE.b2r [--json] [--plot FIG.png] [--no-cost]``
+--out FILE.b2r [--json] [--plot FIG.png] [--no-cost] [--no-jit]``
 
 Solves the feasibility problem then the minimum-effort turn (paper section III.D), writes the
 ``.b2r`` table and a CSV beside it, optionally a Fig. 5-style plot, re-simulates the plan with
@@ -71,6 +71,12 @@ def add_turn_parser(plan_sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--no-cost", action="store_true", help="stop after the feasibility problem (J = 0)"
     )
+    p.add_argument(
+        "--no-jit",
+        action="store_true",
+        help="evaluate the derivatives in CasADi's virtual machine instead of compiled C "
+        "(default: compile when gcc is on PATH; the first run of a parameter set compiles)",
+    )
     p.set_defaults(func=run_turn)
     return p
 
@@ -95,7 +101,7 @@ def run_turn(args: argparse.Namespace) -> int:
         yaw_deg=args.yaw, roll0_deg=args.roll0, tmax_s=args.tmax, knots=args.knots,
         cost=not args.no_cost,
     )  # fmt: skip
-    plan = plan_turn(params, spec)
+    plan = plan_turn(params, spec, jit=False if args.no_jit else "auto")
     check = resimulate(plan)
     ref, csv_path, table = write_reference(plan, args.out)
     info = summary(plan, check)

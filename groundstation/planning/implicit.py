@@ -31,11 +31,10 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError
-from groundstation.planning import sparse_nlp
 from groundstation.planning.collocation import (
     HermiteSimpson,
     _Built,
-    _compiled,
+    _derived,
 )
 from groundstation.planning.layout import Layout, _Named, _set, _sx
 from groundstation.planning.ocp import OptimalControlProblem
@@ -90,7 +89,7 @@ class ImplicitProblem(OptimalControlProblem):
 
 @dataclass
 class ImplicitLayout(Layout):
-    """Stage ``[x, u, a, xm, um, am]``; see the module docstring."""
+    """Stage ``[x, u, a, am]``; see the module docstring."""
 
     na: int = 0
     guess_fn: ca.Function | None = field(default=None, repr=False)
@@ -101,7 +100,7 @@ class ImplicitLayout(Layout):
 
     @property
     def stride(self) -> int:
-        return 2 * self.knot_width
+        return self.knot_width + self.na
 
     def pack(self, x: np.ndarray, u: np.ndarray, tf: float) -> np.ndarray:
         ocp = self.ocp
@@ -113,38 +112,41 @@ class ImplicitLayout(Layout):
         if self.guess_fn is not None and na:
             a = np.asarray(self.guess_fn.map(n)(x.T, u.T, t[None, :])).T
         f = np.asarray(ocp.implicit.map(n)(x.T, u.T, a.T, t[None, :])[0]).T
-        xm = np.zeros_like(x)
-        um = np.zeros_like(u)
         am = np.zeros((n, na))
-        xm[:-1] = 0.5 * (x[1:] + x[:-1]) + h / 8 * (f[:-1] - f[1:])  # eq. 5
-        um[:-1] = 0.5 * (u[1:] + u[:-1])
         if self.guess_fn is not None and na:
+            xm = 0.5 * (x[1:] + x[:-1]) + h / 8 * (f[:-1] - f[1:])  # eq. 5
+            um = 0.5 * (u[1:] + u[:-1])
             tm = t[:-1] + h / 2
-            am[:-1] = np.asarray(self.guess_fn.map(n - 1)(xm[:-1].T, um[:-1].T, tm[None, :])).T
-        xu = np.hstack([x, u, a, xm, um, am]).ravel()
+            am[:-1] = np.asarray(self.guess_fn.map(n - 1)(xm.T, um.T, tm[None, :])).T
+        xu = np.hstack([x, u, a, am]).ravel()
         return np.concatenate([xu, [tf]]) if ocp.free_time else xu
 
     def algebraic(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(a at knots (N, na), a at midpoints (N-1, na))`` from a solution vector."""
         n, kw, na = self.knots, self.knot_width, self.na
         st = w[: n * self.stride].reshape(n, self.stride)
-        return st[:, kw - na : kw].copy(), st[:-1, 2 * kw - na :].copy()
+        return st[:, kw - na : kw].copy(), st[:-1, kw:].copy()
 
 
 def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     """Variables, blocks and named rows of the implicit Hermite-Simpson NLP.
 
-    The midpoint state and control are variables too (tied to eq. 5 and the control average
-    by linear rows), so that every nonlinear piece of the dynamics is one small residual
-    function of ``(x, u, a, t)``, evaluated at the 2N-1 knots and midpoints by one map: its
-    exact Hessian is over ~nx + nu + na variables rather than a whole interval's.
+    Two nonlinear blocks: the interval (defect and midpoint residual, with the midpoint state
+    and control eq. 5 and the control average as expressions of the interval's knots) and the
+    knot residual. The interval's exact Hessian goes through the chain rule on
+    ``y = (x_m, u_m, t_m)`` (:attr:`Block.split`), so the residual's second derivatives are
+    taken once, over ``y``. The midpoint states were once decision variables too (tied to
+    eq. 5 by linear rows): a smaller Hessian per piece, but 48 more KKT rows per interval,
+    and the factorizations, not the derivatives, became the cost (docs/turn.md, Benchmark).
+    As in the explicit transcription, state and control bounds hold at the knots; the
+    midpoint accelerations have ``algebraic_bounds``.
     """
     assert ocp.implicit is not None
     nx, nu, na, nr, n = ocp.nx, ocp.nu, ocp.na, ocp.nr, knots
     F = ocp.implicit
     free = ocp.free_time
     kw = nx + nu + na
-    s = 2 * kw
+    s = kw + na
     nw = n * s + (1 if free else 0)
     t0 = float(ocp.t0)
     tf_idx = [n * s] if free else []
@@ -157,13 +159,16 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     def sym(name: str) -> tuple[ca.SX, ca.SX, ca.SX]:
         return ca.SX.sym(f"x{name}", nx), ca.SX.sym(f"u{name}", nu), ca.SX.sym(f"a{name}", na)
 
-    (xk, uk, ak), (xm, um, am), (xk1, uk1, ak1) = sym("k"), sym("m"), sym("k1")
+    (xk, uk, ak), (xk1, uk1, ak1) = sym("k"), sym("k1")
+    amk = ca.SX.sym("am", na)
     tk = t0 + kk * h
-    tm, tk1 = tk + h / 2, tk + h
+    tm_e, tk1 = tk + h / 2, tk + h
     fk, _ = F(xk, uk, ak, tk)
     fk1, _ = F(xk1, uk1, ak1, tk1)
-    fm, _ = F(xm, um, am, tm)
-    xm_interp = (xk + xk1) / 2 + h / 8 * (fk - fk1)  # eq. 5
+    xm_e = (xk + xk1) / 2 + h / 8 * (fk - fk1)  # eq. 5
+    um_e = (uk + uk1) / 2
+    xm, um, tm = ca.SX.sym("xm", nx), ca.SX.sym("um", nu), ca.SX.sym("tm")
+    fm, rm = F(xm, um, amk, tm)
     zeta = fm - (-3 / (2 * h) * (xk - xk1) - (fk + fk1) / 4)  # eq. 7 with eq. 6
 
     groups = ocp.groups
@@ -192,69 +197,71 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     for term in ocp.costs:
         cost += term.weight * quad(term.fn, term.quadrature)[0]
 
-    # ---- rows: intervals [xm - eq5, um - avg, zeta], residuals (knots, then midpoints),
-    # knot paths, midpoint paths, integrals, boundary
-    n_per_int = 2 * nx + nu
-    n_kp = sum(g.size for g in knot_groups)
     n_mp = sum(g.size for g in mid_groups)
+    n_per_int = nx + nr + n_mp
+    n_kp = sum(g.size for g in knot_groups)
     n_integral = sum(g.size for g in int_groups)
     r_res = (n - 1) * n_per_int
-    r_kp = r_res + (2 * n - 1) * nr
-    r_mp = r_kp + n * n_kp
-    r_integral = r_mp + (n - 1) * n_mp
+    r_kp = r_res + n * nr
+    r_integral = r_kp + n * n_kp
     r_bnd = r_integral + n_integral
     ng = r_bnd + sum(g.size for g in bnd_groups)
     ks, kn = np.arange(n - 1), np.arange(n)
 
-    g_int = ca.vertcat(xm - xm_interp, um - (uk + uk1) / 2, zeta, *int_parts)
-    z_int = ca.vertcat(xk, uk, ak, xm, um, am, xk1, uk1, ak1, *tf_in)
-    idx_int = np.array([list(range(k * s, (k + 1) * s + kw)) + tf_idx for k in ks], dtype=np.int64)
-    rows_int = np.hstack(
-        [
+    # the dynamics (defect, midpoint residual, midpoint paths) and the costs and integrals are
+    # separate blocks: a cost added to a solved problem (feasibility, then effort) leaves the
+    # dynamics block as it was, so its derivatives and compiled code come from the caches
+    z_int = ca.vertcat(xk, uk, ak, amk, xk1, uk1, ak1, *tf_in)
+    y_mid = ca.vertcat(xm, um, tm)
+    inner = ca.Function("ihs_mid", [z_int, kk], [ca.vertcat(xm_e, um_e, tm_e)])
+    y_e = inner(z_int, kk)
+    idx_int = np.array([list(range(k * s, k * s + s + kw)) + tf_idx for k in ks], dtype=np.int64)
+    c_int = ks[:, None].astype(float)
+    blocks = []
+    for name, g_part, cost_part, rows_part in (
+        (
+            "interval",
+            ca.vertcat(zeta, rm, *[_sx(g.fn(xm, um, tm)) for g in mid_groups]),
+            ca.SX(0),
             ks[:, None] * n_per_int + np.arange(n_per_int)[None, :],
+        ),
+        (
+            "interval cost",
+            ca.vertcat(*int_parts) if int_parts else ca.SX(0, 1),
+            cost,
             np.tile(r_integral + np.arange(n_integral), (n - 1, 1)),
-        ]
-    ).astype(np.int64)
-    blocks = [
-        Block("interval", ca.Function("ihs_interval", [z_int, kk], [g_int, cost]), idx_int,
-              ks[:, None].astype(float), rows_int)
-    ]  # fmt: skip
+        ),
+    ):
+        if name == "interval cost" and not (int_parts or ocp.costs):
+            continue
+        tag = name.replace(" ", "_")
+        outer = ca.Function(f"ihs_{tag}_outer", [z_int, kk, y_mid], [g_part, cost_part])
+        fn = ca.Function(f"ihs_{tag}", [z_int, kk], list(outer(z_int, kk, y_e)))
+        blocks.append(Block(name, fn, idx_int, c_int, rows_part.astype(np.int64), (inner, outer)))
 
-    # ---- one residual function for knots (c = k) and midpoints (c = k + 1/2)
     xs, us, as_ = sym("")
     cs = ca.SX.sym("c")
     _, r_expr = F(xs, us, as_, t0 + cs * h)
     fn_res = ca.Function("ihs_residual", [ca.vertcat(xs, us, as_, *tf_in), cs], [r_expr, ca.SX(0)])
     at_knots = [list(range(k * s, k * s + kw)) + tf_idx for k in kn]
-    at_mids = [list(range(k * s + kw, k * s + 2 * kw)) + tf_idx for k in ks]
-    c_res = np.concatenate([kn, ks + 0.5])[:, None].astype(float)
-    rows_res = (r_res + np.arange(2 * n - 1)[:, None] * nr + np.arange(nr)[None, :]).astype(
-        np.int64
-    )
+    rows_res = (r_res + kn[:, None] * nr + np.arange(nr)[None, :]).astype(np.int64)
     blocks.append(
-        Block("residual", fn_res, np.array(at_knots + at_mids, dtype=np.int64), c_res, rows_res)
+        Block(
+            "residual",
+            fn_res,
+            np.array(at_knots, dtype=np.int64),
+            kn[:, None].astype(float),
+            rows_res,
+        )
     )
 
-    # ---- path constraints at knots and (when asked) at the midpoint variables
-    for groups_here, base, count, offset_w, tag in (
-        (knot_groups, r_kp, n, 0, "knot"),
-        (mid_groups, r_mp, n - 1, kw, "mid"),
-    ):
-        if not groups_here:
-            continue
-        xs, us, _ = sym(tag)
-        t_here = t0 + cs * h
-        gp = ca.vertcat(*[_sx(g.fn(xs, us, t_here)) for g in groups_here])
-        width = sum(g.size for g in groups_here)
-        fn_p = ca.Function(f"ihs_{tag}_path", [ca.vertcat(xs, us, *tf_in), cs], [gp, ca.SX(0)])
-        inst = np.arange(count)
-        idx_p = np.array(
-            [list(range(k * s + offset_w, k * s + offset_w + nx + nu)) + tf_idx for k in inst],
-            dtype=np.int64,
-        )
-        c_p = (inst + (0.5 if tag == "mid" else 0.0))[:, None].astype(float)
-        rows_p = (base + inst[:, None] * width + np.arange(width)[None, :]).astype(np.int64)
-        blocks.append(Block(f"{tag} path", fn_p, idx_p, c_p, rows_p))
+    if knot_groups:
+        xs, us, _ = sym("knot")
+        gp = ca.vertcat(*[_sx(g.fn(xs, us, t0 + cs * h)) for g in knot_groups])
+        fn_p = ca.Function("ihs_knot_path", [ca.vertcat(xs, us, *tf_in), cs], [gp, ca.SX(0)])
+        idx_p = np.array([list(range(k * s, k * s + nx + nu)) + tf_idx for k in kn], dtype=np.int64)
+        rows_p = (r_kp + kn[:, None] * n_kp + np.arange(n_kp)[None, :]).astype(np.int64)
+        blocks.append(Block("knot path", fn_p, idx_p, kn[:, None].astype(float), rows_p))
 
     if bnd_groups or ocp.terminal:
         x0s, xfs = ca.SX.sym("x0", nx), ca.SX.sym("xf", nx)
@@ -271,45 +278,40 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
         rows_b = (r_bnd + np.arange(ng - r_bnd))[None, :].astype(np.int64)
         blocks.append(Block("boundary", fn_b, idx_b, np.zeros((1, 0)), rows_b))
 
-    # ---- bounds: knots as the problem says, midpoints within the path bounds, the last
-    # knot's (unused) midpoint slot fixed at 0
     xlo, xhi = ocp.state_bounds(n)
     ulo, uhi = ocp.control_bounds(n)
-    xlo_all, xhi_all = ocp.state_bounds(3)
-    ulo_all, uhi_all = ocp.control_bounds(3)
     if ocp.algebraic_bounds is None:
         a_lo, a_hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
     else:
         a_lo = np.tile(np.asarray(ocp.algebraic_bounds[0], dtype=float), (n, 1))
         a_hi = np.tile(np.asarray(ocp.algebraic_bounds[1], dtype=float), (n, 1))
-    mid_lo = np.hstack([np.tile(xlo_all[1], (n, 1)), np.tile(ulo_all[1], (n, 1)), a_lo])
-    mid_hi = np.hstack([np.tile(xhi_all[1], (n, 1)), np.tile(uhi_all[1], (n, 1)), a_hi])
-    mid_lo[-1] = mid_hi[-1] = 0.0
+    am_lo, am_hi = a_lo.copy(), a_hi.copy()
+    am_lo[-1] = am_hi[-1] = 0.0
     tlo, thi = ocp.tf_bounds
-    lbx = np.concatenate([np.hstack([xlo, ulo, a_lo, mid_lo]).ravel(), [tlo] if free else []])
-    ubx = np.concatenate([np.hstack([xhi, uhi, a_hi, mid_hi]).ravel(), [thi] if free else []])
+    lbx = np.concatenate([np.hstack([xlo, ulo, a_lo, am_lo]).ravel(), [tlo] if free else []])
+    ubx = np.concatenate([np.hstack([xhi, uhi, a_hi, am_hi]).ravel(), [thi] if free else []])
     lbg, ubg = np.zeros(ng), np.zeros(ng)
 
     named: list[_Named] = []
     for i, nm in enumerate(ocp.state_names):
-        named.append(_Named(f"dynamics ({nm})", ks * n_per_int + nx + nu + i, "interval", ks))
-        named.append(_Named(f"midpoint interpolation ({nm})", ks * n_per_int + i, "interval", ks))
-    for j, nm in enumerate(ocp.control_names):
-        named.append(_Named(f"midpoint control ({nm})", ks * n_per_int + nx + j, "interval", ks))
+        named.append(_Named(f"dynamics ({nm})", ks * n_per_int + i, "interval", ks))
     for i, nm in enumerate(ocp.residual_names):
         named.append(_Named(f"implicit dynamics ({nm})", r_res + kn * nr + i, "knot", kn))
-        named.append(_Named(f"implicit dynamics ({nm})", r_res + (n + ks) * nr + i, "interval", ks))
-    for grps, base, count, kind, suffix in (
-        (knot_groups, r_kp, n, "knot", ""),
-        (mid_groups, r_mp, n - 1, "interval", " (midpoints)"),
-    ):
-        width, offset = sum(g.size for g in grps), 0
-        inst = np.arange(count)
-        for grp in grps:
-            rows_g = base + inst[:, None] * width + offset + np.arange(grp.size)[None, :]
-            _set(lbg, ubg, rows_g, grp)
-            named.append(_Named(grp.name + suffix, rows_g.ravel(), kind, np.repeat(inst, grp.size)))
-            offset += grp.size
+        named.append(_Named(f"implicit dynamics ({nm})", ks * n_per_int + nx + i, "interval", ks))
+    offset = nx + nr
+    for grp in mid_groups:
+        rows_g = ks[:, None] * n_per_int + offset + np.arange(grp.size)[None, :]
+        _set(lbg, ubg, rows_g, grp)
+        named.append(
+            _Named(f"{grp.name} (midpoints)", rows_g.ravel(), "interval", np.repeat(ks, grp.size))
+        )
+        offset += grp.size
+    offset = 0
+    for grp in knot_groups:
+        rows_g = r_kp + kn[:, None] * n_kp + offset + np.arange(grp.size)[None, :]
+        _set(lbg, ubg, rows_g, grp)
+        named.append(_Named(grp.name, rows_g.ravel(), "knot", np.repeat(kn, grp.size)))
+        offset += grp.size
     for base, grps, kind in ((r_integral, int_groups, "integral"), (r_bnd, bnd_groups, "boundary")):
         offset = 0
         for grp in grps:
@@ -319,16 +321,14 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
             offset += grp.size
     for i, nm in enumerate(ocp.state_names):
         named.append(_Named(f"bound {nm}", kn * s + i, "knot", kn, True))
-        named.append(_Named(f"bound {nm}", ks * s + kw + i, "interval", ks, True))
     for j, nm in enumerate(ocp.control_names):
         named.append(_Named(f"bound {nm}", kn * s + nx + j, "knot", kn, True))
-        named.append(_Named(f"bound {nm}", ks * s + kw + nx + j, "interval", ks, True))
     if free:
         named.append(_Named("bound tf", np.array([n * s]), "tf", np.zeros(1), True))
 
-    report = ca.Function(
-        "ihs_report", [z_int, kk], [xm, um, ca.vertcat(zeta, xm - xm_interp), fk, fk1]
-    )
+    xm_s, um_s, zeta_s = (ca.substitute(e, y_mid, y_e) for e in (xm, um, zeta))
+    rm_s = ca.substitute(rm, y_mid, y_e)
+    report = ca.Function("ihs_report", [z_int, kk], [xm_s, um_s, ca.vertcat(zeta_s, rm_s), fk, fk1])
     return ImplicitLayout(
         ocp, n, nw, ng, lbx, ubx, lbg, ubg, blocks, named, report, False, na, ocp.algebraic_guess
     )
@@ -353,9 +353,7 @@ class ImplicitHermiteSimpson(HermiteSimpson):
             return cached
         start = time.perf_counter()
         layout = build_implicit_layout(ocp, self.knots)
-        derived = [sparse_nlp.derive(b.fn, self.hessian == "exact") for b in layout.blocks]
-        if self.jit:
-            derived = [_compiled(d, self.jit_optimization) for d in derived]
+        derived = _derived(layout.blocks, self.hessian == "exact", self.jit, self.jit_optimization)
         built = self._assemble(ocp, layout, derived, "implicit_hermite_simpson", start)
         self._cache[id(ocp)] = built
         return built

@@ -49,10 +49,16 @@ DEFAULT_KNOTS = 141  # paper section III.D
 ANGULAR_ACCEL_MAX = 3000.0
 LINEAR_ACCEL_MAX = 400.0
 SPEED_MAX = 25.0
-#: The minimum-effort solve. ``mu_strategy adaptive`` (with :data:`MUMPS_OPTIONS`): 43 instead
-#: of 60 iterations from the feasibility point, and a lower cost (the optimum is flat and not
-#: unique; docs/turn.md, Benchmark).
-IPOPT_OPTIONS = {"max_iter": 400, "tol": 1e-6, "acceptable_tol": 1e-4, "mu_strategy": "adaptive"}
+#: The minimum-effort solve. ``mu_strategy adaptive`` (with :data:`MUMPS_OPTIONS`): 30-43
+#: iterations from the feasibility point instead of 60, and a lower cost (the optimum is flat
+#: and not unique; docs/turn.md, Benchmark). ``constr_viol_tol`` 1e-6 (IPOPT's default is
+#: 1e-4) and ``tol`` 1e-7: the residual rows have large gradients, IPOPT's gradient-based
+#: scaling divides them by up to 1e3, and with the defaults it stopped with equations of
+#: motion violated by 1e-5.
+IPOPT_OPTIONS = {
+    "max_iter": 400, "tol": 1e-7, "constr_viol_tol": 1e-6, "acceptable_tol": 1e-4,
+    "mu_strategy": "adaptive",
+}  # fmt: skip
 #: The feasibility problem (J = 0) is solved when the constraints hold: with no cost, every
 #: feasible point is optimal, so IPOPT stops at the first iterate whose violation is below
 #: 1e-8 (reported as "solved to an acceptable level") instead of driving the barrier
@@ -290,7 +296,7 @@ def plan_turn(
     params: B2Params,
     spec: TurnSpec = TurnSpec(),
     *,
-    jit: bool = False,
+    jit: bool | str = "auto",
     parallel: int = 2,
     dynamics: TurnDynamics | None = None,
     progress: ProgressFn | None = None,
@@ -298,7 +304,9 @@ def plan_turn(
     """Solve the turn; raises :class:`PlanInfeasible` naming the violated constraints.
 
     ``progress`` is called with each IPOPT iteration of both solves (feasibility, then
-    effort: the iteration count restarts), as in ``plan_launch``.
+    effort: the iteration count restarts), as in ``plan_launch``. ``jit``: compile the
+    derivatives (``"auto"``: when gcc is on PATH; the first build of a parameter set compiles
+    for ~20 s, later ones load the cached library; docs/turn.md, Benchmark).
     """
     dyn = dynamics or turn_dynamics(build_model3d(params))
     ocp = turn_problem(params, spec, dyn)
