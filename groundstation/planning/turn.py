@@ -281,15 +281,30 @@ def _solve(method: ImplicitHermiteSimpson, ocp: ImplicitProblem, guess: Guess) -
     return result
 
 
+#: violated rows of the transcription itself (the model's motion), as opposed to the
+#: maneuver's own constraints (targets, launch conditions, bounds)
+_MOTION = ("dynamics (", "implicit dynamics (")
+
+
 def _infeasible(what: str, r: Result) -> str:
-    """The violated constraints first (by name, worst first), the solver's words last."""
+    """The violated constraints, the maneuver's own before the equations of motion (worst
+    first in each), then the solver's words."""
     tail = f"(IPOPT stopped after {r.iterations} iterations: {r.message.split(';')[0]})"
     if not r.violations:
         return f"{what} was not found {tail}"
-    return (
-        f"{what} cannot be planned in {r.knots} knots; violated constraints:\n"
-        f"{format_violations(r.violations)}\n{tail}"
-    )
+    motion = [v for v in r.violations if v.name.startswith(_MOTION)]
+    own = [v for v in r.violations if not v.name.startswith(_MOTION)]
+    parts = [f"{what} cannot be planned in {r.knots} knots"]
+    if own:
+        parts.append(f"violated constraints of the maneuver:\n{format_violations(own)}")
+    if motion:
+        lead = (
+            "and the equations of motion"
+            if own
+            else "the maneuver's constraints are met only by violating the equations of motion"
+        )
+        parts.append(f"{lead}:\n{format_violations(motion, top=3)}")
+    return ";\n".join(parts[:1]) + "; " + "\n".join(parts[1:]) + f"\n{tail}"
 
 
 def plan_turn(

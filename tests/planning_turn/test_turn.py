@@ -84,8 +84,10 @@ def test_cli_refuses_an_impossible_turn_naming_constraints(tmp_path, capsys) -> 
                  "--out", str(out)])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 1
-    assert "final yaw" in err or "implicit dynamics" in err or "dynamics (" in err
-    assert "violated" in err
+    # the maneuver's own constraints come first, the equations of motion after them
+    assert "violated constraints of the maneuver:\nfinal yaw: violated by" in err
+    assert err.index("final yaw") < err.index("and the equations of motion")
+    assert "IPOPT stopped after" in err
     assert not out.exists()
 
 
