@@ -18,6 +18,10 @@ SRAM_BYTES = 192 * 1024
 
 #: Reference store (RAM copy of the active table plus the staging buffer's bound), bytes.
 REF_STORE_BYTES = 64 * 1024
+#: The flash partition that holds ``/ref/`` (two 128 KB sectors of the F429's 2 MB): the
+#: sum of every file's size there, bytes, and how many files and directories it may hold.
+REF_PARTITION_BYTES = 256 * 1024
+REF_PARTITION_ENTRIES = 32
 #: DMA circular RX buffer of each UART, bytes.
 UART_RX_DMA_BYTES = 512
 #: Bounded TX queue of the telemetry UART, bytes.

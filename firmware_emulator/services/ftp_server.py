@@ -26,7 +26,11 @@ Rules of this server:
   (the flash's temporaries of atomic writes) and a directory named ``/ref/staged.b2r``
   (it would block every upload and activation); ``/signing.bin`` (the key) is never read;
 * a write reaching past :data:`~firmware_emulator.board.REF_STORE_BYTES` (the RAM budget
-  of the reference store) is ``FailErrno``/``ENOSPC``, counted in ``budget_refused``;
+  of the reference store) is ``FailErrno``/``ENOSPC``, counted in ``budget_refused``; so is
+  a write that would take ``/ref/`` past :data:`~firmware_emulator.board.REF_PARTITION_BYTES`
+  in total, and a new file or directory beyond
+  :data:`~firmware_emulator.board.REF_PARTITION_ENTRIES` (many small uploads cannot fill
+  the flash);
 * ``CreateFile`` truncates an existing file (as PX4 does); ``OpenFileWO`` creates it if
   missing without truncating; ``CreateDirectory`` on an existing one is ``FileExists``;
 * CRC32 is ``protocols.b2r.file_crc32`` of the whole file.
@@ -40,7 +44,7 @@ import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from firmware_emulator.board import REF_STORE_BYTES
+from firmware_emulator.board import REF_PARTITION_BYTES, REF_PARTITION_ENTRIES, REF_STORE_BYTES
 from firmware_emulator.board.flash import FlashPathError, FlashStore
 from protocols.b2r import file_crc32
 
@@ -126,6 +130,7 @@ class _Session:
     writable: bool
     data: bytes = b""  # read sessions: contents at open
     fd: int = -1  # write sessions
+    others: int = 0  # write sessions: bytes of every other file under /ref/ at open
 
 
 class _NakError(Exception):
@@ -141,6 +146,8 @@ class FtpServer:
 
     flash: FlashStore
     budget: int = REF_STORE_BYTES
+    partition_bytes: int = REF_PARTITION_BYTES
+    partition_entries: int = REF_PARTITION_ENTRIES
     counters: FtpCounters = field(default_factory=FtpCounters)
     _session: _Session | None = None
     _last_key: tuple[int, int] | None = None
@@ -199,6 +206,16 @@ class FtpServer:
         if any(p.startswith(".") for p in parts):
             raise _NakError(ERR_FILE_PROTECTED)
 
+    def _ref_entries(self) -> list[Path]:
+        """Everything under /ref/ but the flash's transient temporaries (``.name``)."""
+        ref = self.flash.root / "ref"
+        return [p for p in ref.rglob("*") if not p.relative_to(ref).as_posix().startswith(".")]
+
+    def _check_new_entry(self) -> None:
+        if len(self._ref_entries()) >= self.partition_entries:
+            self.counters.budget_refused += 1
+            raise _NakError(ERR_FAIL_ERRNO, errno.ENOSPC)
+
     def _need_session(self, req: FtpRequest) -> _Session:
         s = self._session
         if s is None or req.session != 0:
@@ -218,12 +235,15 @@ class FtpServer:
             raise _NakError(ERR_NO_SESSIONS_AVAILABLE)
         if write:
             self._check_writable(path)
+            if not host.exists():
+                self._check_new_entry()
+            others = sum(f.stat().st_size for f in self._ref_entries() if f.is_file() and f != host)
             flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if truncate else 0)
             try:
                 fd = os.open(host, flags, 0o644)
             except OSError as exc:
                 raise _NakError(ERR_FAIL_ERRNO, exc.errno or errno.EIO) from None
-            self._session = _Session(path, host, True, fd=fd)
+            self._session = _Session(path, host, True, fd=fd, others=others)
             return 0, b""
         if path in UNREADABLE:
             raise _NakError(ERR_FILE_PROTECTED)
@@ -267,7 +287,8 @@ class FtpServer:
                 raise _NakError(ERR_FAIL)
             if req.size > DATA_LEN:
                 raise _NakError(ERR_INVALID_DATA_SIZE)
-            if req.offset + req.size > self.budget:
+            end = max(req.offset + req.size, os.fstat(s.fd).st_size)
+            if req.offset + req.size > self.budget or s.others + end > self.partition_bytes:
                 self.counters.budget_refused += 1
                 raise _NakError(ERR_FAIL_ERRNO, errno.ENOSPC)
             os.pwrite(s.fd, req.data[: req.size], req.offset)
@@ -289,6 +310,7 @@ class FtpServer:
                 raise _NakError(ERR_FILE_EXISTS)
             if path == STAGED_FILE:
                 raise _NakError(ERR_FILE_PROTECTED)
+            self._check_new_entry()
             host.mkdir()
             return 0, b""
         if op == OP_CALC_FILE_CRC32:

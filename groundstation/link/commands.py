@@ -16,7 +16,7 @@ from groundstation.errors import CommandRefused, LinkTimeout
 from groundstation.link.codec import FC_COMPID, FC_SYSID, GCS_SYSID
 from groundstation.link.events import MessageEvent
 from groundstation.link.messages import CommandAck, CommandLong, StatusText
-from groundstation.link.service import Outgoing, Service
+from groundstation.link.service import Outgoing, Service, due
 
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
@@ -143,7 +143,7 @@ class CommandService(Service[CommandResult]):
             )
 
     def poll(self, now: float) -> Outgoing:
-        if self.done or self.deadline is None or now < self.deadline:
+        if self.done or self.deadline is None or not due(now, self.deadline):
             return []
         if self._final is not None:
             self._finish()

@@ -33,16 +33,20 @@ from groundstation.link.codec import FC_COMPID, FC_SYSID, GCS_COMPID, GCS_SYSID
 from groundstation.link.events import MessageEvent
 from groundstation.link.ftp_wire import HEADER, MAX_DATA, FtpPayload, NakError, Op
 from groundstation.link.messages import FileTransferProtocol, Message
-from groundstation.link.service import Outgoing, Service
+from groundstation.link.service import Outgoing, Service, due
 from protocols.b2r import file_crc32
 
 ACK_TIMEOUT_S = 0.05
 RETRIES = 6
-#: After each timeout with no answer at all the ACK timeout doubles, up to this (TCP-style
-#: backoff); any answer resets it. A busy host (the emulator, a loaded bench PC) that
-#: pauses for a few hundred ms is not taken for a dead link, and a dead link is still
+#: After :data:`BACKOFF_AFTER` timeouts in a row with no answer at all (a poll in which
+#: several in-flight frames expire counts once) the ACK timeout doubles per further one, up
+#: to this (TCP-style backoff); any answer resets it. A busy host (the emulator, a loaded
+#: bench PC) that pauses for a few hundred ms is not taken for a dead link, a lossy but live
+#: link keeps its short timeout (with 1 % byte loss, backing off from the first timeout
+#: cut the upload's goodput from 0.21 to 0.12 of the line rate), and a dead link is still
 #: declared within about 3 s.
 MAX_ACK_TIMEOUT_S = 1.0
+BACKOFF_AFTER = 3
 MAX_SENDS_PER_CHUNK = 64  # fast retransmits included: beyond this the link is unusable
 FRAMING = 10 + 3 + HEADER.size + 2  # MAVLink 2 header, FTP target bytes, FTP header, CRC
 CHUNK_SIZES = (16, 24, 32, 40, 48, 64, 80, 96, 128, 160, 200, MAX_DATA)
@@ -180,7 +184,8 @@ class FtpUpload(Service[UploadResult]):
         self._wire_free = start + self._wire_time(len(payload.data))
         self._tx_no += 1
         timeout = self.crc_timeout if payload.opcode == Op.CALC_FILE_CRC32 else self.ack_timeout
-        timeout = min(timeout * (1 << min(self._silent, 8)), max(timeout, MAX_ACK_TIMEOUT_S))
+        doublings = min(max(self._silent - BACKOFF_AFTER + 1, 0), 8)
+        timeout = min(timeout * (1 << doublings), max(timeout, MAX_ACK_TIMEOUT_S))
         flight = _InFlight(chunk, payload, self._tx_no, self._wire_free + timeout)
         if chunk >= 0:
             self._inflight[payload.seq] = flight
@@ -372,7 +377,7 @@ class FtpUpload(Service[UploadResult]):
 
     def _pump(self, now: float) -> Outgoing:
         out: list[Message] = []
-        while self._has_write_work() and self._ready_at() <= now:
+        while self._has_write_work() and due(now, self._ready_at()):
             if self._pending:
                 out.extend(self._send_chunk(self._pending.pop(0), now))
                 continue
@@ -398,10 +403,11 @@ class FtpUpload(Service[UploadResult]):
             return []
         out: list[Message] = []
         ctl = self._control
-        if ctl is not None and now >= ctl.timeout_at:
+        silent_before = self._silent
+        if ctl is not None and due(now, ctl.timeout_at):
             self._control_tries += 1
             self.timeouts += 1
-            self._silent += 1
+            self._silent = silent_before + 1
             if self._control_tries > self.retries:
                 return self._fail(
                     LinkTimeout(
@@ -412,13 +418,13 @@ class FtpUpload(Service[UploadResult]):
             self.retransmissions += 1
             out.append(self._transmit(ctl.payload, now, -1))
         for seq, f in sorted(self._inflight.items(), key=lambda kv: kv[1].tx_no):
-            if now < f.timeout_at:
+            if not due(now, f.timeout_at):
                 continue
             del self._inflight[seq]
             chunk = self.chunks[f.chunk]
             chunk.timeouts += 1
             self.timeouts += 1
-            self._silent += 1
+            self._silent = silent_before + 1  # once per poll, however many frames expire
             self.sizer.outcome(False, chunk.length)
             if chunk.timeouts > self.retries:
                 return [

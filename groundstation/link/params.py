@@ -27,7 +27,7 @@ from groundstation.link.messages import (
     ParamValue,
     int32_to_param_float,
 )
-from groundstation.link.service import Outgoing, Service
+from groundstation.link.service import Outgoing, Service, due
 
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 T = TypeVar("T")
@@ -149,7 +149,7 @@ class ParamReadAll(_ParamService[dict[str, Param]]):
         return [self._read(self._asking)]
 
     def poll(self, now: float) -> Outgoing:
-        if self.done or self.deadline is None or now < self.deadline:
+        if self.done or self.deadline is None or not due(now, self.deadline):
             return []
         if self.count is None:  # nothing at all yet
             self._tries += 1
@@ -206,7 +206,7 @@ class _OneParam(_ParamService[Param]):
         return self._request(now)
 
     def poll(self, now: float) -> Outgoing:
-        if self.done or self.deadline is None or now < self.deadline:
+        if self.done or self.deadline is None or not due(now, self.deadline):
             return []
         self._tries += 1
         if self._tries > self.retries:

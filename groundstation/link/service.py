@@ -23,12 +23,23 @@ if TYPE_CHECKING:
 T = TypeVar("T")
 Outgoing = Sequence[Message]
 
+#: A timeout is due this close before its time: a driver that keeps time in whole
+#: microseconds (a virtual clock) wakes at ``ceil(deadline)``, which floating point can put
+#: one ulp before the deadline, and a poll that then did nothing would be called forever.
+DEADLINE_SLACK_S = 1e-6
+
+
+def due(now: float, at: float) -> bool:
+    """Whether a timeout set for ``at`` has come at ``now`` (see :data:`DEADLINE_SLACK_S`)."""
+    return now + DEADLINE_SLACK_S >= at
+
 
 class Service(ABC, Generic[T]):
     """Base of the sans-I/O services.
 
     ``start``, ``handle`` and ``poll`` return the messages to send now. ``deadline`` is the
-    next time ``poll`` must be called (None: only when a message arrives). When ``done``,
+    next time ``poll`` must be called (None: only when a message arrives); a poll at the
+    deadline acts (:func:`due`). When ``done``,
     ``result()`` returns the outcome or raises the service's error.
     """
 

@@ -134,6 +134,56 @@ def test_over_budget_write_refused(fc: FcHandles) -> None:
     assert ftp_fields(tel.ftp(5, WRITE, offset=65536 - 200, data=bytes(200)))[2] == ACK
 
 
+def _used_bytes_and_entries(tel: Peer, seq: int) -> tuple[int, int]:
+    """Bytes of the files and number of entries in /ref/, by ListDirectory pages."""
+    entries: list[bytes] = []
+    while True:
+        r = ftp_fields(tel.ftp(seq, LIST, offset=len(entries), data=b"/ref"))
+        if r[2] == NAK:
+            assert r[5][0] == EOF_
+            break
+        entries += [e for e in r[5].split(b"\0") if e]
+        seq += 2
+    used = sum(int(e.split(b"\t")[1]) for e in entries if e.startswith(b"F"))
+    return used, len(entries)
+
+
+def test_the_ref_partition_is_bounded_in_bytes_and_in_files(fc: FcHandles) -> None:
+    """Many uploads that each fit the 64 KB table budget cannot fill the flash: the /ref/
+    partition holds 256 KB and 32 entries, beyond that ENOSPC; removing a file frees room."""
+    _, tel, _ = fc
+    used, n_entries = _used_bytes_and_entries(tel, 1)
+    seq, k = 10, 0
+    room = 256 * 1024 - used
+    while room > 0:  # fill the partition exactly, one (sparse) file of <= 64 KB at a time
+        size = min(room, 65536)
+        assert ftp_fields(tel.ftp(seq, CREATE, data=f"/ref/fill{k}.bin".encode()))[2] == ACK
+        r = ftp_fields(tel.ftp(seq + 2, WRITE, offset=size - 1, data=b"x"))
+        assert r[2] == ACK, (k, size)
+        tel.ftp(seq + 4, TERMINATE)
+        room, seq, k = room - size, seq + 6, k + 1
+    assert ftp_fields(tel.ftp(seq, CREATE, data=b"/ref/one_more.bin"))[2] == ACK
+    r = ftp_fields(tel.ftp(seq + 2, WRITE, offset=0, data=b"y"))
+    assert r[2] == NAK and r[5] == bytes((FAIL_ERRNO, errno.ENOSPC))
+    tel.ftp(seq + 4, TERMINATE)
+    assert ftp_fields(tel.ftp(seq + 6, REMOVE, data=b"/ref/fill0.bin"))[2] == ACK
+    assert ftp_fields(tel.ftp(seq + 8, OPEN_WO, data=b"/ref/one_more.bin"))[2] == ACK
+    assert ftp_fields(tel.ftp(seq + 10, WRITE, offset=0, data=b"y"))[2] == ACK
+    tel.ftp(seq + 12, TERMINATE)
+
+    seq += 20
+    _, n_entries = _used_bytes_and_entries(tel, seq)
+    for j in range(32 - n_entries):  # empty files up to the entry limit
+        assert ftp_fields(tel.ftp(seq + 2, CREATE, data=f"/ref/e{j}".encode()))[2] == ACK
+        tel.ftp(seq + 4, TERMINATE)
+        seq += 6
+    for op, path in ((CREATE, b"/ref/e_last"), (MKDIR, b"/ref/d_last")):
+        r = ftp_fields(tel.ftp(seq, op, data=path))
+        assert r[2] == NAK and r[5] == bytes((FAIL_ERRNO, errno.ENOSPC)), op
+        seq += 2
+    assert _used_bytes_and_entries(tel, seq)[1] == 32
+
+
 def test_nak_codes_and_resend_rule(fc: FcHandles) -> None:
     _, tel, _ = fc
     assert ftp_fields(tel.ftp(1, RESET))[2] == ACK

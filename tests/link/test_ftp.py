@@ -107,9 +107,9 @@ def test_a_silent_peer_gives_up_after_six_retries() -> None:
         sim.run(up)
     creates = [m for m in peer.received if m.get_type() == "FILE_TRANSFER_PROTOCOL"]
     assert len(creates) == 7
-    # the 50 ms ACK timeout doubles after each silent try, capped at 1 s
-    waited = sum(min(0.05 * 2**k, 1.0) for k in range(7))
-    assert waited == pytest.approx(3.55)
+    # the 50 ms ACK timeout, three times, then doubled per silent try (capped at 1 s)
+    waited = sum(min(0.05 * 2 ** max(k - 2, 0), 1.0) for k in range(7))
+    assert waited == pytest.approx(0.05 * 3 + 0.1 + 0.2 + 0.4 + 0.8)
     assert waited < sim.now < waited + 0.05
 
 
