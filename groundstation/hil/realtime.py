@@ -6,14 +6,17 @@ For the terminal UI's HIL mode: the UI connects its own telemetry
 background thread, paced to the host clock. :meth:`RealtimePlant.throw` throws the hand
 launch; after landing the vehicle lies on the floor and the plant keeps ticking (so the
 flight computer never sees its sensors stop); :meth:`RealtimePlant.new_launch` puts a fresh
-vehicle in the hand. A failure of the plant thread (the flight computer died) is kept in
-:attr:`RealtimePlant.error` and re-raised by :meth:`RealtimePlant.stop`.
+vehicle in the hand. :meth:`RealtimePlant.wait_for` blocks until a condition on the plant
+holds, checked after every tick (no polling). A failure of the plant thread (the flight
+computer died) is kept in :attr:`RealtimePlant.error` and re-raised by
+:meth:`RealtimePlant.stop` (and by :meth:`RealtimePlant.wait_for`).
 """
 
 from __future__ import annotations
 
 import tempfile
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +53,7 @@ class RealtimePlant:
         self._thread: threading.Thread | None = None
         self._pending: HandLaunch | None = None
         self._lock = threading.Lock()
+        self._ticked = threading.Condition()
         self.error: BaseException | None = None
         self.driver: LockstepDriver | None = None
         self._hil: FdPort | None = None
@@ -79,6 +83,8 @@ class RealtimePlant:
         if launch is not None and self.driver is not None:
             self.plant.set_state(np.zeros(self.plant.x.size))
             self.driver.vehicle = Vehicle(self.plant, launch)
+        with self._ticked:
+            self._ticked.notify_all()
 
     def _run(self) -> None:
         assert self.driver is not None
@@ -87,6 +93,31 @@ class RealtimePlant:
                 self.driver.run_realtime(self._stop, speed=self.speed, until_landed=False)
         except BaseException as exc:  # kept for stop(); the UI polls .error
             self.error = exc
+        finally:
+            with self._ticked:
+                self._ticked.notify_all()
+
+    def wait_for(self, condition: Callable[[LockstepDriver], bool], timeout: float) -> bool:
+        """Block until ``condition(driver)`` holds, checked now and after every plant tick
+        (the plant waits while it is checked), or ``timeout`` host seconds pass (then False).
+        Raises :class:`HilError` if the plant thread failed or stopped meanwhile."""
+        if self.driver is None:
+            raise HilError("the HIL plant is not running")
+        driver = self.driver
+
+        def done() -> bool:
+            return self.error is not None or not self._running() or condition(driver)
+
+        with self._ticked:
+            met = self._ticked.wait_for(done, timeout)
+        if self.error is not None:
+            raise HilError(f"the HIL plant failed: {self.error}") from self.error
+        if not self._running():
+            raise HilError("the HIL plant stopped")
+        return bool(met)
+
+    def _running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
 
     def throw(self) -> None:
         if self.driver is None:

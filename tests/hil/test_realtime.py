@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import math
 import os
-import time
 
 import pytest
 
+from groundstation.errors import HilError
 from groundstation.hil import refsim
 from groundstation.hil.flight import shared_plant
 from groundstation.hil.launch_profile import HandLaunch
@@ -17,16 +17,6 @@ from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
 
 pytestmark = pytest.mark.slow
-
-
-def wait_until(pred: object, timeout: float) -> bool:
-    """Poll a condition on the host clock (the plant runs in real time in another thread)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():  # type: ignore[operator]
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def test_realtime_session_arms_throws_and_keeps_ticking() -> None:
@@ -43,15 +33,18 @@ def test_realtime_session_arms_throws_and_keeps_ticking() -> None:
             assert fc.wait_status(2.0).state in (3, 4)  # ARMED (or FLYING already)
             rt.throw()
             d = rt.driver
-            assert wait_until(lambda: any(r.act.throttle > 0 for r in d.records), 10.0)
-            assert wait_until(lambda: d.vehicle.landed_at is not None, 10.0)
+            # each condition is checked after every plant tick (RealtimePlant.wait_for)
+            assert rt.wait_for(lambda d: any(r.act.throttle > 0 for r in d.records), 10.0)
+            assert rt.wait_for(lambda d: d.vehicle.landed_at is not None, 10.0)
             n = len(d.records)
-            assert wait_until(lambda: len(d.records) > n + 20, 5.0)  # still ticking
+            assert rt.wait_for(lambda d: len(d.records) > n + 20, 5.0)  # still ticking
             assert d.vehicle.truth.pz == pytest.approx(d.vehicle.floor_z)
             rt.new_launch()
-            assert wait_until(lambda: d.vehicle.landed_at is None and d.vehicle.truth.held, 5.0)
+            assert rt.wait_for(lambda d: d.vehicle.landed_at is None and d.vehicle.truth.held, 5.0)
         pid = rt.fc.pid
     assert rt.error is None
     assert pid is not None
+    with pytest.raises(HilError, match=r"not running|stopped"):
+        rt.wait_for(lambda d: True, 1.0)  # after stop: an error, not a silent False
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
