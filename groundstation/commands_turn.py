@@ -81,6 +81,24 @@ def add_turn_parser(plan_sub: Any) -> argparse.ArgumentParser:
     return p
 
 
+def _solves(plan: Any) -> list[Any]:
+    """The plan's solves: feasibility, and the effort solve unless it was skipped."""
+    if plan.result is plan.feasibility:
+        return [plan.feasibility]
+    return [plan.feasibility, plan.result]
+
+
+def _plan_seconds(plan: Any) -> float:
+    return float(sum(r.build_seconds + r.solve_seconds for r in _solves(plan)))
+
+
+def _iterations(plan: Any) -> str:
+    solves = _solves(plan)
+    if len(solves) == 1:
+        return f"{solves[0].iterations} iterations (feasibility only)"
+    return f"{solves[0].iterations} + {solves[1].iterations} iterations (feasibility + effort)"
+
+
 def run_turn(args: argparse.Namespace) -> int:
     # imported here: building CasADi models is only needed by this command
     from groundstation.planning.params import load_params  # noqa: PLC0415
@@ -114,12 +132,10 @@ def run_turn(args: argparse.Namespace) -> int:
         json.dump(info, sys.stdout)
         sys.stdout.write("\n")
     else:
-        r = plan.result
         print(
             f"turn: yaw {plan.yaw_deg:g} deg from roll {plan.roll0_deg:g} deg: launch pitch "
             f"{plan.launch_pitch_deg:.2f} deg, duration {plan.duration_s:.3f} s, "
-            f"{r.iterations} + {plan.feasibility.iterations} iterations "
-            f"({r.build_seconds + r.solve_seconds + plan.feasibility.solve_seconds:.1f} s)"
+            f"{_iterations(plan)}; {_plan_seconds(plan):.1f} s to build and solve"
         )
         print(f"re-simulation (DOP853): max gap {check.max_deviation:.3g}, "
               f"max defect {check.max_defect:.3g}")  # fmt: skip

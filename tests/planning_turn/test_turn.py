@@ -102,3 +102,12 @@ def test_cli_json_summary(tmp_path, capsys, plan: TurnPlan) -> None:
     assert "resimulation" in info and info["resimulation"]["max_deviation"] < 1.0
     assert out.exists() and out.with_suffix(".csv").exists()
     assert (tmp_path / "turn.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_text_summary_names_the_solves_and_their_time(tmp_path, capsys) -> None:
+    out = tmp_path / "t.b2r"
+    # --no-jit: the SX virtual machine (no compile of a new knot count in the test)
+    assert main(["plan", "turn", "--no-cost", "--no-jit", "--knots", "41", "--out", str(out)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "iterations (feasibility only);" in first and "s to build and solve" in first
+    assert out.exists() and out.with_suffix(".csv").exists()
