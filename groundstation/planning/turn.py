@@ -321,7 +321,7 @@ def plan_turn(
     ``progress`` is called with each IPOPT iteration of both solves (feasibility, then
     effort: the iteration count restarts), as in ``plan_launch``. ``jit``: compile the
     derivatives (``"auto"``: when gcc is on PATH; the first build of a parameter set compiles
-    for ~20 s, later ones load the cached library; docs/turn.md, Benchmark).
+    for ~11 s, later ones load the cached library; docs/turn.md, Benchmark).
     """
     dyn = dynamics or turn_dynamics(build_model3d(params))
     ocp = turn_problem(params, spec, dyn)
