@@ -5,9 +5,10 @@ Hessian, their common subexpressions merged) costs seconds for the 3D model, and
 blocks come back on every plan. The result depends only on the block function, its chain-rule
 ``split`` and whether the Hessian is exact, and CasADi serializes an SX function
 deterministically: the cache key is the SHA-256 of those serializations (plus CasADi's version
-and this format's). Entries are CasADi's own serialization (no pickle) in
-``<b2gs cache dir>/derivatives/<key>.casadi``, written atomically; a second build loads them
-in milliseconds. The same key names the compiled library in
+and this format's). Entries are CasADi's own serialization (no pickle), zlib-compressed
+(the 3D turn's two big blocks: 22 MB of text, 3.3 MB stored, 50 ms to compress), in
+``<b2gs cache dir>/derivatives/<key>.casadi.z``, written atomically; a second build loads
+them in milliseconds. The same key names the compiled library in
 :mod:`~groundstation.planning.jitcache`, so a warm jit build generates no C at all.
 """
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import zlib
 from pathlib import Path
 
 import casadi as ca
@@ -25,7 +27,7 @@ from groundstation.planning.sparse_nlp import Block, BlockFunctions, derive
 from protocols.dialect import cache_dir
 
 #: bump when the entry layout or what :func:`derive` computes changes
-FORMAT = 1
+FORMAT = 2
 
 
 def derivative_dir() -> Path:
@@ -41,11 +43,15 @@ def block_key(block: Block, exact_hessian: bool) -> str:
     return h.hexdigest()[:32]
 
 
+def entry_path(key: str) -> Path:
+    return derivative_dir() / f"{key}.casadi.z"
+
+
 def cached_derive(block: Block, exact_hessian: bool) -> tuple[BlockFunctions, str]:
     """``derive(block.fn, exact_hessian, block.split)``, from the cache when it is there;
     also returns the key. A cache entry that cannot be read is an error naming the file."""
     key = block_key(block, exact_hessian)
-    path = derivative_dir() / f"{key}.casadi"
+    path = entry_path(key)
     if path.exists():
         return _load(path, block.fn), key
     d = derive(block.fn, exact_hessian, block.split)
@@ -65,8 +71,8 @@ def _store(path: Path, d: BlockFunctions) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(s.encode())
+        with os.fdopen(fd, "wb") as f:
+            f.write(zlib.compress(s.encode().encode(), 1))
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -75,15 +81,15 @@ def _store(path: Path, d: BlockFunctions) -> None:
 
 def _load(path: Path, value: ca.Function) -> BlockFunctions:
     try:
-        u = ca.StringDeserializer(path.read_text())
+        u = ca.StringDeserializer(zlib.decompress(path.read_bytes()).decode())
         jac, grad = u.unpack()
         hess, hess_sp = (u.unpack(), u.unpack()) if u.unpack() else (None, None)
         jac_sp, grad_sp = u.unpack(), u.unpack()
-    except Exception as exc:  # CasADi raises RuntimeError; an empty file, EOFError-like
+    except Exception as exc:  # zlib.error, UnicodeDecodeError, CasADi's RuntimeError
         raise ParameterError(
             f"the derivative cache entry {path} cannot be read ({exc}); delete it to rebuild"
         ) from exc
     return BlockFunctions(value, jac, grad, hess, jac_sp, grad_sp, hess_sp)
 
 
-__all__ = ["FORMAT", "block_key", "cached_derive", "derivative_dir"]
+__all__ = ["FORMAT", "block_key", "cached_derive", "derivative_dir", "entry_path"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+import zlib
 from pathlib import Path
 
 import casadi as ca
@@ -43,7 +45,8 @@ def test_a_cached_entry_is_loaded_without_deriving_and_gives_the_same_numbers(
     block = _block()
     fresh = sparse_nlp.derive(block.fn, True)
     first, key = derivcache.cached_derive(block, True)
-    assert (cache / "derivatives" / f"{key}.casadi").is_file()
+    assert derivcache.entry_path(key).is_file()
+    assert derivcache.entry_path(key).parent == cache / "derivatives"
 
     def no_derive(*args: object) -> None:
         raise AssertionError("derive() called on a cache hit")
@@ -68,11 +71,12 @@ def test_the_key_changes_with_the_function_and_the_hessian_flag(cache: Path) -> 
 
 def test_an_unreadable_entry_is_an_error_naming_the_file(cache: Path) -> None:
     block = _block()
-    path = cache / "derivatives" / f"{derivcache.block_key(block, True)}.casadi"
+    path = derivcache.entry_path(derivcache.block_key(block, True))
     path.parent.mkdir(parents=True)
-    path.write_text("not a casadi serialization")
-    with pytest.raises(ParameterError, match=str(path)):
-        derivcache.cached_derive(block, True)
+    for junk in (b"not compressed", zlib.compress(b"not a casadi serialization")):
+        path.write_bytes(junk)
+        with pytest.raises(ParameterError, match=re.escape(str(path))):
+            derivcache.cached_derive(block, True)
 
 
 def test_compiled_code_under_a_key_is_reused_without_generating_c(
