@@ -48,6 +48,10 @@ RETRIES = 6
 MAX_ACK_TIMEOUT_S = 1.0
 BACKOFF_AFTER = 3
 MAX_SENDS_PER_CHUNK = 64  # fast retransmits included: beyond this the link is unusable
+#: A control request (create, CRC, terminate) whose timeout passes while other messages from
+#: the flight computer did arrive was lost on a live link: it does not count towards the
+#: retry limit (silence), only towards this cap on its sends.
+MAX_CONTROL_SENDS = 32
 FRAMING = 10 + 3 + HEADER.size + 2  # MAVLink 2 header, FTP target bytes, FTP header, CRC
 CHUNK_SIZES = (16, 24, 32, 40, 48, 64, 80, 96, 128, 160, 200, MAX_DATA)
 
@@ -156,7 +160,9 @@ class FtpUpload(Service[UploadResult]):
         self._tx_no = 0
         self._inflight: dict[int, _InFlight] = {}  # by request seq
         self._control: _InFlight | None = None
-        self._control_tries = 0
+        self._control_tries = 0  # timeouts of the control request with nothing heard
+        self._control_sends = 0
+        self._heard = False  # a message from the flight computer since the last send
         self._next_offset = 0
         self._pending: list[int] = []  # chunks to (re)send before new data
         self._wire_free = 0.0
@@ -191,6 +197,7 @@ class FtpUpload(Service[UploadResult]):
             self._inflight[payload.seq] = flight
         else:
             self._control = flight
+            self._heard = False
         self.frames_sent += 1
         return self._frame(payload)
 
@@ -215,7 +222,7 @@ class FtpUpload(Service[UploadResult]):
         self.deadline = min(times) if times else None
 
     def _control_request(self, op: Op, now: float, data: bytes = b"") -> Outgoing:
-        self._control_tries = 0
+        self._control_tries = self._control_sends = 0
         payload = FtpPayload(self._new_seq(), self.session, op, len(data), data=data)
         out = [self._transmit(payload, now, -1)]
         self._update_deadline(now)
@@ -240,6 +247,8 @@ class FtpUpload(Service[UploadResult]):
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
         msg = event.message
+        if (event.sysid, event.compid) == self.target:
+            self._heard = True  # any message: the flight computer and the link are alive
         if self.done or not isinstance(msg, FileTransferProtocol):
             return []
         if (event.sysid, event.compid) != self.target or msg.target_system not in (0, self.me[0]):
@@ -405,14 +414,25 @@ class FtpUpload(Service[UploadResult]):
         ctl = self._control
         silent_before = self._silent
         if ctl is not None and due(now, ctl.timeout_at):
-            self._control_tries += 1
+            self._control_sends += 1
+            if not self._heard:
+                self._control_tries += 1
             self.timeouts += 1
             self._silent = silent_before + 1
+            name = Op(ctl.payload.opcode).name
             if self._control_tries > self.retries:
                 return self._fail(
                     LinkTimeout(
-                        f"no FTP answer to {Op(ctl.payload.opcode).name} after {self.retries} "
+                        f"no FTP answer to {name} after {self.retries} "
                         f"retries: is the flight computer running and the link up?"
+                    )
+                )
+            if self._control_sends >= MAX_CONTROL_SENDS:
+                return self._fail(
+                    LinkTimeout(
+                        f"no FTP answer to {name} in {MAX_CONTROL_SENDS} sends while the flight "
+                        "computer was heard: its FTP service does not answer, or the link "
+                        "loses nearly every frame"
                     )
                 )
             self.retransmissions += 1

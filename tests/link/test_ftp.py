@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import random
 import zlib
+from typing import Any
 
 import pytest
 
@@ -111,6 +112,40 @@ def test_a_silent_peer_gives_up_after_six_retries() -> None:
     waited = sum(min(0.05 * 2 ** max(k - 2, 0), 1.0) for k in range(7))
     assert waited == pytest.approx(0.05 * 3 + 0.1 + 0.2 + 0.4 + 0.8)
     assert waited < sim.now < waited + 0.05
+
+
+def _crc_answered_by_heartbeats(peer: Peer, lost: int) -> list[int]:
+    """The peer answers the first ``lost`` CRC requests with a HEARTBEAT only (it is alive,
+    its FTP reply is lost); later ones normally. Returns the count of CRC requests seen."""
+    seen = [0]
+
+    def respond(msg: Any) -> list[Any]:
+        is_ftp = msg.get_type() == "FILE_TRANSFER_PROTOCOL"
+        if is_ftp and bytes(msg.payload)[3] == Op.CALC_FILE_CRC32:
+            seen[0] += 1
+            if seen[0] <= lost:
+                return [peer.m.MAVLink_heartbeat_message(2, 0, 0, 0, 4, 3)]
+        return peer.default_respond(msg)
+
+    peer.on_message = respond
+    return seen
+
+
+def test_control_requests_lost_on_a_live_link_are_retried_past_the_silence_limit() -> None:
+    # a CRC reply lost 10 times while the flight computer is heard: not silence (6 retries)
+    peer = Peer()
+    seen = _crc_answered_by_heartbeats(peer, lost=10)
+    res, up, _ = upload(peer, data=DATA[:2000])
+    assert seen[0] == 11 and res.crc32 == zlib.crc32(DATA[:2000])  # type: ignore[attr-defined]
+    assert up.retransmissions >= 10
+
+
+def test_a_live_flight_computer_whose_ftp_never_answers_fails_with_that_cause() -> None:
+    peer = Peer()
+    seen = _crc_answered_by_heartbeats(peer, lost=10**6)
+    with pytest.raises(LinkTimeout, match="CALC_FILE_CRC32 in 32 sends while the flight computer"):
+        upload(peer, data=DATA[:2000])
+    assert seen[0] == 32
 
 
 def test_a_peer_that_stops_mid_upload_fails_on_silence() -> None:
