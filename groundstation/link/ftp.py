@@ -24,6 +24,7 @@ the expected goodput ``d / (d + 27) * (1 - p)**(d + 54)`` (27 bytes of framing p
 
 from __future__ import annotations
 
+import math
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -48,9 +49,10 @@ RETRIES = 6
 MAX_ACK_TIMEOUT_S = 1.0
 BACKOFF_AFTER = 3
 MAX_SENDS_PER_CHUNK = 64  # fast retransmits included: beyond this the link is unusable
-#: A control request (create, CRC, terminate) whose timeout passes while other messages from
-#: the flight computer did arrive was lost on a live link: it does not count towards the
-#: retry limit (silence), only towards this cap on its sends.
+#: A request whose timeout passes while other messages from the flight computer did arrive
+#: (telemetry, heartbeats) was lost on a live link: it does not count towards the retry
+#: limit (silence), only towards a cap on its sends: this one for a control request
+#: (create, CRC, terminate), MAX_SENDS_PER_CHUNK for a write.
 MAX_CONTROL_SENDS = 32
 FRAMING = 10 + 3 + HEADER.size + 2  # MAVLink 2 header, FTP target bytes, FTP header, CRC
 CHUNK_SIZES = (16, 24, 32, 40, 48, 64, 80, 96, 128, 160, 200, MAX_DATA)
@@ -114,6 +116,7 @@ class _InFlight:
     payload: FtpPayload
     tx_no: int
     timeout_at: float
+    sent_at: float  # when it was handed to the wire
 
 
 class FtpUpload(Service[UploadResult]):
@@ -162,7 +165,7 @@ class FtpUpload(Service[UploadResult]):
         self._control: _InFlight | None = None
         self._control_tries = 0  # timeouts of the control request with nothing heard
         self._control_sends = 0
-        self._heard = False  # a message from the flight computer since the last send
+        self._heard_at = -math.inf  # when a message from the flight computer last arrived
         self._next_offset = 0
         self._pending: list[int] = []  # chunks to (re)send before new data
         self._wire_free = 0.0
@@ -192,12 +195,11 @@ class FtpUpload(Service[UploadResult]):
         timeout = self.crc_timeout if payload.opcode == Op.CALC_FILE_CRC32 else self.ack_timeout
         doublings = min(max(self._silent - BACKOFF_AFTER + 1, 0), 8)
         timeout = min(timeout * (1 << doublings), max(timeout, MAX_ACK_TIMEOUT_S))
-        flight = _InFlight(chunk, payload, self._tx_no, self._wire_free + timeout)
+        flight = _InFlight(chunk, payload, self._tx_no, self._wire_free + timeout, now)
         if chunk >= 0:
             self._inflight[payload.seq] = flight
         else:
             self._control = flight
-            self._heard = False
         self.frames_sent += 1
         return self._frame(payload)
 
@@ -248,7 +250,7 @@ class FtpUpload(Service[UploadResult]):
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
         msg = event.message
         if (event.sysid, event.compid) == self.target:
-            self._heard = True  # any message: the flight computer and the link are alive
+            self._heard_at = now  # any message: the flight computer and the link are alive
         if self.done or not isinstance(msg, FileTransferProtocol):
             return []
         if (event.sysid, event.compid) != self.target or msg.target_system not in (0, self.me[0]):
@@ -415,7 +417,7 @@ class FtpUpload(Service[UploadResult]):
         silent_before = self._silent
         if ctl is not None and due(now, ctl.timeout_at):
             self._control_sends += 1
-            if not self._heard:
+            if self._heard_at < ctl.sent_at:  # silence since the send
                 self._control_tries += 1
             self.timeouts += 1
             self._silent = silent_before + 1
@@ -442,7 +444,8 @@ class FtpUpload(Service[UploadResult]):
                 continue
             del self._inflight[seq]
             chunk = self.chunks[f.chunk]
-            chunk.timeouts += 1
+            if self._heard_at < f.sent_at:  # silence since the send (else: lost, live link)
+                chunk.timeouts += 1
             self.timeouts += 1
             self._silent = silent_before + 1  # once per poll, however many frames expire
             self.sizer.outcome(False, chunk.length)

@@ -114,17 +114,19 @@ def test_a_silent_peer_gives_up_after_six_retries() -> None:
     assert waited < sim.now < waited + 0.05
 
 
-def _crc_answered_by_heartbeats(peer: Peer, lost: int) -> list[int]:
-    """The peer answers the first ``lost`` CRC requests with a HEARTBEAT only (it is alive,
-    its FTP reply is lost); later ones normally. Returns the count of CRC requests seen."""
+def _answered_by_heartbeats(peer: Peer, op: Op, lost: int, offset: int | None = None) -> list[int]:
+    """The peer answers the first ``lost`` requests ``op`` (at ``offset``, if given) with a
+    HEARTBEAT only (it is alive, its FTP reply is lost); later ones normally. Returns the
+    count of such requests seen."""
     seen = [0]
 
     def respond(msg: Any) -> list[Any]:
-        is_ftp = msg.get_type() == "FILE_TRANSFER_PROTOCOL"
-        if is_ftp and bytes(msg.payload)[3] == Op.CALC_FILE_CRC32:
-            seen[0] += 1
-            if seen[0] <= lost:
-                return [peer.m.MAVLink_heartbeat_message(2, 0, 0, 0, 4, 3)]
+        if msg.get_type() == "FILE_TRANSFER_PROTOCOL":
+            req = FtpPayload.decode(bytes(msg.payload))
+            if req.opcode == op and offset in (None, req.offset):
+                seen[0] += 1
+                if seen[0] <= lost:
+                    return [peer.m.MAVLink_heartbeat_message(2, 0, 0, 0, 4, 3)]
         return peer.default_respond(msg)
 
     peer.on_message = respond
@@ -134,15 +136,25 @@ def _crc_answered_by_heartbeats(peer: Peer, lost: int) -> list[int]:
 def test_control_requests_lost_on_a_live_link_are_retried_past_the_silence_limit() -> None:
     # a CRC reply lost 10 times while the flight computer is heard: not silence (6 retries)
     peer = Peer()
-    seen = _crc_answered_by_heartbeats(peer, lost=10)
+    seen = _answered_by_heartbeats(peer, Op.CALC_FILE_CRC32, lost=10)
     res, up, _ = upload(peer, data=DATA[:2000])
     assert seen[0] == 11 and res.crc32 == zlib.crc32(DATA[:2000])  # type: ignore[attr-defined]
     assert up.retransmissions >= 10
 
 
+def test_the_last_write_lost_on_a_live_link_is_retried_past_the_silence_limit() -> None:
+    # the only write in flight, its ACK lost 10 times behind heartbeats (no other ACK comes)
+    peer = Peer()
+    data = DATA[:2000]
+    seen = _answered_by_heartbeats(peer, Op.WRITE_FILE, lost=10, offset=len(data) - 16)
+    res, _, _ = upload(peer, data=data, chunk_size=16, adaptive=False)
+    assert seen[0] == 11 and bytes(peer.ftp.files[PATH]) == data
+    assert res.crc32 == zlib.crc32(data)  # type: ignore[attr-defined]
+
+
 def test_a_live_flight_computer_whose_ftp_never_answers_fails_with_that_cause() -> None:
     peer = Peer()
-    seen = _crc_answered_by_heartbeats(peer, lost=10**6)
+    seen = _answered_by_heartbeats(peer, Op.CALC_FILE_CRC32, lost=10**6)
     with pytest.raises(LinkTimeout, match="CALC_FILE_CRC32 in 32 sends while the flight computer"):
         upload(peer, data=DATA[:2000])
     assert seen[0] == 32
