@@ -39,13 +39,13 @@ from protocols.b2r import file_crc32
 
 ACK_TIMEOUT_S = 0.05
 RETRIES = 6
-#: After :data:`BACKOFF_AFTER` timeouts in a row with no answer at all (a poll in which
-#: several in-flight frames expire counts once) the ACK timeout doubles per further one, up
-#: to this (TCP-style backoff); any answer resets it. A busy host (the emulator, a loaded
-#: bench PC) that pauses for a few hundred ms is not taken for a dead link, a lossy but live
-#: link keeps its short timeout (with 1 % byte loss, backing off from the first timeout
-#: cut the upload's goodput from 0.21 to 0.12 of the line rate), and a dead link is still
-#: declared within about 3 s.
+#: After :data:`BACKOFF_AFTER` timeouts in a row with nothing heard from the flight
+#: computer since the send (a poll in which several in-flight frames expire counts once) the
+#: ACK timeout doubles per further one, up to this (TCP-style backoff); any FTP answer
+#: resets it. A busy host (the emulator, a loaded bench PC) that pauses for a few hundred ms
+#: is not taken for a dead link, a lossy but live link keeps its short timeout (with 1 %
+#: byte loss, backing off from the first timeout cut the upload's goodput from 0.21 to 0.12
+#: of the line rate), and a dead link is declared after 1.65 s.
 MAX_ACK_TIMEOUT_S = 1.0
 BACKOFF_AFTER = 3
 MAX_SENDS_PER_CHUNK = 64  # fast retransmits included: beyond this the link is unusable
@@ -53,7 +53,7 @@ MAX_SENDS_PER_CHUNK = 64  # fast retransmits included: beyond this the link is u
 #: (telemetry, heartbeats) was lost on a live link: it does not count towards the retry
 #: limit (silence), only towards a cap on its sends: this one for a control request
 #: (create, CRC, terminate), MAX_SENDS_PER_CHUNK for a write.
-MAX_CONTROL_SENDS = 32
+MAX_CONTROL_SENDS = 16
 FRAMING = 10 + 3 + HEADER.size + 2  # MAVLink 2 header, FTP target bytes, FTP header, CRC
 CHUNK_SIZES = (16, 24, 32, 40, 48, 64, 80, 96, 128, 160, 200, MAX_DATA)
 
@@ -419,8 +419,8 @@ class FtpUpload(Service[UploadResult]):
             self._control_sends += 1
             if self._heard_at < ctl.sent_at:  # silence since the send
                 self._control_tries += 1
+                self._silent = silent_before + 1
             self.timeouts += 1
-            self._silent = silent_before + 1
             name = Op(ctl.payload.opcode).name
             if self._control_tries > self.retries:
                 return self._fail(
@@ -446,8 +446,8 @@ class FtpUpload(Service[UploadResult]):
             chunk = self.chunks[f.chunk]
             if self._heard_at < f.sent_at:  # silence since the send (else: lost, live link)
                 chunk.timeouts += 1
+                self._silent = silent_before + 1  # once per poll, however many frames expire
             self.timeouts += 1
-            self._silent = silent_before + 1  # once per poll, however many frames expire
             self.sizer.outcome(False, chunk.length)
             if chunk.timeouts > self.retries:
                 return [

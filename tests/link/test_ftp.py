@@ -155,9 +155,12 @@ def test_the_last_write_lost_on_a_live_link_is_retried_past_the_silence_limit() 
 def test_a_live_flight_computer_whose_ftp_never_answers_fails_with_that_cause() -> None:
     peer = Peer()
     seen = _answered_by_heartbeats(peer, Op.CALC_FILE_CRC32, lost=10**6)
-    with pytest.raises(LinkTimeout, match="CALC_FILE_CRC32 in 32 sends while the flight computer"):
-        upload(peer, data=DATA[:2000])
-    assert seen[0] == 32
+    sim = SimLink(peer)
+    with pytest.raises(LinkTimeout, match="CALC_FILE_CRC32 in 16 sends while the flight computer"):
+        sim.run(FtpUpload(DATA[:2000], PATH, baud=115200))
+    assert seen[0] == 16
+    # heard all along: no backoff, 16 CRC timeouts of 0.5 s after a 0.2 s upload
+    assert 16 * 0.5 < sim.now < 16 * 0.5 + 0.5
 
 
 def test_a_peer_that_stops_mid_upload_fails_on_silence() -> None:
