@@ -211,8 +211,8 @@ class FtpServer:
         ref = self.flash.root / "ref"
         return [p for p in ref.rglob("*") if not p.relative_to(ref).as_posix().startswith(".")]
 
-    def _check_new_entry(self) -> None:
-        if len(self._ref_entries()) >= self.partition_entries:
+    def _check_new_entry(self, entries: list[Path]) -> None:
+        if len(entries) >= self.partition_entries:
             self.counters.budget_refused += 1
             raise _NakError(ERR_FAIL_ERRNO, errno.ENOSPC)
 
@@ -235,9 +235,10 @@ class FtpServer:
             raise _NakError(ERR_NO_SESSIONS_AVAILABLE)
         if write:
             self._check_writable(path)
+            entries = self._ref_entries()  # one walk of /ref/ for both budgets
             if not host.exists():
-                self._check_new_entry()
-            others = sum(f.stat().st_size for f in self._ref_entries() if f.is_file() and f != host)
+                self._check_new_entry(entries)
+            others = sum(f.stat().st_size for f in entries if f.is_file() and f != host)
             flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if truncate else 0)
             try:
                 fd = os.open(host, flags, 0o644)
@@ -310,7 +311,7 @@ class FtpServer:
                 raise _NakError(ERR_FILE_EXISTS)
             if path == STAGED_FILE:
                 raise _NakError(ERR_FILE_PROTECTED)
-            self._check_new_entry()
+            self._check_new_entry(self._ref_entries())
             host.mkdir()
             return 0, b""
         if op == OP_CALC_FILE_CRC32:

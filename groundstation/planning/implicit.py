@@ -217,27 +217,30 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     y_e = inner(z_int, kk)
     idx_int = np.array([list(range(k * s, k * s + s + kw)) + tf_idx for k in ks], dtype=np.int64)
     c_int = ks[:, None].astype(float)
-    blocks = []
-    for name, g_part, cost_part, rows_part in (
-        (
+
+    def interval_block(name: str, g_part: ca.SX, cost_part: ca.SX, rows: np.ndarray) -> Block:
+        tag = name.replace(" ", "_")
+        outer = ca.Function(f"ihs_{tag}_outer", [z_int, kk, y_mid], [g_part, cost_part])
+        fn = ca.Function(f"ihs_{tag}", [z_int, kk], list(outer(z_int, kk, y_e)))
+        return Block(name, fn, idx_int, c_int, rows.astype(np.int64), (inner, outer))
+
+    blocks = [
+        interval_block(
             "interval",
             ca.vertcat(zeta, rm, *[_sx(g.fn(xm, um, tm)) for g in mid_groups]),
             ca.SX(0),
             ks[:, None] * n_per_int + np.arange(n_per_int)[None, :],
-        ),
-        (
-            "interval cost",
-            ca.vertcat(*int_parts) if int_parts else ca.SX(0, 1),
-            cost,
-            np.tile(r_integral + np.arange(n_integral), (n - 1, 1)),
-        ),
-    ):
-        if name == "interval cost" and not (int_parts or ocp.costs):
-            continue
-        tag = name.replace(" ", "_")
-        outer = ca.Function(f"ihs_{tag}_outer", [z_int, kk, y_mid], [g_part, cost_part])
-        fn = ca.Function(f"ihs_{tag}", [z_int, kk], list(outer(z_int, kk, y_e)))
-        blocks.append(Block(name, fn, idx_int, c_int, rows_part.astype(np.int64), (inner, outer)))
+        )
+    ]
+    if int_parts or ocp.costs:
+        blocks.append(
+            interval_block(
+                "interval cost",
+                ca.vertcat(*int_parts) if int_parts else ca.SX(0, 1),
+                cost,
+                np.tile(r_integral + np.arange(n_integral), (n - 1, 1)),
+            )
+        )
 
     xs, us, as_ = sym("")
     cs = ca.SX.sym("c")

@@ -294,7 +294,7 @@ def _infeasible(what: str, r: Result) -> str:
         return f"{what} was not found {tail}"
     motion = [v for v in r.violations if v.name.startswith(_MOTION)]
     own = [v for v in r.violations if not v.name.startswith(_MOTION)]
-    parts = [f"{what} cannot be planned in {r.knots} knots"]
+    parts = []
     if own:
         parts.append(f"violated constraints of the maneuver:\n{format_violations(own)}")
     if motion:
@@ -304,7 +304,7 @@ def _infeasible(what: str, r: Result) -> str:
             else "the maneuver's constraints are met only by violating the equations of motion"
         )
         parts.append(f"{lead}:\n{format_violations(motion, top=3)}")
-    return ";\n".join(parts[:1]) + "; " + "\n".join(parts[1:]) + f"\n{tail}"
+    return f"{what} cannot be planned in {r.knots} knots; " + "\n".join(parts) + f"\n{tail}"
 
 
 def plan_turn(
