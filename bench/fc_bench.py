@@ -49,7 +49,7 @@ def _reference() -> bytes:
         "tail": [0.05] * N_REF,
         "throttle": [1.0] * N_REF,
     }
-    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=1))
+    return b2r.encode(b2r.from_columns(cols, 10_000))
 
 
 class Ground:

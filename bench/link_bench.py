@@ -48,7 +48,7 @@ def reference_bytes() -> bytes:
         "tail": [0.1 * math.cos(k / 50) for k in range(n)],
         "throttle": [0.8] * n,
     }
-    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=1))
+    return b2r.encode(b2r.from_columns(cols, 10_000))
 
 
 def upload(data: bytes, faults: FaultConfig | None, seed: int, window: int = 6) -> dict[str, Any]:

@@ -173,8 +173,8 @@ class Firmware:
         self._clear = True
         self.faults = 0
 
-    def activate_reference(self, crc32: int) -> str | None:
-        return self.refstore.activate(crc32)
+    def activate_reference(self, identity: int) -> str | None:
+        return self.refstore.activate(identity)
 
     def schedule_reboot(self) -> None:
         self._reboot = True

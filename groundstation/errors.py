@@ -30,3 +30,11 @@ class ParameterError(B2Error, ValueError):
 
 class HilError(B2Error, RuntimeError):
     """A hardware-in-the-loop flight could not run (flight computer stalled, crashed)."""
+
+
+class OutputError(B2Error, FileExistsError):
+    """An output cannot be written where asked (it exists, it is the input, no directory)."""
+
+
+class InputError(B2Error, ValueError):
+    """A file or value the user gave cannot be used (unreadable, wrong format, too large)."""

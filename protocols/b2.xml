@@ -38,9 +38,9 @@
     </enum>
     <enum name="MAV_CMD">
       <entry value="45300" name="MAV_CMD_B2_ACTIVATE_REFERENCE" hasLocation="false" isDestination="false">
-        <description>Activate the staged reference table (uploaded by MAVLink FTP to /ref/staged.b2r). The flight computer checks the .b2r format and its CRC32 against the expected value, then atomically replaces the active table. A failed check leaves the previous table active and is answered MAV_RESULT_DENIED with a STATUSTEXT naming the cause.</description>
-        <param index="1" label="CRC low">Expected CRC32 of the file, low 16 bits (0-65535).</param>
-        <param index="2" label="CRC high">Expected CRC32 of the file, high 16 bits (0-65535).</param>
+        <description>Activate the staged reference table (uploaded by MAVLink FTP to /ref/staged.b2r). The flight computer checks the .b2r format and its trailer, and that the table's identity (the CRC-32 of its content without the trailer: the value the trailer holds) equals the expected one, then atomically replaces the active table and reports the new identity in B2_FC_STATUS.ref_id. A failed check leaves the previous table active and is answered MAV_RESULT_DENIED with a STATUSTEXT naming the cause. The ground confirms the activation by B2_FC_STATUS.ref_id, not by the ACK alone.</description>
+        <param index="1" label="Identity low">Expected identity of the staged table, low 16 bits (0-65535).</param>
+        <param index="2" label="Identity high">Expected identity of the staged table, high 16 bits (0-65535).</param>
         <param index="3">Reserved (0)</param>
         <param index="4">Reserved (0)</param>
         <param index="5">Reserved (0)</param>
@@ -63,8 +63,7 @@
     <message id="52500" name="B2_FC_STATUS">
       <description>Flight computer state, active reference and health counters. Sent at 2 Hz and on every state change.</description>
       <field type="uint32_t" name="time_boot_ms" units="ms">Board time since boot.</field>
-      <field type="uint32_t" name="ref_crc32">CRC32 of the active reference table (0 when none).</field>
-      <field type="uint32_t" name="ref_id">Reference id from the active table's header (0 when none).</field>
+      <field type="uint32_t" name="ref_id">Identity of the active reference table: the CRC-32 of its content without the trailer, the value its trailer holds (0 when none).</field>
       <field type="uint32_t" name="trigger_time_ms" units="ms">Board time at which the launch trigger fired (0 before it has).</field>
       <field type="uint32_t" name="faults" enum="B2_FAULT" display="bitmask">Latched fault flags.</field>
       <field type="uint32_t" name="tx_dropped">Telemetry frames dropped by the bounded TX queue since boot.</field>

@@ -4,12 +4,11 @@ Binary layout, all integers little-endian (what the Cortex-M4 reads natively)::
 
     offset  size  field
     0       4     magic            b"B2RF"
-    4       2     version          uint16, currently 1
+    4       2     version          uint16, 2 (1 is read too: same layout)
     6       2     n_channels       uint16, 1..MAX_CHANNELS
     8       4     n_samples        uint32, >= 1
     12      4     sample_period_us uint32, > 0 (10_000 for the 100 Hz loop)
-    16      4     ref_id           uint32, chosen by the planner (shown in B2_FC_STATUS)
-    20      12    reserved         zero
+    16      16    reserved         zero (version 1 held a planner-chosen id at 16; ignored)
     32      20*C  channel table: per channel
                     16  name       ASCII, NUL-padded, unique, [a-z0-9_]+
                     1   frac_bits  uint8, the channel's Q format (raw int32 = value * 2**frac_bits)
@@ -17,8 +16,14 @@ Binary layout, all integers little-endian (what the Cortex-M4 reads natively)::
     32+20C  4*C*N samples: int32, sample-major (sample 0 channel 0, sample 0 channel 1, ...)
     end-4   4     crc32            uint32, CRC-32/ISO-HDLC (zlib.crc32) of every byte before it
 
-The file CRC32 (what MAVLink FTP's CalcFileCRC32 reports for the whole file) is a separate
-check over all bytes, trailer included; see :func:`file_crc32`.
+**Identity.** A table's identity is the CRC-32 of its content without the trailer: the value
+the trailer holds (:func:`identity`, :attr:`ReferenceTable.identity`). Two tables that differ
+in any byte have different identities (up to CRC collisions); the same plan quantized the
+same way always has the same one. It is what ``MAV_CMD_B2_ACTIVATE_REFERENCE`` names, what
+``B2_FC_STATUS.ref_id`` reports and what the ground confirms after an activation. A CRC over
+the *whole* file is no identity: with the trailer included, zlib's CRC-32 is the constant
+residue 0x2144DF1C for every valid table. MAVLink FTP's CalcFileCRC32 checks a transfer, not
+an identity (:mod:`protocols.ftp`).
 
 Channel names the flight computer understands are listed in :data:`KNOWN_CHANNELS`; it
 requires :data:`REQUIRED_CHANNELS`. Unknown channels are carried but ignored on board.
@@ -32,13 +37,17 @@ import struct
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from protocols.errors import ReferenceFormatError, ReferenceValueError
 from protocols.scales import INT32_MAX, INT32_MIN, Q16_16, QFormat
 
 MAGIC = b"B2RF"
-VERSION = 1
-HEADER = struct.Struct("<4sHHIII12x")
+VERSION = 2
+#: Versions :func:`decode` reads: 1 differs only in what the reserved word at 16 meant.
+READ_VERSIONS = (1, 2)
+HEADER = struct.Struct("<4sHHII16x")
+TRAILER = struct.Struct("<I")
 CHANNEL = struct.Struct("<16sB3x")
 MAX_CHANNELS = 16
 NAME_RE = re.compile(r"^[a-z0-9_]{1,16}$")
@@ -74,11 +83,15 @@ class ReferenceTable:
     sample_period_us: int
     channels: tuple[Channel, ...]
     raw: tuple[tuple[int, ...], ...]  # raw[sample][channel]
-    ref_id: int = 0
     _index: dict[str, int] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self._index.update({c.name: i for i, c in enumerate(self.channels)})
+
+    @cached_property
+    def identity(self) -> int:
+        """The table's identity: the CRC-32 of its encoded content, trailer excluded."""
+        return identity(encode(self))
 
     @property
     def n_samples(self) -> int:
@@ -114,7 +127,6 @@ def from_columns(
     columns: Mapping[str, Sequence[float]],
     sample_period_us: int,
     *,
-    ref_id: int = 0,
     formats: Mapping[str, QFormat] | None = None,
 ) -> ReferenceTable:
     """Quantize SI columns into a table. Refuses NaN, inf and out-of-range values by name."""
@@ -149,7 +161,7 @@ def from_columns(
             raw_col.append(r)
         cols_raw.append(raw_col)
     raw = tuple(zip(*cols_raw, strict=True))
-    return ReferenceTable(sample_period_us, tuple(channels), raw, ref_id=ref_id)
+    return ReferenceTable(sample_period_us, tuple(channels), raw)
 
 
 def encode(table: ReferenceTable) -> bytes:
@@ -160,8 +172,6 @@ def encode(table: ReferenceTable) -> bytes:
         raise ReferenceValueError("a reference needs at least one sample")
     if not 0 < table.sample_period_us <= 0xFFFFFFFF:
         raise ReferenceValueError(f"sample period {table.sample_period_us} us out of range")
-    if not 0 <= table.ref_id <= 0xFFFFFFFF:
-        raise ReferenceValueError(f"ref_id {table.ref_id} does not fit uint32")
     names = [c.name for c in table.channels]
     if len(set(names)) != len(names):
         raise ReferenceValueError(f"duplicate channel names in {names}")
@@ -172,7 +182,6 @@ def encode(table: ReferenceTable) -> bytes:
             len(table.channels),
             table.n_samples,
             table.sample_period_us,
-            table.ref_id,
         )
     ]
     for ch in table.channels:
@@ -187,7 +196,7 @@ def encode(table: ReferenceTable) -> bytes:
         except struct.error as exc:
             raise ReferenceValueError(f"sample {k}: {exc}") from None
     body = b"".join(parts)
-    return body + struct.pack("<I", zlib.crc32(body))
+    return body + TRAILER.pack(zlib.crc32(body))
 
 
 def decode(data: bytes) -> ReferenceTable:
@@ -196,11 +205,13 @@ def decode(data: bytes) -> ReferenceTable:
         raise ReferenceFormatError(
             f"truncated: {len(data)} bytes, a .b2r header alone needs {HEADER.size + 4}"
         )
-    magic, version, n_ch, n_s, period, ref_id = HEADER.unpack_from(data, 0)
+    magic, version, n_ch, n_s, period = HEADER.unpack_from(data, 0)
     if magic != MAGIC:
         raise ReferenceFormatError(f"bad magic {magic!r}, expected {MAGIC!r}: not a .b2r file")
-    if version != VERSION:
-        raise ReferenceFormatError(f"unknown .b2r version {version}; this build reads {VERSION}")
+    if version not in READ_VERSIONS:
+        raise ReferenceFormatError(
+            f"unknown .b2r version {version}; this build reads {', '.join(map(str, READ_VERSIONS))}"
+        )
     if not 1 <= n_ch <= MAX_CHANNELS:
         raise ReferenceFormatError(f"{n_ch} channels; allowed 1..{MAX_CHANNELS}")
     if n_s < 1:
@@ -215,10 +226,7 @@ def decode(data: bytes) -> ReferenceTable:
         )
     if len(data) > expected:
         raise ReferenceFormatError(f"{len(data) - expected} trailing bytes after the CRC")
-    (crc,) = struct.unpack_from("<I", data, expected - 4)
-    actual = zlib.crc32(data[: expected - 4])
-    if crc != actual:
-        raise ReferenceFormatError(f"CRC mismatch: stored 0x{crc:08x}, computed 0x{actual:08x}")
+    identity(data)  # the trailer checks
     channels = []
     off = HEADER.size
     for i in range(n_ch):
@@ -238,12 +246,20 @@ def decode(data: bytes) -> ReferenceTable:
         raise ReferenceFormatError(f"duplicate channel names in {names}")
     row = struct.Struct(f"<{n_ch}i")
     raw = tuple(row.iter_unpack(data[off : expected - 4]))
-    return ReferenceTable(period, tuple(channels), raw, ref_id=ref_id)
+    return ReferenceTable(period, tuple(channels), raw)
 
 
-def file_crc32(data: bytes) -> int:
-    """CRC32 of a whole file as MAVLink FTP's CalcFileCRC32 reports it (zlib/ISO-HDLC)."""
-    return zlib.crc32(data) & 0xFFFFFFFF
+def identity(data: bytes) -> int:
+    """The identity of encoded ``.b2r`` bytes: the CRC-32 of everything before the trailer,
+    which is the value the trailer holds. Raises ReferenceFormatError when it does not."""
+    if len(data) < TRAILER.size:
+        raise ReferenceFormatError(f"truncated: {len(data)} bytes, no CRC trailer")
+    body = data[: -TRAILER.size]
+    (stored,) = TRAILER.unpack_from(data, len(body))
+    actual = zlib.crc32(body)
+    if stored != actual:
+        raise ReferenceFormatError(f"CRC mismatch: stored 0x{stored:08x}, computed 0x{actual:08x}")
+    return actual
 
 
 def validate_for_flight(table: ReferenceTable) -> None:

@@ -59,7 +59,7 @@ def _restart_check(flash: Path, old: bytes, new: bytes, params: dict[str, int]) 
             client = FlightComputer(conn)
             st = client.wait_status(5.0)
             got = {k: client.read_param(k).value for k in params}
-            again = table(120, ref_id=9, phase=2.0)
+            again = table(120, phase=2.0)
             client.upload_reference(again)
             after = client.wait_status(5.0)
         finally:
@@ -68,9 +68,9 @@ def _restart_check(flash: Path, old: bytes, new: bytes, params: dict[str, int]) 
         "flash_active": "new" if active == new else "old" if active == old else "MIXED",
         "flash_params_intact": all(stored.get(k) == v for k, v in params.items()),
         "boot_flash_fault": bool(st.faults & B2_FAULT_FLASH),
-        "boot_ref_matches_flash": st.ref_crc32 == b2r.file_crc32(active),
+        "boot_ref_matches_flash": st.ref_id == b2r.identity(active),
         "boot_params_match": got == params,
-        "upload_after_restart": after.ref_crc32 == b2r.file_crc32(again),
+        "upload_after_restart": after.ref_id == b2r.identity(again),
     }
 
 
@@ -80,7 +80,7 @@ def upload_kill_trial(seed: int, work: Path, *, at: str | float) -> dict[str, An
     its COMMAND_ACK arrived."""
     rng = random.Random(seed)
     flash = work / f"flash-{seed}-{at}"
-    old, new = table(150, ref_id=1), table(600, ref_id=2, phase=float(seed))
+    old, new = table(150), table(600, phase=float(seed))
     params = {"TRIG_COUNT": rng.randint(4, 50), "SRV_TRIM_L": rng.randint(-200, 200)}
     fc = FcChild(flash, "--pty")
     conn = _connect(fc)
@@ -107,7 +107,7 @@ def upload_kill_trial(seed: int, work: Path, *, at: str | float) -> dict[str, An
                 ground_error = f"{type(exc).__name__}: {exc}"[:120]
         else:
             run_service(conn, FtpUpload(new, STAGED_PATH, baud=115200))
-            crc = b2r.file_crc32(new)
+            crc = b2r.identity(new)
             if at == "ack":
                 client.command(commands.activate_reference(crc))
                 kill()
@@ -134,7 +134,7 @@ def param_kill_trial(seed: int, work: Path) -> dict[str, Any]:
     """Kill b2fc at a random moment while it writes parameter after parameter."""
     rng = random.Random(seed)
     flash = work / f"flash-param-{seed}"
-    ref = table(100, ref_id=3)
+    ref = table(100)
     values = [rng.randint(1, 50) for _ in range(40)]
     fc = FcChild(flash, "--pty")
     conn = _connect(fc)

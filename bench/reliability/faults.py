@@ -42,7 +42,7 @@ B2_CONTROL_BYTES = 12 + 50  # header+CRC and payload of B2_CONTROL (unsigned)
 BURST_LEN = 10
 
 
-def table(n: int, ref_id: int, phase: float = 0.0) -> bytes:
+def table(n: int, phase: float = 0.0) -> bytes:
     cols = {
         "time": [k / 100 for k in range(n)],
         "pitch": [0.3 + 0.1 * math.sin(k / 20 + phase) for k in range(n)],
@@ -51,7 +51,7 @@ def table(n: int, ref_id: int, phase: float = 0.0) -> bytes:
         "tail": [0.05 * math.cos(k / 30) for k in range(n)],
         "throttle": [0.9] * n,
     }
-    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=ref_id))
+    return b2r.encode(b2r.from_columns(cols, 10_000))
 
 
 def faults(kind: str, rate: float) -> FaultConfig | None:
@@ -76,12 +76,12 @@ def _bench(work: Path, old: bytes, f: FaultConfig | None, seed: int, **kw: Any) 
 def upload_trial(
     kind: str, rate: float, seed: int, *, n_samples: int = 300, max_s: float = 300.0
 ) -> dict[str, Any]:
-    old, new = table(100, ref_id=1), table(n_samples, ref_id=2, phase=1.0)
+    old, new = table(100), table(n_samples, phase=1.0)
     with tempfile.TemporaryDirectory(prefix="b2-upload-") as tmp:
         vb = _bench(Path(tmp), old, faults(kind, rate), seed)
         up = FtpUpload(new, STAGED, baud=115200)
         steps: list[Step] = [("hb", WaitHeartbeat(10.0)), ("upload", up),
-                 ("activate", commands.activate_reference(b2r.file_crc32(new)))]  # fmt: skip
+                 ("activate", commands.activate_reference(b2r.identity(new)))]  # fmt: skip
         error = None
         t0 = 0.0
         confirmed_by_status = False
@@ -92,15 +92,15 @@ def upload_trial(
             try:
                 vb.run(steps[2:], 30.0)
             except LinkTimeout:  # ACKs lost: the status stream says whether it happened
-                confirmed_by_status = _status_confirms(vb, b2r.file_crc32(new))
+                confirmed_by_status = _status_confirms(vb, b2r.identity(new))
                 if not confirmed_by_status:
                     raise
         except (B2Error, TimeoutError) as exc:
             error = f"{type(exc).__name__}: {str(exc)[:120]}"
         active = (Path(tmp) / "flash" / "ref" / "active.b2r").read_bytes()
-        crc = vb.fw.refstore.crc32
+        crc = vb.fw.refstore.identity
     flash = "new" if active == new else "old" if active == old else "MIXED"
-    ram_matches = crc == b2r.file_crc32(active)
+    ram_matches = crc == b2r.identity(active)
     if error is None and flash == "new" and ram_matches:
         outcome = "ok"
     elif error is not None and flash == "old" and ram_matches:
@@ -125,13 +125,13 @@ def upload_trial(
     }
 
 
-def _status_confirms(vb: VirtualBench, crc: int, within_s: float = 2.0) -> bool:
-    """As the ground's client does when ACKs are lost: B2_FC_STATUS reporting ``crc``."""
+def _status_confirms(vb: VirtualBench, identity: int, within_s: float = 2.0) -> bool:
+    """As the ground's client does: B2_FC_STATUS reporting the table ``identity`` active."""
     end = vb.t_us + within_s * 1e6
     while vb.t_us < end:
         vb.tick()
         st = vb.session.observer.status
-        if st is not None and st.ref_crc32 == crc:
+        if st is not None and st.ref_id == identity:
             return True
     return False
 
@@ -177,7 +177,7 @@ def flight_trial(
     kind: str, rate: float, seed: int, *, cut_s: float = 0.0, ref_samples: int = 300
 ) -> dict[str, Any]:
     """Set up, arm, throw and fly one reference through the faulty line (see module doc)."""
-    ref = table(ref_samples, ref_id=5)
+    ref = table(ref_samples)
     with tempfile.TemporaryDirectory(prefix="b2-flight-") as tmp:
         log = Path(tmp) / "flight.tlog"
         with TlogWriter(log) as rec:

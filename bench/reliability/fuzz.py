@@ -34,7 +34,7 @@ SIGNING_TS0 = 300_000_000_000  # 2015 + ~35 days, in 10 us units: any start work
 HANG_S = 120.0  # one chunk taking longer than this is a hang (the watchdog dumps stacks)
 
 
-def reference(n: int = 400, ref_id: int = 77) -> bytes:
+def reference(n: int = 400) -> bytes:
     cols = {
         "time": [k / 100 for k in range(n)],
         "pitch": [0.3 * math.sin(k / 30) for k in range(n)],
@@ -42,7 +42,7 @@ def reference(n: int = 400, ref_id: int = 77) -> bytes:
         "tail": [0.02] * n,
         "throttle": [0.9] * n,
     }
-    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=ref_id))
+    return b2r.encode(b2r.from_columns(cols, 10_000))
 
 
 def fuzz_key(seed: int) -> bytes:
@@ -82,7 +82,7 @@ def _inprocess(
     (flash / "ref" / "active.b2r").write_bytes(ref)
     rig = InProcessFc(flash, baud=baud)
     rig.step()
-    assert rig.fw.refstore.crc32 == b2r.file_crc32(ref), "the campaign's reference did not load"
+    assert rig.fw.refstore.identity == b2r.identity(ref), "the campaign's reference did not load"
     key = fuzz_key(seed) if signing else None
     if key is not None:
         rig.send(setup_signing_frame(key, SIGNING_TS0))
@@ -194,7 +194,7 @@ def _final_checks(  # noqa: PLR0917
     changed = {k: v for k, v in expected.items() if v != ParamOracle().values[k]}
     return {
         "reference_unchanged": hashlib.sha256(active).digest() == hashlib.sha256(ref).digest()
-        and rig.fw.refstore.crc32 == b2r.file_crc32(ref),
+        and rig.fw.refstore.identity == b2r.identity(ref),
         "params_ram_match_oracle": dict(rig.fw.params.values) == expected,
         "params_flash_match_oracle": all(stored.get(k, v) == v for k, v in expected.items())
         and all(stored.get(k) == v for k, v in changed.items()),

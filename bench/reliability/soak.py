@@ -118,10 +118,10 @@ def _run_service(b: Bench, name: str, svc: Any) -> None:
 
 
 def fly_cycles(b: Bench, minutes: float, rss: Any) -> dict[str, Any]:
-    ref = table(REF_SAMPLES, ref_id=20)
+    ref = table(REF_SAMPLES)
     for name, svc in (("hb", WaitHeartbeat(10.0)), ("params", ParamReadAll()),
                       ("upload", FtpUpload(ref, STAGED_PATH, baud=115200)),
-                      ("activate", commands.activate_reference(b2r.file_crc32(ref)))):  # fmt: skip
+                      ("activate", commands.activate_reference(b2r.identity(ref)))):  # fmt: skip
         _run_service(b, name, svc)
     samples = [(round(b.t_us / 6e7, 2), rss())]
     flights = 0

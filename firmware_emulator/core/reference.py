@@ -65,7 +65,7 @@ def ref_view(table: ReferenceTable) -> RefView:
         return tuple(requantize(row[i], fb, Q) for row in table.raw)
 
     return RefView(
-        ref_id=table.ref_id,
+        ref_id=table.identity,
         sample_period_us=table.sample_period_us,
         n_samples=table.n_samples,
         pitch=col("pitch"),

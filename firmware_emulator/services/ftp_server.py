@@ -33,7 +33,7 @@ Rules of this server:
   the flash);
 * ``CreateFile`` truncates an existing file (as PX4 does); ``OpenFileWO`` creates it if
   missing without truncating; ``CreateDirectory`` on an existing one is ``FileExists``;
-* CRC32 is ``protocols.b2r.file_crc32`` of the whole file.
+* CRC32 is ``protocols.ftp.file_crc32`` of the whole file (a transfer check).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from pathlib import Path
 
 from firmware_emulator.board import REF_PARTITION_BYTES, REF_PARTITION_ENTRIES, REF_STORE_BYTES
 from firmware_emulator.board.flash import FlashPathError, FlashStore
-from protocols.b2r import file_crc32
+from protocols.ftp import file_crc32
 
 PAYLOAD_LEN = 251
 DATA_LEN = 239

@@ -71,8 +71,7 @@ def status_fields(fw: Firmware) -> dict[str, Any]:
     st = fw.core_state
     return {
         "time_boot_ms": _boot_ms(fw),
-        "ref_crc32": fw.refstore.crc32 if fw.refstore.active is not None else 0,
-        "ref_id": fw.refstore.ref_id if fw.refstore.active is not None else 0,
+        "ref_id": fw.refstore.identity if fw.refstore.active is not None else 0,
         "trigger_time_ms": (st.trigger_time_us // 1000) & 0xFFFFFFFF,
         "faults": st.faults | fw.faults,
         "tx_dropped": min(fw.tx_drops(), 0xFFFFFFFF),

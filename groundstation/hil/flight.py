@@ -135,7 +135,7 @@ def _setup_steps(ref: Reference) -> list[tuple[str, object]]:
         ("heartbeat", WaitHeartbeat(timeout_s=10.0)),
         ("params", ParamReadAll()),
         ("upload", FtpUpload(ref.data, STAGED_PATH, baud=TELEMETRY_BAUD)),
-        ("activate", commands.activate_reference(ref.crc32)),
+        ("activate", commands.activate_reference(ref.identity)),
         ("arm", commands.arm(True)),
     ]
 

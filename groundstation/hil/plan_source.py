@@ -56,7 +56,7 @@ def _planner() -> Callable[[], bytes] | None:
     return run
 
 
-def sample_plan(result: Any, *, ref_id: int = 1) -> bytes:
+def sample_plan(result: Any) -> bytes:
     """``.b2r`` of a launch ``Result`` (state ``q_y, p_x, p_z, q_DV, dq_y, dp_x, dp_z, dq_DV``)
     sampled every 10 ms from its start to its end, full throttle throughout."""
     n = int(np.floor((result.tf - result.t0) * 1e6 / TICK_US + 1e-9)) + 1
@@ -73,7 +73,7 @@ def sample_plan(result: Any, *, ref_id: int = 1) -> bytes:
         "tail": x[:, 3].tolist(),
         "throttle": [1.0] * n,
     }
-    return b2r.encode(b2r.from_columns(cols, TICK_US, ref_id=ref_id))
+    return b2r.encode(b2r.from_columns(cols, TICK_US))
 
 
 def _key() -> str:

@@ -39,8 +39,8 @@ class Reference:
         return float(self.pitch[0])
 
     @property
-    def crc32(self) -> int:
-        return b2r.file_crc32(self.data)
+    def identity(self) -> int:
+        return self.table.identity
 
 
 def from_bytes(data: bytes, source: str = "reference") -> Reference:

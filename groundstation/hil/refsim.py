@@ -40,7 +40,6 @@ def simulated_reference(
     speed_ms: float = 9.0,
     duration_s: float = 1.5,
     tail_rad: float = 0.0,
-    ref_id: int = 1,
 ) -> bytes:
     """``.b2r`` bytes of the open-loop flight (see the module docstring)."""
     n = round(duration_s * 1e6 / TICK_US)
@@ -68,4 +67,4 @@ def simulated_reference(
         "tail": [tail_rad] * n,
         "throttle": [1.0] * n,
     }
-    return b2r.encode(b2r.from_columns(cols, TICK_US, ref_id=ref_id))
+    return b2r.encode(b2r.from_columns(cols, TICK_US))

@@ -15,23 +15,22 @@ from groundstation.link.commands import CommandResult, CommandService
 from groundstation.link.connection import Connection
 from groundstation.link.events import MessageEvent
 from groundstation.link.ftp import FtpUpload, UploadResult
-from groundstation.link.ftp_wire import MAX_DATA
 from groundstation.link.messages import B2FcStatus, Heartbeat
 from groundstation.link.params import Param, ParamRead, ParamReadAll, ParamWrite
 from groundstation.link.service import run_service
 from groundstation.link.signing import setup_signing_message
 from protocols import b2r
+from protocols.ftp import MAX_DATA
+from protocols.wire import STAGED_PATH, B2Command, FcState
 
-#: B2_FC_STATE values in which the flight computer is armed (ARMED, FLYING).
-_ARMED_STATES = (3, 4)
-
-STAGED_PATH = "/ref/staged.b2r"
+#: How long B2_FC_STATUS (2 Hz) may take to show a table active after its activation.
+ACTIVATION_STATUS_TIMEOUT_S = 2.0
 
 
 @dataclass(frozen=True, slots=True)
 class ReferenceUpload:
     upload: UploadResult
-    ref_id: int
+    identity: int  # the table's content identity (protocols.b2r), confirmed active
     n_samples: int
     n_channels: int
 
@@ -44,6 +43,9 @@ def validate_reference(data: bytes, source: str = "reference") -> b2r.ReferenceT
     except b2r.ReferenceFormatError as exc:
         raise b2r.ReferenceFormatError(f"{source} is not a valid .b2r: {exc}") from exc
     return table
+
+
+_ARMED = frozenset(s for s in FcState if s.armed)
 
 
 class FlightComputer:
@@ -78,11 +80,11 @@ class FlightComputer:
 
     def arm(self) -> None:
         """Arm; confirmed by COMMAND_ACK, or by B2_FC_STATUS when the ACK is lost."""
-        self._confirmed(lambda: commands.arm(True), lambda st: st.state in _ARMED_STATES)
+        self._confirmed(lambda: commands.arm(True), lambda st: st.state in _ARMED)
 
     def disarm(self) -> None:
         """Disarm; confirmed by COMMAND_ACK, or by B2_FC_STATUS when the ACK is lost."""
-        self._confirmed(lambda: commands.arm(False), lambda st: st.state not in _ARMED_STATES)
+        self._confirmed(lambda: commands.arm(False), lambda st: st.state not in _ARMED)
 
     def _confirmed(
         self,
@@ -119,7 +121,7 @@ class FlightComputer:
         raise last
 
     def clear_faults(self) -> CommandResult:
-        return self.command(CommandService(commands.MAV_CMD_B2_CLEAR_FAULTS))
+        return self.command(CommandService(B2Command.CLEAR_FAULTS))
 
     # ---- reference upload ----------------------------------------------------------
 
@@ -131,10 +133,11 @@ class FlightComputer:
         window: int = 6,
         chunk_size: int = MAX_DATA,
     ) -> ReferenceUpload:
-        """Validate locally, upload by FTP, check the CRC, activate.
+        """Validate locally, upload by FTP, check the transfer's CRC, activate the table by
+        its identity and confirm that identity in B2_FC_STATUS.
 
         A failure at any step leaves the flight computer's previous reference active
-        (the staged file is only activated after its CRC matched).
+        (the staged file is only activated when its identity is the one asked for).
         """
         table = validate_reference(data)
         ftp = FtpUpload(
@@ -154,16 +157,30 @@ class FlightComputer:
                 f"upload of the reference failed: {exc}; the previous reference stays active"
             ) from exc
         try:
-            self._activate(result.crc32)
+            self._activate(table.identity)
         except (LinkError, CommandRefused) as exc:
             raise type(exc)(f"{exc}; the previous reference stays active") from exc
-        return ReferenceUpload(result, table.ref_id, table.n_samples, len(table.channels))
+        return ReferenceUpload(result, table.identity, table.n_samples, len(table.channels))
 
-    def _activate(self, crc32: int) -> None:
-        """Activate the staged table (idempotent: the same staged file, the same CRC)."""
-        self._confirmed(
-            lambda: commands.activate_reference(crc32), lambda st: st.ref_crc32 == crc32
-        )
+    def _activate(self, identity: int) -> None:
+        """Activate the staged table by its identity (idempotent), then confirm that the
+        flight computer reports it active: an ACK alone is not enough."""
+
+        def active(st: B2FcStatus) -> bool:
+            return st.ref_id == identity
+
+        self._confirmed(lambda: commands.activate_reference(identity), active)
+        try:
+            self.wait_for(
+                B2FcStatus,
+                ACTIVATION_STATUS_TIMEOUT_S,
+                lambda ev: isinstance(ev.message, B2FcStatus) and active(ev.message),
+            )
+        except LinkTimeout:
+            raise LinkError(
+                f"the flight computer did not report table 0x{identity:08x} active within "
+                f"{ACTIVATION_STATUS_TIMEOUT_S:g} s of activating it"
+            ) from None
 
     # ---- status and signing --------------------------------------------------------
 

@@ -197,11 +197,14 @@ def arm(armed: bool = True, *, timeout_s: float = 1.0, retries: int = 3) -> Comm
     )
 
 
-def activate_reference(crc32: int, *, timeout_s: float = 1.0, retries: int = 3) -> CommandService:
-    """``MAV_CMD_B2_ACTIVATE_REFERENCE(crc & 0xFFFF, crc >> 16)``."""
+def activate_reference(
+    identity: int, *, timeout_s: float = 1.0, retries: int = 3
+) -> CommandService:
+    """``MAV_CMD_B2_ACTIVATE_REFERENCE(id & 0xFFFF, id >> 16)``: activate the staged table
+    if its identity (``protocols.b2r.identity``) is ``identity``."""
     return CommandService(
         MAV_CMD_B2_ACTIVATE_REFERENCE,
-        (float(crc32 & 0xFFFF), float(crc32 >> 16)),
+        (float(identity & 0xFFFF), float(identity >> 16)),
         timeout_s=timeout_s,
         retries=retries,
     )

@@ -32,10 +32,9 @@ from dataclasses import dataclass
 from groundstation.errors import CommandRefused, LinkTimeout
 from groundstation.link.codec import FC_COMPID, FC_SYSID, GCS_COMPID, GCS_SYSID
 from groundstation.link.events import MessageEvent
-from groundstation.link.ftp_wire import HEADER, MAX_DATA, FtpPayload, NakError, Op
 from groundstation.link.messages import FileTransferProtocol, Message
 from groundstation.link.service import Outgoing, Service, due
-from protocols.b2r import file_crc32
+from protocols.ftp import HEADER, MAX_DATA, FtpError, FtpOpcode, FtpPayload, file_crc32
 
 ACK_TIMEOUT_S = 0.05
 RETRIES = 6
@@ -192,7 +191,9 @@ class FtpUpload(Service[UploadResult]):
         start = max(now, self._wire_free)
         self._wire_free = start + self._wire_time(len(payload.data))
         self._tx_no += 1
-        timeout = self.crc_timeout if payload.opcode == Op.CALC_FILE_CRC32 else self.ack_timeout
+        timeout = (
+            self.crc_timeout if payload.opcode == FtpOpcode.CALC_FILE_CRC32 else self.ack_timeout
+        )
         doublings = min(max(self._silent - BACKOFF_AFTER + 1, 0), 8)
         timeout = min(timeout * (1 << doublings), max(timeout, MAX_ACK_TIMEOUT_S))
         flight = _InFlight(chunk, payload, self._tx_no, self._wire_free + timeout, now)
@@ -223,7 +224,7 @@ class FtpUpload(Service[UploadResult]):
             times.append(max(now, self._ready_at()))
         self.deadline = min(times) if times else None
 
-    def _control_request(self, op: Op, now: float, data: bytes = b"") -> Outgoing:
+    def _control_request(self, op: FtpOpcode, now: float, data: bytes = b"") -> Outgoing:
         self._control_tries = self._control_sends = 0
         payload = FtpPayload(self._new_seq(), self.session, op, len(data), data=data)
         out = [self._transmit(payload, now, -1)]
@@ -237,7 +238,9 @@ class FtpUpload(Service[UploadResult]):
         if self._session_open:
             # best effort: free the server's only session; no answer is awaited
             self._session_open = False
-            return [self._frame(FtpPayload(self._new_seq(), self.session, Op.TERMINATE_SESSION))]
+            return [
+                self._frame(FtpPayload(self._new_seq(), self.session, FtpOpcode.TERMINATE_SESSION))
+            ]
         return []
 
     # ---- Service -------------------------------------------------------------------
@@ -245,7 +248,7 @@ class FtpUpload(Service[UploadResult]):
     def start(self, now: float) -> Outgoing:
         self._t0 = now
         self._wire_free = now
-        return self._control_request(Op.CREATE_FILE, now, self.path.encode())
+        return self._control_request(FtpOpcode.CREATE_FILE, now, self.path.encode())
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
         msg = event.message
@@ -256,53 +259,53 @@ class FtpUpload(Service[UploadResult]):
         if (event.sysid, event.compid) != self.target or msg.target_system not in (0, self.me[0]):
             return []
         reply = FtpPayload.decode(msg.payload)
-        if reply.opcode not in (Op.ACK, Op.NAK):
+        if reply.opcode not in (FtpOpcode.ACK, FtpOpcode.NAK):
             return []
         self._silent = 0  # the flight computer answers: back to the service's ACK timeout
         req_seq = (reply.seq - 1) & 0xFFFF
         if self._control is not None and self._control.payload.seq == req_seq:
             return self._on_control_reply(reply, now)
         flight = self._inflight.get(req_seq)
-        if flight is None or reply.req_opcode != Op.WRITE_FILE:
+        if flight is None or reply.req_opcode != FtpOpcode.WRITE_FILE:
             return []  # late or duplicate reply
         del self._inflight[req_seq]
         return self._on_write_reply(flight, reply, now)
 
     def _on_control_reply(self, reply: FtpPayload, now: float) -> Outgoing:
         assert self._control is not None
-        op = Op(self._control.payload.opcode)
+        op = FtpOpcode(self._control.payload.opcode)
         if reply.req_opcode != op:
             return []
         self._control = None
-        nak = reply.opcode == Op.NAK
+        nak = reply.opcode == FtpOpcode.NAK
         code = reply.data[0] if (nak and reply.data) else 0
         path = self.path.encode()
-        if op is Op.CREATE_FILE:
-            if nak and code == NakError.NO_SESSIONS_AVAILABLE and self.phase == "create":
+        if op is FtpOpcode.CREATE_FILE:
+            if nak and code == FtpError.NO_SESSIONS_AVAILABLE and self.phase == "create":
                 self.phase = "reset"  # a session left open by an interrupted upload
-                return self._control_request(Op.RESET_SESSIONS, now)
-            if nak and code == NakError.FILE_EXISTS and self.phase in ("create", "reset"):
+                return self._control_request(FtpOpcode.RESET_SESSIONS, now)
+            if nak and code == FtpError.FILE_EXISTS and self.phase in ("create", "reset"):
                 self.phase = "remove"
-                return self._control_request(Op.REMOVE_FILE, now, path)
+                return self._control_request(FtpOpcode.REMOVE_FILE, now, path)
             if nak:
                 return self._fail(_refused(f"CreateFile {self.path}", reply))
             self.session = reply.session
             self._session_open = True
             self.phase = "write"
             return self._pump(now)
-        if op is Op.RESET_SESSIONS:
-            return self._control_request(Op.CREATE_FILE, now, path)
-        if op is Op.REMOVE_FILE:
-            if nak and code != NakError.FILE_NOT_FOUND:
+        if op is FtpOpcode.RESET_SESSIONS:
+            return self._control_request(FtpOpcode.CREATE_FILE, now, path)
+        if op is FtpOpcode.REMOVE_FILE:
+            if nak and code != FtpError.FILE_NOT_FOUND:
                 return self._fail(_refused(f"RemoveFile {self.path}", reply))
             self.phase = "create_again"
-            return self._control_request(Op.CREATE_FILE, now, path)
-        if op is Op.TERMINATE_SESSION:
+            return self._control_request(FtpOpcode.CREATE_FILE, now, path)
+        if op is FtpOpcode.TERMINATE_SESSION:
             # a NAK means the session was already closed (the first ACK was lost)
             self._session_open = False
             self.phase = "crc"
-            return self._control_request(Op.CALC_FILE_CRC32, now, path)
-        if op is Op.CALC_FILE_CRC32:
+            return self._control_request(FtpOpcode.CALC_FILE_CRC32, now, path)
+        if op is FtpOpcode.CALC_FILE_CRC32:
             return self._on_crc(reply, nak, now)
         return []
 
@@ -335,7 +338,7 @@ class FtpUpload(Service[UploadResult]):
 
     def _on_write_reply(self, flight: _InFlight, reply: FtpPayload, now: float) -> Outgoing:
         chunk = self.chunks[flight.chunk]
-        if reply.opcode == Op.NAK:
+        if reply.opcode == FtpOpcode.NAK:
             return self._fail(_refused(f"WriteFile at offset {chunk.offset}", reply))
         self.sizer.outcome(True, chunk.length)
         for seq in [s for s, f in self._inflight.items() if f.chunk == flight.chunk]:
@@ -382,7 +385,12 @@ class FtpUpload(Service[UploadResult]):
         chunk.sends += 1
         data = self.data[chunk.offset : chunk.offset + chunk.length]
         payload = FtpPayload(
-            self._new_seq(), self.session, Op.WRITE_FILE, len(data), offset=chunk.offset, data=data
+            self._new_seq(),
+            self.session,
+            FtpOpcode.WRITE_FILE,
+            len(data),
+            offset=chunk.offset,
+            data=data,
         )
         return [self._transmit(payload, now, index)]
 
@@ -404,7 +412,7 @@ class FtpUpload(Service[UploadResult]):
             and all(c.acked for c in self.chunks)
         ):
             self.phase = "terminate"
-            out.extend(self._control_request(Op.TERMINATE_SESSION, now))
+            out.extend(self._control_request(FtpOpcode.TERMINATE_SESSION, now))
             return out
         self._update_deadline(now)
         return out
@@ -421,7 +429,7 @@ class FtpUpload(Service[UploadResult]):
                 self._control_tries += 1
                 self._silent = silent_before + 1
             self.timeouts += 1
-            name = Op(ctl.payload.opcode).name
+            name = FtpOpcode(ctl.payload.opcode).name
             if self._control_tries > self.retries:
                 return self._fail(
                     LinkTimeout(

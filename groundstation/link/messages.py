@@ -253,8 +253,7 @@ class HilActuatorControls(Message):
 class B2FcStatus(Message):
     NAME: ClassVar[str] = "B2_FC_STATUS"
     time_boot_ms: int
-    ref_crc32: int
-    ref_id: int
+    ref_id: int  # identity of the active table (protocols.b2r.identity), 0: none
     trigger_time_ms: int
     faults: int
     tx_dropped: int

@@ -12,7 +12,6 @@ same id. Files are written atomically (temporary file, then rename).
 from __future__ import annotations
 
 import os
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -60,9 +59,7 @@ def reference_columns(plan: object, period_us: int = PERIOD_US) -> dict[str, np.
 
 def reference_table(plan: object, period_us: int = PERIOD_US) -> b2r.ReferenceTable:
     cols = reference_columns(plan, period_us)
-    table = b2r.from_columns({k: v.tolist() for k, v in cols.items()}, period_us)
-    ref_id = zlib.crc32(np.asarray(table.raw, dtype="<i4").tobytes()) & 0xFFFFFFFF
-    return b2r.ReferenceTable(table.sample_period_us, table.channels, table.raw, ref_id=ref_id)
+    return b2r.from_columns({k: v.tolist() for k, v in cols.items()}, period_us)
 
 
 def reference_bytes(plan: object, period_us: int = PERIOD_US) -> bytes:

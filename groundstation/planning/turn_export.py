@@ -15,7 +15,6 @@ import csv
 import io
 import math
 import os
-import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -75,11 +74,8 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 
 def reference_table(cols: Mapping[str, np.ndarray]) -> b2r.ReferenceTable:
-    """Quantize the columns; the ``ref_id`` is a CRC of the samples (same plan, same id)."""
-    ref_id = zlib.crc32(np.column_stack(list(cols.values())).astype("<f8").tobytes())
-    return b2r.from_columns(
-        {k: v.tolist() for k, v in cols.items()}, SAMPLE_PERIOD_US, ref_id=ref_id
-    )
+    """Quantize the columns (the table's identity is its content's CRC, protocols.b2r)."""
+    return b2r.from_columns({k: v.tolist() for k, v in cols.items()}, SAMPLE_PERIOD_US)
 
 
 def write_reference(plan: TurnPlan, out: str | Path) -> tuple[Path, Path, b2r.ReferenceTable]:

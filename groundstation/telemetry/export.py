@@ -35,7 +35,6 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import scipy.io
 
-from groundstation.link.ftp_wire import FtpPayload
 from groundstation.link.messages import (
     B2Control,
     FileTransferProtocol,
@@ -46,6 +45,7 @@ from groundstation.link.messages import (
     SetupSigning,
 )
 from groundstation.telemetry.tlog import ReadReport, read_frames
+from protocols.ftp import FtpPayload
 
 FORMATS = ("csv", "parquet", "mat")
 

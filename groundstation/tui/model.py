@@ -46,7 +46,7 @@ class ConnectionStatus:
     packet_loss: float = 0.0  # fraction 0..1 of expected frames missing
     fc_state: str | None = None  # FC_STATES name, None before the first B2_FC_STATUS
     faults: int = 0
-    ref_crc32: int = 0  # CRC32 of the FC's active reference (0: none)
+    ref_id: int = 0  # identity of the FC's active reference (protocols.b2r), 0: none
     signing: bool = False
     recording: Path | None = None
     hil: bool = False
@@ -156,7 +156,8 @@ class PlanSummary:
 class UploadOutcome:
     path: Path
     size: int
-    crc32: int
+    crc32: int  # CalcFileCRC32 of the transfer, equal to the file's
+    identity: int  # the table's identity (protocols.b2r); confirmed active when activated
     activated: bool
 
 

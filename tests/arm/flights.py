@@ -77,7 +77,7 @@ def random_reference(rng: random.Random) -> RefView:
         cols["tail_rot"] = [rng.uniform(-0.5, 0.5) for _ in range(n)]
     if rng.random() < 0.3:
         cols["tail"] = [rng.choice([0.0, 30.0, -30.0, 1000.0]) for _ in range(n)]
-    return ref_view(b2r.from_columns(cols, period, ref_id=rng.randint(0, 2**32 - 1)))
+    return ref_view(b2r.from_columns(cols, period))
 
 
 def random_flight(seed: int, n_ticks: int) -> Flight:

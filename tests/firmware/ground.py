@@ -238,7 +238,7 @@ def running(flash: Path, *extra: str, lockstep: bool = False) -> Iterator[tuple[
         fc.kill()
 
 
-def reference_bytes(n: int = 50, ref_id: int = 7, throttle: float = 1.0) -> bytes:
+def reference_bytes(n: int = 50, throttle: float = 1.0) -> bytes:
     """A small valid .b2r: n samples at 100 Hz, gentle climb, full throttle."""
     cols = {
         "time": [k / 100 for k in range(n)],
@@ -247,7 +247,7 @@ def reference_bytes(n: int = 50, ref_id: int = 7, throttle: float = 1.0) -> byte
         "tail": [0.0] * n,
         "throttle": [throttle] * n,
     }
-    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=ref_id))
+    return b2r.encode(b2r.from_columns(cols, 10_000))
 
 
 class Hil:

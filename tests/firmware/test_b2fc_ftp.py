@@ -7,6 +7,7 @@ import struct
 from typing import Any
 
 from protocols import b2r
+from protocols.ftp import file_crc32
 from tests.firmware.ground import (
     ACK,
     CRC32,
@@ -71,14 +72,14 @@ def _read_back(tel: Peer, path: str, seq: int) -> bytes:
 
 def test_upload_crc_activate_and_read_back(fc: FcHandles) -> None:
     _, tel, _ = fc
-    ref = reference_bytes(n=300, ref_id=41)
+    ref = reference_bytes(n=300)
     seq = upload(tel, STAGED, ref)
     r = ftp_fields(tel.ftp(seq, CRC32, data=STAGED.encode()))
-    assert r[2] == ACK and struct.unpack("<I", r[5])[0] == b2r.file_crc32(ref)
-    ack = _activate(tel, b2r.file_crc32(ref))
+    assert r[2] == ACK and struct.unpack("<I", r[5])[0] == file_crc32(ref)
+    ack = _activate(tel, b2r.identity(ref))
     assert ack.result == 0  # MAV_RESULT_ACCEPTED
     st = _status(tel, state=2)  # REFERENCE_LOADED
-    assert st.ref_crc32 == b2r.file_crc32(ref) and st.ref_id == 41
+    assert st.ref_id == b2r.identity(ref)
     assert _read_back(tel, "/ref/active.b2r", seq + 2) == ref
     r = ftp_fields(tel.ftp(seq + 40, LIST, data=b"/ref"))
     assert r[2] == ACK
@@ -89,33 +90,34 @@ def test_upload_crc_activate_and_read_back(fc: FcHandles) -> None:
 
 def test_partial_or_bad_upload_leaves_previous_table_active(fc: FcHandles) -> None:
     _, tel, _ = fc
-    good = reference_bytes(n=100, ref_id=1)
+    good = reference_bytes(n=100)
     seq = upload(tel, STAGED, good)
-    assert _activate(tel, b2r.file_crc32(good)).result == 0
-    _status(tel, state=2, ref_id=1)
+    assert _activate(tel, b2r.identity(good)).result == 0
+    _status(tel, state=2)
 
     # an upload cut short: the staged file is a prefix of a new table
-    new = reference_bytes(n=200, ref_id=2)
+    new = reference_bytes(n=200)
     part = new[: len(new) // 2]
     seq = upload(tel, STAGED, part, seq0=seq)
     tel.seen.clear()
-    assert _activate(tel, b2r.file_crc32(new)).result == 2  # DENIED: CRC of the full table
-    texts = tel.texts()
-    assert "CRC mismatch" in texts
+    assert _activate(tel, b2r.identity(new)).result == 2  # DENIED: the staged file is a prefix
+    assert "truncated" in tel.texts()
+    # a whole table staged, but not the one the ground asks for: refused by its identity
+    other = reference_bytes(n=150)
+    seq = upload(tel, STAGED, other, seq0=seq)
     tel.seen.clear()
-    assert _activate(tel, b2r.file_crc32(part)).result == 2  # CRC matches, file is truncated
-    texts = tel.texts()
-    assert "truncated" in texts
+    assert _activate(tel, b2r.identity(new)).result == 2
+    assert f"staged table is 0x{b2r.identity(other):08x}" in tel.texts()
     st = _status(tel, state=2)
-    assert st.ref_id == 1 and st.ref_crc32 == b2r.file_crc32(good)
+    assert st.ref_id == b2r.identity(good)
 
     # a table without a required channel is refused by name
-    bad = b2r.encode(b2r.from_columns({"pitch": [0.0], "alt": [0.0]}, 10_000, ref_id=3))
+    bad = b2r.encode(b2r.from_columns({"pitch": [0.0], "alt": [0.0]}, 10_000))
     upload(tel, STAGED, bad, seq0=seq + 100)
     tel.seen.clear()
-    assert _activate(tel, b2r.file_crc32(bad)).result == 2
+    assert _activate(tel, b2r.identity(bad)).result == 2
     assert "required channels" in tel.texts()
-    assert _status(tel, state=2).ref_id == 1
+    assert _status(tel, state=2).ref_id == b2r.identity(good)
 
 
 def test_path_traversal_refused(fc: FcHandles) -> None:

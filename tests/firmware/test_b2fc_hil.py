@@ -50,7 +50,7 @@ def test_lockstep_launch_to_done(fc_lockstep: FcHandles) -> None:
     tel.idle = hil.step  # in lockstep the link moves only while the plant steps
     ref = reference_bytes(n=N_SAMPLES)
     upload(tel, "/ref/staged.b2r", ref)
-    crc = b2r.file_crc32(ref)
+    crc = b2r.identity(ref)
     assert tel.command_ack(ACTIVATE, crc & 0xFFFF, crc >> 16).result == 0
     tel.wait(_state_is(LOADED))
     tel.idle = None

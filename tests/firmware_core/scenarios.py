@@ -29,7 +29,7 @@ def launch_table(n: int = N_REF, *, period_us: int = TICK_US, with_rates: bool =
         cols["pitch_rate"] = [math.radians(-10) / T] * n
         cols["climb"] = [math.pi / (2 * T) * math.sin(math.pi * tk / T) for tk in t]
         cols["tail_rot"] = [0.05 * math.sin(2 * math.pi * tk / T) for tk in t]
-    return ref_view(b2r.from_columns(cols, period_us, ref_id=7))
+    return ref_view(b2r.from_columns(cols, period_us))
 
 
 @dataclass(frozen=True)

@@ -21,13 +21,14 @@ from groundstation.link.ftp import FtpUpload
 from groundstation.link.messages import B2FcStatus
 from groundstation.link.service import run_service
 from protocols import b2r
+from protocols.ftp import file_crc32
 from protocols.vlink import FaultConfig
 from tests.link.relay import B2fc, Relay
 
 pytestmark = pytest.mark.slow
 
 
-def reference(n: int, ref_id: int, phase: float = 0.0) -> bytes:
+def reference(n: int, phase: float = 0.0) -> bytes:
     cols = {
         "time": [k * 0.01 for k in range(n)],
         "pitch": [0.3 * math.sin(k / 40 + phase) for k in range(n)],
@@ -36,7 +37,7 @@ def reference(n: int, ref_id: int, phase: float = 0.0) -> bytes:
         "throttle": [0.8] * n,
         "climb": [1.0] * n,
     }
-    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=ref_id))
+    return b2r.encode(b2r.from_columns(cols, 10_000))
 
 
 @pytest.fixture
@@ -60,7 +61,7 @@ def active(fc: B2fc) -> bytes:
 
 def test_upload_is_bit_identical_through_byte_loss_and_bit_flips(tmp_path: Path) -> None:
     faults = FaultConfig(drop=0.01, bitflip=0.001)
-    data = reference(200, ref_id=7)  # 4.9 KB
+    data = reference(200)  # 4.9 KB
     with (
         Relay(faults_up=faults, faults_down=faults, seed=3) as relay,
         B2fc(relay.fc.slave_path, tmp_path / "flash") as fc,
@@ -69,19 +70,19 @@ def test_upload_is_bit_identical_through_byte_loss_and_bit_flips(tmp_path: Path)
         conn.wait_heartbeat(15.0)
         result = FlightComputer(conn).upload_reference(data)
         assert active(fc) == data
-        assert result.upload.crc32 == b2r.file_crc32(data)
+        assert result.upload.crc32 == file_crc32(data) and result.identity == b2r.identity(data)
         assert result.upload.retransmissions > 0  # the faults did bite
         status = FlightComputer(conn).wait_status(5.0)
-        assert status.ref_crc32 == b2r.file_crc32(data) and status.ref_id == 7
+        assert status.ref_id == b2r.identity(data)
         assert relay.up.counters.dropped > 0 and relay.up.counters.bitflips > 0
 
 
 def test_upload_cut_half_way_keeps_the_old_reference(rig: tuple[Relay, B2fc, Connection]) -> None:
     relay, fc, conn = rig
     client = FlightComputer(conn)
-    old = reference(300, ref_id=1)
+    old = reference(300)
     client.upload_reference(old)
-    new = reference(2000, ref_id=2, phase=1.0)
+    new = reference(2000, phase=1.0)
     cut_at = relay.up_bytes + len(new) // 2
 
     def progress(done: int, total: int) -> None:
@@ -93,7 +94,7 @@ def test_upload_cut_half_way_keeps_the_old_reference(rig: tuple[Relay, B2fc, Con
     relay.restore_up()
     assert active(fc) == old
     st = client.wait_status(5.0)
-    assert st.ref_crc32 == b2r.file_crc32(old) and st.ref_id == 1
+    assert st.ref_id == b2r.identity(old)
     # and the link is usable again: the next upload goes through (stale session reset)
     client.upload_reference(new)
     assert active(fc) == new
@@ -102,7 +103,7 @@ def test_upload_cut_half_way_keeps_the_old_reference(rig: tuple[Relay, B2fc, Con
 def test_activation_refused_names_the_cause(rig: tuple[Relay, B2fc, Connection]) -> None:
     _, fc, conn = rig
     client = FlightComputer(conn)
-    good = reference(100, ref_id=3)
+    good = reference(100)
     client.upload_reference(good)
     # a staged file whose CRC is right but which is not a flight-ready table
     bad = b2r.encode(b2r.from_columns({"pitch": [0.0] * 10}, 10_000))
@@ -165,4 +166,4 @@ def test_a_link_error_reaches_the_caller(rig: tuple[Relay, B2fc, Connection]) ->
     relay, _, conn = rig
     relay.ground.close()  # the ground's pty goes away under a running operation
     with pytest.raises(LinkError):
-        FlightComputer(conn).upload_reference(reference(2000, ref_id=9))
+        FlightComputer(conn).upload_reference(reference(2000))

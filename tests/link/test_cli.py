@@ -59,7 +59,7 @@ def test_garbage_at_the_wrong_baud_and_silence(
 def test_invalid_reference_is_refused_before_any_port_is_opened(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    good = reference(10, ref_id=1)
+    good = reference(10)
     bad = tmp_path / "bad.b2r"
     bad.write_bytes(good[:-1] + bytes([good[-1] ^ 1]))  # CRC broken
     code, _, err = run(capsys, "upload", str(bad), "--port", "/dev/does-not-exist")
@@ -84,12 +84,12 @@ def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.slow
 def test_commands_against_b2fc(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     ref = tmp_path / "ref.b2r"
-    ref.write_bytes(reference(500, ref_id=5))
+    ref.write_bytes(reference(500))
     with Relay() as relay, B2fc(relay.fc.slave_path, tmp_path / "flash"):
         port = ["--port", relay.ground.slave_path, "--timeout", "15"]
         code, out, err = run(capsys, "upload", str(ref), *port)
         assert code == 0, err
-        assert "ref_id 5" in out and "activated" in out and "100 %" in err
+        assert f"table 0x{b2r.identity(ref.read_bytes()):08x} active" in out and "100 %" in err
         assert run(capsys, "params", "set", "TRIG_COUNT", "4", *port)[:2] == (0, "TRIG_COUNT = 4\n")
         assert run(capsys, "params", "get", "TRIG_COUNT", *port)[:2] == (0, "TRIG_COUNT = 4\n")
         code, out, _ = run(capsys, "params", "list", *port)

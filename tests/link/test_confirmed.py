@@ -52,7 +52,7 @@ class AckLessFc:
                         if self.applies and msg.command == ARM:
                             self.state = 3 if msg.param1 == 1 else 2
             hb = self.mav.heartbeat_encode(10, 0, 0, self.state, 3).pack(self.mav)
-            st = self.mav.b2_fc_status_encode(0, 0, 0, 0, 0, 0, 0, 0, 0, 0, self.state, 0)
+            st = self.mav.b2_fc_status_encode(0, 0, 0, 0, 0, 0, 0, 0, 0, self.state, 0)
             try:
                 os.write(self.fd, hb + st.pack(self.mav))
             except OSError:

@@ -12,8 +12,9 @@ import pytest
 from groundstation.errors import LinkTimeout
 from groundstation.link.events import MessageEvent
 from groundstation.link.ftp import FtpRefused, FtpUpload
-from groundstation.link.ftp_wire import FtpPayload, Op
 from groundstation.link.messages import FileTransferProtocol
+from protocols.ftp import FtpOpcode as Op
+from protocols.ftp import FtpPayload
 from tests.link.peer import Peer, SimLink
 
 PATH = "/ref/staged.b2r"
@@ -40,7 +41,10 @@ def test_clean_upload_is_bit_identical_paced_and_never_retries() -> None:
     assert [d for d, _ in progress] == sorted(d for d, _ in progress)
     assert progress[-1] == (len(DATA), len(DATA))
     ops = peer.ftp.requests
-    assert ops[0] == Op.CREATE_FILE and ops[-2:] == [Op.TERMINATE_SESSION, Op.CALC_FILE_CRC32]
+    assert ops[0] == Op.CREATE_FILE and ops[-2:] == [
+        Op.TERMINATE_SESSION,
+        Op.CALC_FILE_CRC32,
+    ]
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -186,7 +190,11 @@ def test_existing_file_and_busy_session_are_handled() -> None:
     peer.ftp.create_exists_nak = True
     upload(peer)
     assert bytes(peer.ftp.files[PATH]) == DATA
-    assert peer.ftp.requests[:3] == [Op.CREATE_FILE, Op.REMOVE_FILE, Op.CREATE_FILE]
+    assert peer.ftp.requests[:3] == [
+        Op.CREATE_FILE,
+        Op.REMOVE_FILE,
+        Op.CREATE_FILE,
+    ]
 
     # a session left open: NAK NoSessionsAvailable, then ResetSessions and CreateFile again
     peer = Peer()
@@ -204,7 +212,11 @@ def test_existing_file_and_busy_session_are_handled() -> None:
 
     peer.ftp._do = busy  # type: ignore[method-assign]
     upload(peer, data=DATA[:1000])
-    assert peer.ftp.requests[:3] == [Op.CREATE_FILE, Op.RESET_SESSIONS, Op.CREATE_FILE]
+    assert peer.ftp.requests[:3] == [
+        Op.CREATE_FILE,
+        Op.RESET_SESSIONS,
+        Op.CREATE_FILE,
+    ]
     assert bytes(peer.ftp.files[PATH]) == DATA[:1000]
 
 

@@ -37,9 +37,9 @@ def test_reference_round_trips(launch_plan: LaunchPlan) -> None:
     for ch, i in (("pitch", 0), ("alt", 2), ("tail", 3), ("pitch_rate", 4), ("climb", 6)):
         assert np.max(np.abs(np.array(table.column(ch)) - spline[:, i])) <= 2**-17 + 1e-12
     assert set(table.column("throttle")) == {1.0}
-    # the same plan gives the same bytes and ref_id
+    # the same plan gives the same bytes, and so the same identity
     assert reference_bytes(launch_plan) == reference_bytes(launch_plan)
-    assert table.ref_id != 0
+    assert table.identity == b2r.identity(reference_bytes(launch_plan))
 
 
 def test_write_reference_writes_both_files(launch_plan: LaunchPlan, tmp_path: Path) -> None:

@@ -25,7 +25,6 @@ def _table(n: int = 5) -> b2r.ReferenceTable:
             "throttle": [1.0] * n,
         },
         10_000,
-        ref_id=42,
     )
 
 
@@ -34,7 +33,7 @@ def test_round_trip_is_exact_and_header_fields_survive() -> None:
     data = b2r.encode(t)
     back = b2r.decode(data)
     assert back == t
-    assert back.ref_id == 42 and back.sample_period_us == 10_000 and back.n_samples == 5
+    assert back.sample_period_us == 10_000 and back.n_samples == 5
     assert back.column("throttle") == [1.0] * 5
     assert abs(back.column("pitch")[0] - 0.35) <= 0.5 / Q16_16.scale
 
@@ -42,8 +41,9 @@ def test_round_trip_is_exact_and_header_fields_survive() -> None:
 def test_layout_matches_the_documented_offsets() -> None:
     data = b2r.encode(_table(3))
     assert data[:4] == b"B2RF"
-    version, n_ch, n_s, period, ref_id = struct.unpack_from("<HHIII", data, 4)
-    assert (version, n_ch, n_s, period, ref_id) == (1, 5, 3, 10_000, 42)
+    version, n_ch, n_s, period = struct.unpack_from("<HHII", data, 4)
+    assert (version, n_ch, n_s, period) == (2, 5, 3, 10_000)
+    assert data[16:32] == bytes(16)  # reserved
     assert len(data) == 32 + 20 * 5 + 4 * 5 * 3 + 4
     assert data[32:36] == b"time"
     assert struct.unpack_from("<I", data, len(data) - 4)[0] == zlib.crc32(data[:-4])
@@ -134,7 +134,23 @@ def test_flight_validation_names_missing_channels() -> None:
     b2r.validate_for_flight(_table())
 
 
-def test_file_crc32_is_zlib_crc_of_whole_file() -> None:
-    data = b2r.encode(_table())
-    assert b2r.file_crc32(data) == zlib.crc32(data)
-    assert b2r.file_crc32(b"123456789") == 0xCBF43926  # CRC-32/ISO-HDLC check value
+def test_identity_is_the_trailer_and_tells_tables_apart() -> None:
+    a, b = b2r.encode(_table(5)), b2r.encode(_table(6))
+    # the identity is zlib's CRC-32 of everything before the trailer: the trailer's value
+    assert b2r.identity(a) == zlib.crc32(a[:-4]) == struct.unpack("<I", a[-4:])[0]
+    assert b2r.decode(a).identity == b2r.identity(a) == _table(5).identity
+    assert b2r.identity(a) != b2r.identity(b)
+    # a CRC over the whole file is no identity: zlib's is the same residue for every table
+    assert zlib.crc32(a) == zlib.crc32(b) == 0x2144DF1C
+    with pytest.raises(ReferenceFormatError, match="CRC mismatch"):
+        b2r.identity(a[:-1] + bytes([a[-1] ^ 1]))
+
+
+def test_version_1_tables_are_read_and_their_old_id_is_ignored() -> None:
+    v2 = b2r.encode(_table())
+    body = bytearray(v2[:-4])
+    struct.pack_into("<H", body, 4, 1)  # version 1 ...
+    struct.pack_into("<I", body, 16, 42)  # ... with a planner-chosen id where it kept one
+    v1 = bytes(body) + struct.pack("<I", zlib.crc32(body))
+    assert b2r.decode(v1) == b2r.decode(v2)
+    assert b2r.identity(v1) != b2r.identity(v2)  # different bytes, different tables

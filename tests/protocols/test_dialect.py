@@ -68,10 +68,10 @@ def test_bindings_generated_for_mavlink2_with_our_messages() -> None:
     assert mav.MAV_CMD_B2_ACTIVATE_REFERENCE == 45300
     assert mav.PROTOCOL_MARKER_V2 == 0xFD
     link = mav.MAVLink(None, srcSystem=1, srcComponent=1)
-    frame = link.b2_fc_status_encode(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 4, 1).pack(link)
+    frame = link.b2_fc_status_encode(1, 2, 3, 4, 5, 6, 7, 8, 9, 4, 1).pack(link)
     assert frame[0] == 0xFD  # MAVLink 2 framing, chosen explicitly
     decoded = mav.MAVLink(None).parse_buffer(frame)
-    assert decoded is not None and decoded[0].state == 4 and decoded[0].ref_crc32 == 2
+    assert decoded is not None and decoded[0].state == 4 and decoded[0].ref_id == 2
 
 
 def test_bindings_cache_is_keyed_by_xml_hash(

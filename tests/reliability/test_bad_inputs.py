@@ -26,7 +26,7 @@ from groundstation.link.client import STAGED_PATH
 from groundstation.link.ftp import FtpUpload
 from protocols import b2r
 
-GOOD = table(200, ref_id=1)
+GOOD = table(200)
 
 
 def _recrc(d: bytearray) -> bytes:
@@ -48,7 +48,7 @@ def _name(k: int, name: bytes) -> bytes:
 
 def _no_throttle() -> bytes:
     cols = {"time": [0.0, 0.01], "pitch": [0.0] * 2, "alt": [0.0] * 2, "tail": [0.0] * 2}
-    return b2r.encode(b2r.from_columns(cols, 10_000, ref_id=4))
+    return b2r.encode(b2r.from_columns(cols, 10_000))
 
 
 MALFORMED: dict[str, tuple[Callable[[], bytes], str]] = {
@@ -91,22 +91,25 @@ def test_malformed_b2r_uploaded_raw_is_refused_by_name_and_the_old_table_stays(
         up = FtpUpload(data, STAGED_PATH, baud=115200)
         bench.run([(f"up{k}", up)], 60.0)  # FTP takes any bytes; the CRC32 matches
         with pytest.raises(CommandRefused, match="DENIED") as err:
-            bench.run([(f"act{k}", commands.activate_reference(b2r.file_crc32(data)))], 10.0)
+            claimed = int.from_bytes(data[-4:], "little")  # what its trailer says it is
+            bench.run([(f"act{k}", commands.activate_reference(claimed))], 10.0)
         said = "".join(t for _, t in bench.session.observer.texts)  # chunks reassembled
         assert cause in said and cause in str(err.value), (what, said)
-        assert active.read_bytes() == GOOD and bench.fw.refstore.ref_id == 1, what
+        assert active.read_bytes() == GOOD and bench.fw.refstore.identity == b2r.identity(GOOD), (
+            what
+        )
     assert bench.fw.refstore.refusals == len(MALFORMED)
     # nothing lost: a good table still goes through afterwards
-    new = table(300, ref_id=8, phase=0.5)
+    new = table(300, phase=0.5)
     bench.run([("up", FtpUpload(new, STAGED_PATH, baud=115200)),
-               ("act", commands.activate_reference(b2r.file_crc32(new)))], 60.0)  # fmt: skip
-    assert active.read_bytes() == new and bench.fw.refstore.ref_id == 8
+               ("act", commands.activate_reference(b2r.identity(new)))], 60.0)  # fmt: skip
+    assert active.read_bytes() == new and bench.fw.refstore.identity == b2r.identity(new)
 
 
 def test_a_reference_larger_than_the_ram_budget_is_refused_at_upload(
     bench: VirtualBench, tmp_path: Path
 ) -> None:
-    big = table(2800, ref_id=5)  # 6 channels x 2800 samples: 67 KB > 64 KiB
+    big = table(2800)  # 6 channels x 2800 samples: 67 KB > 64 KiB
     assert len(big) > 65_536
     with pytest.raises(CommandRefused, match="refused") as err:
         bench.run([("up", FtpUpload(big, STAGED_PATH, baud=115200))], 120.0)

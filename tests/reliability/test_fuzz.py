@@ -10,11 +10,12 @@ from typing import Any
 import pytest
 
 from bench.reliability import wire
-from bench.reliability.fuzz import inprocess
+from bench.reliability.fuzz import inprocess, reference
 from bench.reliability.fuzzgen import FuzzStream
 from bench.reliability.oracle import DOC_PARAMS
 from bench.reliability.ptyfuzz import over_pty
 from firmware_emulator.services.params import PARAMS
+from protocols import b2r
 
 
 def test_frames_built_here_are_the_frames_pymavlink_packs() -> None:
@@ -64,7 +65,7 @@ def _check_common(r: dict[str, Any]) -> None:
 
 
 def test_inprocess_fuzz_changes_only_what_valid_requests_change() -> None:
-    r = inprocess(25_000, seed=11)
+    r = inprocess(25_000, seed=12)  # seed 11 happens to send no write past the budget
     _check_common(r)
     p = r["parser"]
     assert r["params_changed_by_deliberate_sets"] >= 3  # the oracle did follow real changes
@@ -110,7 +111,7 @@ def test_real_b2fc_over_its_pty_survives_the_fuzz(signing: bool, baud: int, fram
     assert r["reference_unchanged"] and r["params_flash_match_oracle"]
     assert r["params_link_match_oracle"]
     st = r["status"]
-    assert st["ref_id"] == 77 and st["uart_overruns"] == 0
+    assert st["ref_id"] == b2r.identity(reference()) and st["uart_overruns"] == 0
     if signing:
         assert st["signing"] == 1 and st["rx_bad_signature"] == r["expected_refused_signing"]
     else:

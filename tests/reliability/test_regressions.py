@@ -77,16 +77,18 @@ def test_activation_with_unreadable_or_unwritable_flash_is_refused(tmp_path: Pat
     good = reference()
     flash.write_atomic("/ref/active.b2r", good)
     store = ReferenceStore(flash)
-    assert store.boot_load() is None and store.ref_id == 77
+    assert store.boot_load() is None and store.identity == b2r.identity(good)
     (tmp_path / "ref" / "staged.b2r").mkdir()  # made behind the server's back
-    why = store.activate(b2r.file_crc32(good))
+    why = store.activate(b2r.identity(good))
     assert why is not None and "unreadable" in why
     (tmp_path / "ref" / "staged.b2r").rmdir()
     (tmp_path / "ref" / "staged.b2r").write_bytes(good)
     (tmp_path / "ref" / ".active.b2r.tmp").mkdir()
-    why = store.activate(b2r.file_crc32(good))
+    why = store.activate(b2r.identity(good))
     assert why is not None and "flash write failed" in why
-    assert (tmp_path / "ref" / "active.b2r").read_bytes() == good and store.ref_id == 77
+    assert (
+        tmp_path / "ref" / "active.b2r"
+    ).read_bytes() == good and store.identity == b2r.identity(good)
     (tmp_path / "ref" / "active.b2r").unlink()
     (tmp_path / "ref" / "active.b2r").mkdir()
     problem = ReferenceStore(flash).boot_load()

@@ -59,7 +59,7 @@ def make_log(path: Path, n_flying: int = 100, *, pitch_offset: float = 0.02) -> 
             0,
         )
         add(fc, msg, LINK_RX, T0_US + 10_000 + 10_000 * k)
-    status = m.MAVLink_b2_fc_status_message(20_000, 0xABCD, 42, 10_000, 0, 0, 0, 0, 0, 0, 5, 0)
+    status = m.MAVLink_b2_fc_status_message(20_000, 42, 10_000, 0, 0, 0, 0, 0, 0, 5, 0)
     add(fc, status, LINK_RX, T0_US + 10_000 * (n_flying + 2))
     with TlogWriter(path) as rec:
         for t_us, link, raw in frames:

@@ -13,7 +13,7 @@ import pytest
 import scipy.io
 
 from groundstation.cli import main
-from groundstation.commands_telemetry import FORMATS
+from groundstation.cli.telemetry import FORMATS
 from groundstation.telemetry import export
 from groundstation.telemetry.plots import NoFlightDataError, load_flight, plot_flights
 from protocols import b2r

@@ -99,7 +99,7 @@ def b2fc(tmp_path: Path) -> Iterator[FlightComputerProcess]:
     fc.kill()
 
 
-def reference_bytes(duration_s: float = 0.6, ref_id: int = 7) -> bytes:
+def reference_bytes(duration_s: float = 0.6) -> bytes:
     """A small launch-shaped reference (pitch, altitude, tail, throttle) at 100 Hz."""
     n = round(duration_s * 100)
     t = [k / 100 for k in range(n)]
@@ -112,7 +112,6 @@ def reference_bytes(duration_s: float = 0.6, ref_id: int = 7) -> bytes:
             "throttle": [1.0 for _ in t],
         },
         10_000,
-        ref_id=ref_id,
     )
     return b2r.encode(table)
 

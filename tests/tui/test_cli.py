@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from groundstation.cli import build_parser
-from groundstation.commands_tui import config_from_args
+from groundstation.cli.tui import config_from_args
 
 
 def test_arguments_to_config(tmp_path: Path) -> None:

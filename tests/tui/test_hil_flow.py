@@ -39,8 +39,8 @@ async def test_hil_session_upload_arm_fly_record_export(plan_dir: Path, tmp_path
         box.value = str(plan_dir / "launch.b2r")
         await pilot.press("ctrl+u")
         await wait_until(pilot, lambda: app.upload_pane.outcome is not None, "upload")
-        crc = b2r.file_crc32((plan_dir / "launch.b2r").read_bytes())
-        await wait_until(pilot, lambda: app.backend.status().ref_crc32 == crc, "active CRC")
+        crc = b2r.identity((plan_dir / "launch.b2r").read_bytes())
+        await wait_until(pilot, lambda: app.backend.status().ref_id == crc, "active table")
         await wait_until(pilot, lambda: status(app) == "REFERENCE_LOADED", "loaded")
 
         # arm, disarm, arm again (the Flight screen's keys)
@@ -61,7 +61,7 @@ async def test_hil_session_upload_arm_fly_record_export(plan_dir: Path, tmp_path
             pilot, lambda: any("Upload failed" in n for n in notifications(pilot)), "refusal"
         )
         assert any("refused while ARMED" in n for n in notifications(pilot)), notifications(pilot)
-        assert app.backend.status().ref_crc32 == crc
+        assert app.backend.status().ref_id == crc
 
         # throw: the FC triggers, flies the 0.6 s reference, then ends it
         await pilot.press("f5")

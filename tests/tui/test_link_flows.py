@@ -16,6 +16,7 @@ from groundstation.tui.screens.help import HelpScreen
 from groundstation.tui.screens.params import EditParamScreen
 from groundstation.tui.widgets.connection_bar import render_status
 from protocols import b2r
+from protocols.ftp import file_crc32
 from tests.tui.conftest import FlightComputerProcess, notifications, run_async, wait_until
 
 SIZE = (100, 30)
@@ -138,11 +139,12 @@ async def test_upload_activate_and_refusals(
         await wait_until(pilot, lambda: app.upload_pane.outcome is not None, "the upload")
         outcome = app.upload_pane.outcome
         assert outcome is not None
-        assert outcome.crc32 == b2r.file_crc32(data) and outcome.activated
+        assert outcome.crc32 == file_crc32(data) and outcome.activated
+        assert outcome.identity == b2r.identity(data)
         assert outcome.size == len(data)
         # independent: the flight computer reports the active table's CRC in B2_FC_STATUS
         await wait_until(
-            pilot, lambda: app.backend.status().ref_crc32 == outcome.crc32, "FC's active CRC"
+            pilot, lambda: app.backend.status().ref_id == outcome.identity, "FC's active table"
         )
         await wait_until(
             pilot, lambda: app.backend.status().fc_state == "REFERENCE_LOADED", "the FC state"
@@ -155,7 +157,7 @@ async def test_upload_activate_and_refusals(
         await wait_until(
             pilot, lambda: any("not a valid .b2r" in n for n in notifications(pilot)), "refusal"
         )
-        assert app.backend.status().ref_crc32 == outcome.crc32
+        assert app.backend.status().ref_id == outcome.identity
         assert "upload failed" in str(app.upload_pane.query_one("#upload-result").render())
 
 

@@ -30,7 +30,7 @@ STATUS = ConnectionStatus(
     link="connected",
     packet_loss=0.012,
     fc_state="REFERENCE_LOADED",
-    ref_crc32=0x2144DF1C,
+    ref_id=0x5D0C9A3B,
     signing=True,
     recording=Path("flights/20260101-100000-1.tlog"),
 )
@@ -114,7 +114,7 @@ async def test_snapshot(
     plans = Path("plans")
     plans.mkdir()
     (plans / "launch.b2r").write_bytes(reference_bytes())
-    (plans / "turn-45deg.b2r").write_bytes(reference_bytes(ref_id=8))
+    (plans / "turn-45deg.b2r").write_bytes(reference_bytes())
     backend = FakeBackend(STATUS, samples=800)
     config = TuiConfig(plan_dir=plans, log_dir=Path("logs"), autoconnect=False)
     app = make_app(config, backend)

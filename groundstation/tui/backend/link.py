@@ -56,6 +56,7 @@ from groundstation.tui.model import (
 )
 from groundstation.tui.model import LinkState as LinkStateName
 from protocols import b2r
+from protocols.ftp import file_crc32
 
 if TYPE_CHECKING:
     from groundstation.tui.backend.hil import HilSession
@@ -148,7 +149,7 @@ class LinkBackend(Backend):
                 self._set(
                     fc_state=new,
                     faults=msg.faults,
-                    ref_crc32=msg.ref_crc32,
+                    ref_id=msg.ref_id,
                     signing=bool(msg.signing),
                 )
                 if new != old:
@@ -257,7 +258,7 @@ class LinkBackend(Backend):
         data = path.read_bytes()
         validate_reference(data, str(path))
         fc = self._require()
-        local_crc = b2r.file_crc32(data)
+        local_crc = file_crc32(data)
         if activate:
             crc = fc.upload_reference(data, on_progress=progress).upload.crc32
         else:
@@ -275,7 +276,7 @@ class LinkBackend(Backend):
             raise CommandRefused(f"CRC32 mismatch: file 0x{local_crc:08x}, FC 0x{crc:08x}")
         if activate and self._hil is not None:
             self._hil.set_reference(data, str(path))
-        return UploadOutcome(path, len(data), crc, activate)
+        return UploadOutcome(path, len(data), crc, b2r.identity(data), activate)
 
     # ------------------------------------------------------------------ parameters
     def params(self) -> Sequence[ParamRow]:

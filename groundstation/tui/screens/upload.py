@@ -103,8 +103,8 @@ class UploadPane(Pane):
         bar.update(total=outcome.size, progress=outcome.size)
         verdict = "active" if outcome.activated else "staged (not activated)"
         text = (
-            f"{outcome.path.name}: {outcome.size} bytes, CRC32 0x{outcome.crc32:08x} verified, "
-            f"{verdict}"
+            f"{outcome.path.name}: table 0x{outcome.identity:08x}, {outcome.size} bytes, "
+            f"transfer CRC32 0x{outcome.crc32:08x} verified, {verdict}"
         )
         self.query_one("#upload-result", Static).update(text)
         self.notify(text, title="Upload")

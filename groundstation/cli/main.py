@@ -1,8 +1,8 @@
-"""The ``b2gs`` command.
+"""The ``b2gs`` command: the parser and the top-level error handler.
 
-Each sub-command lives beside the code it drives, in a module with
-``register(subparsers) -> None`` that adds its parser and sets ``func`` (a callable
-taking the parsed ``argparse.Namespace`` and returning an exit code). Errors of the
+Each command group is a module of this package with ``register(subparsers) -> None`` that
+adds its parsers and sets ``func`` (a callable taking the parsed ``argparse.Namespace``
+and returning an exit code). Errors of the
 :class:`groundstation.errors.B2Error` tree (and the wire contracts' ``ProtocolError``)
 become one line on stderr and exit code 1; usage errors exit 2 (argparse).
 """
@@ -10,22 +10,15 @@ become one line on stderr and exit code 1; usage errors exit 2 (argparse).
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from collections.abc import Sequence
 
+from groundstation.cli import dialect, flight, hil, params, plan, signing, telemetry, tui, upload
 from groundstation.errors import B2Error
 from protocols.errors import DialectError, ProtocolError
 
-#: Modules contributing sub-commands, in the order ``b2gs --help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = (
-    "groundstation.commands_dialect",
-    "groundstation.commands_plan",
-    "groundstation.commands_link",
-    "groundstation.commands_telemetry",
-    "groundstation.commands_hil",
-    "groundstation.commands_tui",
-)
+#: Command groups, in the order ``b2gs --help`` lists them.
+COMMAND_GROUPS = (dialect, plan, upload, params, flight, signing, telemetry, hil, tui)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,8 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="B2 (Bat Bot) hardware-in-the-loop ground station.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    for group in COMMAND_GROUPS:
+        group.register(sub)
     return parser
 
 

@@ -181,7 +181,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="C optimization of the compiled collocation functions (write --jit-opt=-O1)",
     )
     launch.set_defaults(func=_plan_launch)
-    from groundstation.commands_turn import add_turn_parser  # noqa: PLC0415
+    from groundstation.cli.turn import add_turn_parser  # noqa: PLC0415
 
     add_turn_parser(maneuvers)  # b2gs plan turn (banked turn, 3D model)
 

@@ -124,7 +124,7 @@ def run_turn(args: argparse.Namespace) -> int:
     ref, csv_path, table = write_reference(plan, args.out)
     info = summary(plan, check)
     info["files"] = {"reference": str(ref), "csv": str(csv_path)}
-    info["reference"] = {"samples": table.n_samples, "ref_id": table.ref_id,
+    info["reference"] = {"samples": table.n_samples, "identity": f"0x{table.identity:08x}",
                          "channels": [c.name for c in table.channels]}  # fmt: skip
     if args.plot:
         info["files"]["plot"] = str(plot_turn(plan, args.plot))
@@ -139,7 +139,7 @@ def run_turn(args: argparse.Namespace) -> int:
         )
         print(f"re-simulation (DOP853): max gap {check.max_deviation:.3g}, "
               f"max defect {check.max_defect:.3g}")  # fmt: skip
-        print(f"wrote {ref} ({table.n_samples} samples, ref_id 0x{table.ref_id:08x}), {csv_path}")
+        print(f"wrote {ref} ({table.n_samples} samples, table 0x{table.identity:08x}), {csv_path}")
     return 0
 
 

@@ -1,4 +1,4 @@
-"""The MAVLink FTP wire format: the FILE_TRANSFER_PROTOCOL payload, opcodes, NAK codes.
+"""The MAVLink FTP wire format (both sides): the FILE_TRANSFER_PROTOCOL payload, opcodes, NAK codes.
 
 Payload layout (little-endian): seq_number u16, session u8, opcode u8, size u8,
 req_opcode u8, burst_complete u8, padding u8, offset u32, data[239]. A reply carries the
@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import enum
 import struct
+import zlib
 from dataclasses import dataclass
 
 HEADER = struct.Struct("<HBBBBBxI")
 MAX_DATA = 251 - HEADER.size  # 239
 
 
-class Op(enum.IntEnum):
+class FtpOpcode(enum.IntEnum):
+    """``MAV_FTP_OPCODE`` (common.xml; https://mavlink.io/en/services/ftp.html)."""
+
     NONE = 0
     TERMINATE_SESSION = 1
     RESET_SESSIONS = 2
@@ -36,7 +39,9 @@ class Op(enum.IntEnum):
     NAK = 129
 
 
-class NakError(enum.IntEnum):
+class FtpError(enum.IntEnum):
+    """``MAV_FTP_ERR`` (common.xml): ``data[0]`` of a NAK."""
+
     NONE = 0
     FAIL = 1
     FAIL_ERRNO = 2
@@ -86,9 +91,15 @@ class FtpPayload:
     def nak_text(self) -> str:
         code = self.data[0] if self.data else 0
         try:
-            name = NakError(code).name
+            name = FtpError(code).name
         except ValueError:
             name = f"error {code}"
-        if code == NakError.FAIL_ERRNO and len(self.data) > 1:
+        if code == FtpError.FAIL_ERRNO and len(self.data) > 1:
             name += f" (errno {self.data[1]})"
         return name
+
+
+def file_crc32(data: bytes) -> int:
+    """The CRC-32 CalcFileCRC32 reports for a whole file: it checks a transfer (that the file
+    on the flight computer holds the bytes sent), not a table's identity (``protocols.b2r``)."""
+    return zlib.crc32(data) & 0xFFFFFFFF

@@ -1,0 +1,56 @@
+"""What every command that talks to a flight computer shares: the port arguments, the
+signing key, and :func:`connect` (open, sign if asked, wait for the heartbeat)."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from collections.abc import Iterator
+
+from groundstation.errors import LinkTimeout
+from groundstation.link.connection import Connection
+from groundstation.link.signing import key_from_env, read_key_file
+from groundstation.telemetry.tlog import TlogWriter
+from protocols.hil import TELEMETRY_BAUD
+
+
+def signing_key(args: argparse.Namespace) -> bytes | None:
+    if getattr(args, "passphrase_env", None):
+        return key_from_env(args.passphrase_env)
+    if getattr(args, "key_file", None):
+        return read_key_file(args.key_file)
+    return None
+
+
+@contextlib.contextmanager
+def connect(args: argparse.Namespace, recorder: TlogWriter | None = None) -> Iterator[Connection]:
+    """Open the port, sign if asked, and wait for the flight computer's heartbeat."""
+    conn = Connection(args.port, args.baud, recorder=recorder)
+    key = signing_key(args)
+    conn.open()
+    try:
+        if key is not None:
+            conn.enable_signing(key)
+        try:
+            conn.wait_heartbeat(args.timeout)
+        except LinkTimeout as exc:
+            hint = " (or the signing key)" if key is not None else ""
+            raise LinkTimeout(f"{exc}{hint}") from None
+        yield conn
+    finally:
+        conn.close()
+
+
+def add_port_arguments(p: argparse.ArgumentParser, *, signing: bool = True) -> None:
+    p.add_argument("--port", required=True, help="serial device, pty path or pyserial URL")
+    p.add_argument("--baud", type=int, default=TELEMETRY_BAUD, help="default %(default)s")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=5.0,
+        help="seconds to wait for the flight computer's heartbeat (default %(default)s)",
+    )
+    if signing:
+        g = p.add_mutually_exclusive_group()
+        g.add_argument("--key-file", help="MAVLink 2 signing key file (from 'b2gs signing setup')")
+        g.add_argument("--passphrase-env", metavar="VAR", help="signing passphrase in env VAR")

@@ -1,0 +1,45 @@
+"""``b2gs upload``: a ``.b2r`` reference by MAVLink FTP, activated by its identity."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from groundstation.cli.connect import add_port_arguments, connect
+from groundstation.link.client import FlightComputer, validate_reference
+
+
+def _upload(args: argparse.Namespace) -> int:
+    path = Path(args.file)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise FileNotFoundError(f"cannot read {path}: {exc.strerror}") from None
+    table = validate_reference(data, str(path))  # before anything is sent
+    last = [-1]
+
+    def progress(done: int, total: int) -> None:
+        pct = 100 * done // max(total, 1)
+        if pct // 10 != last[0] // 10 and not args.quiet:
+            print(f"  {pct:3d} % ({done}/{total} bytes)", file=sys.stderr)
+        last[0] = pct
+
+    with connect(args) as conn:
+        result = FlightComputer(conn).upload_reference(data, on_progress=progress)
+    up = result.upload
+    print(
+        f"uploaded {path.name}: {up.size} bytes, {table.n_samples} samples x "
+        f"{len(table.channels)} channels, transfer CRC32 0x{up.crc32:08x}, "
+        f"in {up.elapsed_s:.2f} s ({up.retransmissions} re-sent); "
+        f"table 0x{result.identity:08x} active (confirmed by the flight computer)"
+    )
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("upload", help="upload a .b2r reference by MAVLink FTP and activate it")
+    p.add_argument("file", metavar="FILE.b2r")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_port_arguments(p)
+    p.set_defaults(func=_upload)
