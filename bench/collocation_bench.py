@@ -23,9 +23,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from groundstation.planning.collocation import HermiteSimpson, LinearGuess
-from groundstation.planning.ocp import FreeTime, OptimalControlProblem, Window
-from groundstation.planning.verify import verify
+from groundstation.trajopt.collocation import HermiteSimpson, LinearGuess
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
+from groundstation.trajopt.verify import verify
 
 RHO = 1.1839
 G = 9.81

@@ -21,7 +21,6 @@ import time
 import casadi as ca
 
 from groundstation.errors import ParameterError
-from groundstation.planning.collocation import HermiteSimpson
 from groundstation.planning.launch import (
     LaunchOptions,
     _FixedTime,
@@ -30,6 +29,7 @@ from groundstation.planning.launch import (
     plan_launch,
 )
 from groundstation.planning.params import B2Params
+from groundstation.trajopt.collocation import HermiteSimpson
 
 
 def _transcription(params: B2Params, opts: LaunchOptions) -> tuple[_FixedTime, float]:

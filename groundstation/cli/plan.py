@@ -17,7 +17,7 @@ from typing import Any
 
 from groundstation.errors import ParameterError
 from groundstation.planning.params import B2Params, load_params, write_params
-from groundstation.planning.result import Progress
+from groundstation.trajopt.result import Progress
 
 
 def _params(path: str | None) -> B2Params:

@@ -191,7 +191,7 @@ def compile_tick(tick: ca.Function, mode: str = "auto") -> tuple[ca.Function, st
         raise ValueError(f"integrator mode must be auto, jit or vm, got {mode!r}")
     if mode == "vm" or (mode == "auto" and shutil.which("gcc") is None):
         return tick, "vm"
-    from groundstation.planning.jitcache import compile_functions  # noqa: PLC0415
+    from groundstation.trajopt.jitcache import compile_functions  # noqa: PLC0415
 
     (compiled,) = compile_functions([tick], optimization=OPTIMIZATION)
     return compiled, "jit"

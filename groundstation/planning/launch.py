@@ -51,13 +51,13 @@ from typing import Any
 import casadi as ca
 
 from groundstation.errors import ParameterError, PlanInfeasible
-from groundstation.planning.collocation import HermiteSimpson, LinearGuess, ProgressFn
 from groundstation.planning.longitudinal import build_model
-from groundstation.planning.ocp import FreeTime, OptimalControlProblem, Window
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl import CONTROL_NAMES, STATE_NAMES, reduced_dynamics
-from groundstation.planning.result import Result
-from groundstation.planning.verify import Verification, verify
+from groundstation.trajopt.collocation import HermiteSimpson, LinearGuess, ProgressFn
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
+from groundstation.trajopt.result import Result
+from groundstation.trajopt.verify import Verification, verify
 
 DEG = math.pi / 180.0
 AVERAGING_CYCLES = 2

@@ -19,12 +19,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from groundstation.planning.ocp import ConstraintGroup, CostTerm, OptimalControlProblem
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl import STATE_NAMES as LONG_STATES
 from groundstation.planning.pfl3d import STATE_NAMES, TurnDynamics
-from groundstation.planning.result import Result
 from groundstation.planning.turn import base_problem
+from groundstation.trajopt.ocp import ConstraintGroup, CostTerm, OptimalControlProblem
+from groundstation.trajopt.result import Result
 
 #: Where each longitudinal state sits in the 3D reduced state.
 LONG_INDEX: tuple[int, ...] = tuple(STATE_NAMES.index(n) for n in LONG_STATES)

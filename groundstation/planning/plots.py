@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from groundstation.planning.result import Result
+from groundstation.trajopt.result import Result
 
 DEG = np.pi / 180.0
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from groundstation.planning.result import Result
+from groundstation.trajopt.result import Result
 from protocols import b2r
 
 PERIOD_US = 10_000

@@ -26,11 +26,7 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError, PlanInfeasible
-from groundstation.planning.collocation import ProgressFn
-from groundstation.planning.guesses import ArrayGuess, Guess
-from groundstation.planning.implicit import ImplicitHermiteSimpson, ImplicitProblem
 from groundstation.planning.model3d import build_model3d
-from groundstation.planning.ocp import FreeTime
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl3d import (
     ACCEL_NAMES,
@@ -40,7 +36,11 @@ from groundstation.planning.pfl3d import (
     TurnDynamics,
     turn_dynamics,
 )
-from groundstation.planning.result import Result, format_violations
+from groundstation.trajopt.collocation import ProgressFn
+from groundstation.trajopt.guesses import ArrayGuess, Guess
+from groundstation.trajopt.implicit import ImplicitHermiteSimpson, ImplicitProblem
+from groundstation.trajopt.ocp import FreeTime
+from groundstation.trajopt.result import Result, format_violations
 
 DEG = math.pi / 180.0
 DEFAULT_KNOTS = 141  # paper section III.D

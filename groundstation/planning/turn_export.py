@@ -23,7 +23,7 @@ import numpy as np
 
 from groundstation.planning.pfl3d import STATE_NAMES
 from groundstation.planning.turn import TurnPlan
-from groundstation.planning.verify import Verification, verify
+from groundstation.trajopt.verify import Verification, verify
 from protocols import b2r
 
 SAMPLE_PERIOD_US = 10_000

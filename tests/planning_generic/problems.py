@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from groundstation.planning.ocp import FreeTime, OptimalControlProblem
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem
 
 
 def double_integrator(tf: float | FreeTime = 2.0) -> OptimalControlProblem:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from groundstation.planning.collocation import HermiteSimpson
-from groundstation.planning.shooting import solve_multiple_shooting
-from groundstation.planning.verify import verify
+from groundstation.trajopt.collocation import HermiteSimpson
+from groundstation.trajopt.shooting import solve_multiple_shooting
+from groundstation.trajopt.verify import verify
 from tests.planning_generic.problems import van_der_pol
 
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from groundstation.planning import sparse_nlp
-from groundstation.planning.sparse_nlp import Block
+from groundstation.trajopt import sparse_nlp
+from groundstation.trajopt.sparse_nlp import Block
 
 
 def test_gradient_with_an_untouched_variable_reaches_the_right_entries() -> None:

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from groundstation.errors import ParameterError
-from groundstation.planning import derivcache, jitcache, sparse_nlp
-from groundstation.planning.sparse_nlp import Block
+from groundstation.trajopt import derivcache, jitcache, sparse_nlp
+from groundstation.trajopt.sparse_nlp import Block
 
 
 def _block(k: float = 3.0) -> Block:

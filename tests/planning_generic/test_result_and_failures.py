@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from groundstation.errors import PlanInfeasible
-from groundstation.planning import sparse_nlp
-from groundstation.planning.collocation import ArrayGuess, HermiteSimpson, LinearGuess
-from groundstation.planning.layout import build_layout
-from groundstation.planning.ocp import FreeTime, OptimalControlProblem, Window
-from groundstation.planning.result import Progress, format_violations
+from groundstation.trajopt import sparse_nlp
+from groundstation.trajopt.collocation import ArrayGuess, HermiteSimpson, LinearGuess
+from groundstation.trajopt.layout import build_layout
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
+from groundstation.trajopt.result import Progress, format_violations
 from tests.planning_generic.problems import double_integrator, van_der_pol
 
 

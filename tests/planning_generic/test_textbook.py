@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are
 
-from groundstation.planning.collocation import HermiteSimpson, LinearGuess
-from groundstation.planning.ocp import FreeTime, OptimalControlProblem
+from groundstation.trajopt.collocation import HermiteSimpson, LinearGuess
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem
 from tests.planning_generic.problems import double_integrator
 
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from groundstation.errors import ParameterError
-from groundstation.planning.collocation import HermiteSimpson
-from groundstation.planning.guesses import LinearGuess
-from groundstation.planning.implicit import ImplicitHermiteSimpson, ImplicitProblem
-from groundstation.planning.ocp import FreeTime, OptimalControlProblem
+from groundstation.trajopt.collocation import HermiteSimpson
+from groundstation.trajopt.guesses import LinearGuess
+from groundstation.trajopt.implicit import ImplicitHermiteSimpson, ImplicitProblem
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem
 
 # a cart (mass 2) with a pendulum-like spring: m(p) a = u - k sin(p), m(p) = 2 + p^2 / 2
 x, u, a, t = ca.SX.sym("x", 2), ca.SX.sym("u", 1), ca.SX.sym("a", 1), ca.SX.sym("t")

@@ -22,7 +22,7 @@ from groundstation.errors import B2Error
 from groundstation.hil.plan_source import sample_plan
 from groundstation.planning import launch, turn, turn_export
 from groundstation.planning.params import load_params
-from groundstation.planning.result import Progress
+from groundstation.trajopt.result import Progress
 from groundstation.tui.model import (
     ManeuverInfo,
     PlanOptions,

@@ -6,10 +6,10 @@ mechanical system ``D(q) q'' + h = tau`` has ``a = q''`` and ``r = D q'' + h - t
 explicit form needs ``D^-1`` (paper section III.D: the accelerations become decision
 variables and the dynamics are enforced implicitly, as in [18]).
 
-:class:`ImplicitProblem` is an :class:`~groundstation.planning.ocp.OptimalControlProblem`
+:class:`ImplicitProblem` is an :class:`~groundstation.trajopt.ocp.OptimalControlProblem`
 (same bounds, named groups and costs) that also carries ``implicit(x, u, a, t) -> (xdot, r)``;
 its explicit ``dynamics`` is still required, for re-simulation
-(:func:`groundstation.planning.verify.verify`) only: the transcription never evaluates it.
+(:func:`groundstation.trajopt.verify.verify`) only: the transcription never evaluates it.
 
 :class:`ImplicitHermiteSimpson` transcribes it. Per knot the stage is
 ``[x_k, u_k, a_k, am_k]`` (``am_k`` the algebraic variables at the midpoint of interval ``k``;
@@ -31,14 +31,14 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError
-from groundstation.planning.collocation import (
+from groundstation.trajopt.collocation import (
     HermiteSimpson,
     _Built,
     _derived,
 )
-from groundstation.planning.layout import Layout, _Named, _set, _sx
-from groundstation.planning.ocp import OptimalControlProblem
-from groundstation.planning.sparse_nlp import Block
+from groundstation.trajopt.layout import Layout, _Named, _set, _sx
+from groundstation.trajopt.ocp import OptimalControlProblem
+from groundstation.trajopt.sparse_nlp import Block
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """A second, independent transcription: direct multiple shooting with RK4.
 
-It exists to cross-check :class:`~groundstation.planning.collocation.HermiteSimpson` on the same
-:class:`~groundstation.planning.ocp.OptimalControlProblem`: controls are the same
+It exists to cross-check :class:`~groundstation.trajopt.collocation.HermiteSimpson` on the same
+:class:`~groundstation.trajopt.ocp.OptimalControlProblem`: controls are the same
 piecewise-linear interpolant between knots, states are integrated by ``substeps`` classical
 RK4 steps per interval (the running cost as an extra quadrature state), continuity is enforced
 at the knots. Bounds, path constraints (at knots), boundary constraints, running and terminal
@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError
-from groundstation.planning.ocp import OptimalControlProblem
+from groundstation.trajopt.ocp import OptimalControlProblem
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """A disk cache for the blocks' symbolic derivatives, and the key their compiled code uses.
 
-Deriving a block (:func:`~groundstation.planning.sparse_nlp.derive`: the exact Jacobian and
+Deriving a block (:func:`~groundstation.trajopt.sparse_nlp.derive`: the exact Jacobian and
 Hessian, their common subexpressions merged) costs seconds for the 3D model, and the same
 blocks come back on every plan. The result depends only on the block function, its chain-rule
 ``split`` and whether the Hessian is exact, and CasADi serializes an SX function
@@ -9,7 +9,7 @@ and this format's). Entries are CasADi's own serialization (no pickle), zlib-com
 (the 3D turn's two big blocks: 22 MB of text, 3.3 MB stored, 50 ms to compress), in
 ``<b2gs cache dir>/derivatives/<key>.casadi.z``, written atomically; a second build loads
 them in milliseconds. The same key names the compiled library in
-:mod:`~groundstation.planning.jitcache`, so a warm jit build generates no C at all.
+:mod:`~groundstation.trajopt.jitcache`, so a warm jit build generates no C at all.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 import casadi as ca
 
 from groundstation.errors import ParameterError
-from groundstation.planning.sparse_nlp import Block, BlockFunctions, derive
+from groundstation.trajopt.sparse_nlp import Block, BlockFunctions, derive
 from protocols.dialect import cache_dir
 
 #: bump when the entry layout or what :func:`derive` computes changes

@@ -18,8 +18,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from groundstation.errors import ParameterError, PlanInfeasible
-from groundstation.planning.ocp import OptimalControlProblem
-from groundstation.planning.result import Result
+from groundstation.trajopt.ocp import OptimalControlProblem
+from groundstation.trajopt.result import Result
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 An :class:`OptimalControlProblem` holds the dynamics ``xdot = f(x, u, t)``, the time horizon
 (fixed, or free with :class:`FreeTime`), bounds, named constraint groups and the cost. It knows
 nothing about knots or solvers: a method such as
-:class:`groundstation.planning.collocation.HermiteSimpson` transcribes it. Nothing here is
+:class:`groundstation.trajopt.collocation.HermiteSimpson` transcribes it. Nothing here is
 specific to any vehicle.
 
 User callables receive CasADi ``SX`` column vectors (``x`` of length ``nx``, ``u`` of length

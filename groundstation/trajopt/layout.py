@@ -14,9 +14,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from groundstation.planning.ocp import ConstraintGroup, OptimalControlProblem
-from groundstation.planning.result import ConstraintViolation
-from groundstation.planning.sparse_nlp import Block
+from groundstation.trajopt.ocp import ConstraintGroup, OptimalControlProblem
+from groundstation.trajopt.result import ConstraintViolation
+from groundstation.trajopt.sparse_nlp import Block
 
 
 @dataclass

@@ -6,7 +6,7 @@ the average, and the defect eq. 7 ``zeta = f_mid - xdot_mid`` must vanish. The N
 stage-wise ``[x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, (tf)]``.
 
 One SX function per interval, one per knot and one for the boundary are built once (with their
-local exact Jacobian and Hessian, see :mod:`groundstation.planning.sparse_nlp`) and ``map``-ped;
+local exact Jacobian and Hessian, see :mod:`groundstation.trajopt.sparse_nlp`) and ``map``-ped;
 the solver gets the assembled sparse derivatives and never differentiates the whole graph.
 """
 
@@ -21,13 +21,13 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError, PlanInfeasible
-from groundstation.planning import sparse_nlp
-from groundstation.planning.derivcache import cached_derive
-from groundstation.planning.guesses import ArrayGuess, Guess, LinearGuess, knot_guess
-from groundstation.planning.jitcache import compile_functions, resolve_jit
-from groundstation.planning.layout import Layout, build_layout
-from groundstation.planning.ocp import OptimalControlProblem
-from groundstation.planning.result import ConstraintViolation, Progress, Result
+from groundstation.trajopt import sparse_nlp
+from groundstation.trajopt.derivcache import cached_derive
+from groundstation.trajopt.guesses import ArrayGuess, Guess, LinearGuess, knot_guess
+from groundstation.trajopt.jitcache import compile_functions, resolve_jit
+from groundstation.trajopt.layout import Layout, build_layout
+from groundstation.trajopt.ocp import OptimalControlProblem
+from groundstation.trajopt.result import ConstraintViolation, Progress, Result
 
 __all__ = ["ArrayGuess", "Guess", "HermiteSimpson", "LinearGuess", "ProgressFn"]
 

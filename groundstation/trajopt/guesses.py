@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from groundstation.errors import ParameterError
-from groundstation.planning.ocp import OptimalControlProblem
-from groundstation.planning.result import Result
+from groundstation.trajopt.ocp import OptimalControlProblem
+from groundstation.trajopt.result import Result
 
 
 @dataclass(frozen=True)
