@@ -17,7 +17,7 @@ from typing import Any
 
 from groundstation.errors import ParameterError
 from groundstation.planning.params import B2Params, load_params, write_params
-from groundstation.trajopt.result import Progress
+from groundstation.trajopt.result import ProgressEvent, Step
 
 
 def _params(path: str | None) -> B2Params:
@@ -28,8 +28,10 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def _progress(p: Progress) -> None:
-    if p.iteration % 5 == 0:
+def _progress(p: ProgressEvent) -> None:
+    if isinstance(p, Step):
+        _stderr("  " + p.text)
+    elif p.iteration % 5 == 0:
         _stderr(
             f"    ipopt iter {p.iteration:3d}  cost {p.cost:10.4g}  infeasibility {p.inf_pr:.2e}"
         )

@@ -45,7 +45,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
@@ -276,32 +276,6 @@ def linear_guess(params: B2Params, options: LaunchOptions, tf: float) -> LinearG
     return LinearGuess(x0, xf, 0.0, tf)
 
 
-class _FixedTime:
-    """Solve the free-time transcription with ``t_f`` pinned, reusing one build.
-
-    Thin adapter over :class:`HermiteSimpson`: the transcription has no API to change the
-    ``t_f`` bounds without a rebuild, so this narrows the cached layout's bounds on the
-    ``t_f`` variable (the last entry of the NLP vector) before each solve.
-    """
-
-    def __init__(self, hs: HermiteSimpson, ocp: OptimalControlProblem) -> None:
-        self.hs, self.ocp = hs, ocp
-        self.layout = hs.build(ocp).layout
-        self.lo, self.hi = float(self.layout.lbx[-1]), float(self.layout.ubx[-1])
-
-    def solve(
-        self, tf: float | None, guess: LinearGuess | Result, *, warm_start: bool = False
-    ) -> Result:
-        lo, hi = (self.lo, self.hi) if tf is None else (tf, tf)
-        self.layout.lbx[-1], self.layout.ubx[-1] = lo, hi
-        if tf is not None and isinstance(guess, Result):
-            guess = replace(guess, tf=tf)  # same knot values, stretched onto the new t_f
-        try:
-            return self.hs.solve(self.ocp, guess, warm_start=warm_start)
-        finally:
-            self.layout.lbx[-1], self.layout.ubx[-1] = self.lo, self.hi
-
-
 def plan_launch(
     options: LaunchOptions | None = None,
     params: B2Params | None = None,
@@ -325,7 +299,7 @@ def plan_launch(
         progress=progress,
         solver_options={"max_iter": options.max_iter},
     )
-    fixed = _FixedTime(hs, ocp)
+    hs.build(ocp)
     build_seconds = time.perf_counter() - start
     tried: dict[float, Result] = {}
     iterations = 0
@@ -337,10 +311,10 @@ def plan_launch(
         near = [t for t, r in tried.items() if r.success and abs(t - tf) <= WARM_RANGE_S]
         r = None
         if near:  # primal-dual warm start from the nearest success (half the iterations)
-            r = fixed.solve(tf, tried[min(near, key=lambda t: abs(t - tf))], warm_start=True)
+            r = hs.solve(ocp, tried[min(near, key=lambda t: abs(t - tf))], warm_start=True, tf=tf)
             iterations += r.iterations
         if r is None or not r.success:
-            r = fixed.solve(tf, linear_guess(params, options, tf))
+            r = hs.solve(ocp, linear_guess(params, options, tf), tf=tf)
             iterations += r.iterations
         tried[tf] = r
         if log is not None:

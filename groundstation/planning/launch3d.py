@@ -56,12 +56,11 @@ def embed_longitudinal(
     ocp.bound_controls(lower=[ulo[0, 0], 0, 0, 0], upper=[uhi[0, 0], 0, 0, 0])
     ocp.initial_equal("initial roll", ["q_x"], [0.0])
     for grp in long_ocp.groups:
-        ocp._add(_wrap_group(grp))
+        ocp.add_group(_wrap_group(grp))
     for term in long_ocp.costs:
-        ocp.costs.append(CostTerm(_stage(term.fn), term.quadrature, term.weight))
+        ocp.add_cost(CostTerm(_stage(term.fn), term.quadrature, term.weight))
     for terminal in long_ocp.terminal:
-        ocp.terminal.append(_terminal(terminal))
-    ocp.version += 1
+        ocp.terminal_cost(_terminal(terminal))
     return ocp
 
 

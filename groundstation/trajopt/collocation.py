@@ -8,12 +8,14 @@ stage-wise ``[x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, (tf)]``.
 One SX function per interval, one per knot and one for the boundary are built once (with their
 local exact Jacobian and Hessian, see :mod:`groundstation.trajopt.sparse_nlp`) and ``map``-ped;
 the solver gets the assembled sparse derivatives and never differentiates the whole graph.
+The block functions do not depend on the number of knots (:mod:`groundstation.trajopt.layout`),
+so their derivatives and compiled code serve every grid of the same problem.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,12 +29,13 @@ from groundstation.trajopt.guesses import ArrayGuess, Guess, LinearGuess, knot_g
 from groundstation.trajopt.jitcache import compile_functions, resolve_jit
 from groundstation.trajopt.layout import Layout, build_layout
 from groundstation.trajopt.ocp import OptimalControlProblem
-from groundstation.trajopt.result import ConstraintViolation, Progress, Result
+from groundstation.trajopt.result import ConstraintViolation, Progress, ProgressFn, Result, Step
 
-__all__ = ["ArrayGuess", "Guess", "HermiteSimpson", "LinearGuess", "ProgressFn"]
+__all__ = [
+    "ArrayGuess", "BuiltNlp", "Guess", "HermiteSimpson", "LinearGuess", "ProgressFn",
+    "derive_blocks",
+]  # fmt: skip
 
-ProgressFn = Callable[[Progress], Any]
-SOLVERS = ("ipopt", "fatrop")
 HESSIANS = ("exact", "limited-memory")
 #: IPOPT options of the primal-dual warm start (``solve(..., warm_start=True)``): start at the
 #: given multipliers, barely pushed off the bounds, with a small barrier parameter
@@ -90,7 +93,10 @@ class _IterationCallback(ca.Callback):
 
 
 @dataclass
-class _Built:
+class BuiltNlp:
+    """A transcribed problem: its layout, the IPOPT solver and the functions that report on a
+    solution."""
+
     version: int
     layout: Layout
     solver: ca.Function
@@ -106,18 +112,19 @@ class _Built:
 class HermiteSimpson:
     """Hermite-Simpson transcription and solve.
 
-    ``knots``: number of knots N (N-1 intervals). ``solver``: ``"ipopt"`` (default, MUMPS) or
-    ``"fatrop"`` (not supported: see :meth:`solve`). ``solver_options``: for the plugin; keys
-    that are not generic ``nlpsol`` options get the plugin prefix (``{"max_iter": 500}`` means
-    ``ipopt.max_iter``). ``hessian``: ``"exact"`` (assembled from per-interval symbolic
-    Hessians) or ``"limited-memory"`` (L-BFGS). ``jit``: compile the per-interval derivative
-    functions with gcc at ``jit_optimization`` (``"auto"``: when gcc is on PATH; cached under
-    ``~/.cache/b2gs/jit`` by the derivative cache's key: the first build pays the compiler,
-    later builds load the library).
+    ``knots``: number of knots N (N-1 intervals). The solver is IPOPT with MUMPS (FATROP, the
+    other structure-exploiting solver CasADi ships, needs explicit stage dynamics
+    ``x[k+1] = F(x[k], u[k])``; the Hermite-Simpson defect is implicit in ``x[k+1]``).
+    ``solver_options``: IPOPT's; keys that are not generic ``nlpsol`` options get the plugin
+    prefix (``{"max_iter": 500}`` means ``ipopt.max_iter``). ``hessian``: ``"exact"``
+    (assembled from per-interval symbolic Hessians) or ``"limited-memory"`` (L-BFGS).
+    ``jit``: compile the per-interval derivative functions with gcc at ``jit_optimization``
+    (``"auto"``: when gcc is on PATH; cached under ``~/.cache/b2gs/jit`` by the derivative
+    cache's key: the first build pays the compiler, later builds load the library).
     ``parallel``: evaluate mapped instances on that many threads. ``lifted``: make the knot
     derivatives ``f_k`` decision variables (one ``f`` per interval instead of three; cheaper
-    exact Hessian, more variables). ``progress``: called with a :class:`Progress` each
-    iteration.
+    exact Hessian, more variables). ``progress``: called with a :class:`Step` when a long
+    step starts (deriving a block, compiling it) and a :class:`Progress` each iteration.
     ``violation_tol``: a group is reported as violated when it exceeds this.
     """
 
@@ -125,7 +132,6 @@ class HermiteSimpson:
         self,
         knots: int = 101,
         *,
-        solver: str = "ipopt",
         solver_options: Mapping[str, Any] | None = None,
         hessian: str = "exact",
         jit: bool | str = False,
@@ -135,23 +141,25 @@ class HermiteSimpson:
         progress: ProgressFn | None = None,
         violation_tol: float = 1e-6,
     ) -> None:
-        if knots < 2:
-            raise ParameterError(f"Hermite-Simpson needs at least 2 knots, got {knots}")
-        if solver not in SOLVERS:
-            raise ParameterError(f"solver must be one of {SOLVERS}, not {solver!r}")
+        if isinstance(knots, bool) or not isinstance(knots, int | np.integer) or knots < 2:
+            raise ParameterError(f"HermiteSimpson knots must be an integer >= 2, got {knots!r}")
         if hessian not in HESSIANS:
             raise ParameterError(f"hessian must be one of {HESSIANS}, not {hessian!r}")
+        if not (np.isfinite(violation_tol) and violation_tol > 0):
+            raise ParameterError(f"violation_tol must be > 0, got {violation_tol!r}")
+        if isinstance(parallel, bool) or not isinstance(parallel, int) or parallel < 1:
+            raise ParameterError(f"parallel must be an integer >= 1, got {parallel!r}")
         self.knots = int(knots)
-        self.solver = solver
+        self.solver = "ipopt"
         self.solver_options = dict(solver_options or {})
         self.hessian = hessian
         self.jit = resolve_jit(jit)
         self.jit_optimization = jit_optimization
-        self.parallel = max(1, int(parallel))
+        self.parallel = parallel
         self.lifted = bool(lifted)
         self.progress = progress
         self.violation_tol = float(violation_tol)
-        self._cache: dict[int, _Built] = {}
+        self._cache: dict[int, BuiltNlp] = {}
 
     # ----------------------------------------------------------------- build
     def _map(self, fn: ca.Function, m: int) -> ca.Function:
@@ -159,29 +167,32 @@ class HermiteSimpson:
             return fn.map(m, "thread", self.parallel)
         return fn.map(m, "serial")
 
-    def build(self, ocp: OptimalControlProblem) -> _Built:
+    def layout_for(self, ocp: OptimalControlProblem) -> Layout:
+        """The NLP layout of ``ocp`` on this method's grid (the implicit method overrides)."""
+        return build_layout(ocp, self.knots, self.lifted)
+
+    def build(self, ocp: OptimalControlProblem) -> BuiltNlp:
         """Transcribe ``ocp`` (cached per problem object until it is modified)."""
         cached = self._cache.get(id(ocp))
         if cached is not None and cached.version == ocp.version:
             return cached
-        if self.solver == "fatrop":
-            raise ParameterError(
-                "solver='fatrop' is not supported: FATROP needs explicit stage dynamics "
-                "x[k+1] = F(x[k], u[k]), while the Hermite-Simpson defect is implicit in x[k+1] "
-                "(it contains f(x[k+1])); use solver='ipopt'"
-            )
         start = time.perf_counter()
-        layout = build_layout(ocp, self.knots, self.lifted)
-        derived = _derived(layout.blocks, self.hessian == "exact", self.jit, self.jit_optimization)
-        built = self._assemble(ocp, layout, derived, "hermite_simpson", start)
+        layout = self.layout_for(ocp)
+        derived = derive_blocks(
+            layout.blocks,
+            exact=self.hessian == "exact",
+            jit=self.jit,
+            optimization=self.jit_optimization,
+            progress=self.progress,
+        )
+        built = self._assemble(ocp, layout, derived, type(self).__name__, start)
         self._cache[id(ocp)] = built
         return built
 
     def _assemble(
-        self, ocp: Any, layout: Any, derived: list[Any], name: str, start: float
-    ) -> _Built:
-        """The NLP from a layout's derived blocks, its IPOPT solver and the built record
-        (shared by the explicit and the implicit transcriptions)."""
+        self, ocp: Any, layout: Layout, derived: list[Any], name: str, start: float
+    ) -> BuiltNlp:
+        """The NLP from a layout's derived blocks, its IPOPT solver and the built record."""
         nlp = sparse_nlp.assemble(layout.nw, layout.ng, layout.blocks, derived, map_fn=self._map)
         opts = self._solver_options(layout)
         opts["grad_f"] = nlp.grad_f
@@ -194,7 +205,7 @@ class HermiteSimpson:
             opts["iteration_callback"] = callback
         problem = {"x": nlp.w, "f": nlp.f, "g": nlp.g}
         solver = ca.nlpsol(name, self.solver, problem, opts)
-        return _Built(
+        return BuiltNlp(
             ocp.version,
             layout,
             solver,
@@ -207,27 +218,23 @@ class HermiteSimpson:
         )
 
     def _solver_options(self, layout: Layout) -> dict[str, Any]:
-        generic = set(ca.nlpsol_options(self.solver))
+        generic = set(ca.nlpsol_options("ipopt"))
         opts: dict[str, Any] = {"print_time": False}
-        plugin: dict[str, Any] = {}
-        if self.solver == "ipopt":
-            plugin = {"print_level": 0, "sb": "yes", "linear_solver": "mumps"}
-            if self.hessian == "limited-memory":
-                plugin["hessian_approximation"] = "limited-memory"
+        plugin: dict[str, Any] = {"print_level": 0, "sb": "yes", "linear_solver": "mumps"}
+        if self.hessian == "limited-memory":
+            plugin["hessian_approximation"] = "limited-memory"
         for key, val in self.solver_options.items():
             if key in generic:
                 opts[key] = val
             else:
-                plugin[key.removeprefix(f"{self.solver}.")] = val
-        opts[self.solver] = plugin
+                plugin[key.removeprefix("ipopt.")] = val
+        opts["ipopt"] = plugin
         return opts
 
     # ----------------------------------------------------------------- solve
-    def _warm_solver(self, built: _Built) -> ca.Function | None:
+    def _warm_solver(self, built: BuiltNlp) -> ca.Function | None:
         """The IPOPT solver of ``built`` with :data:`WARM_START_OPTIONS` (same functions)."""
         if built.warm_solver is None and built.nlp is not None and built.options is not None:
-            if self.solver != "ipopt":
-                return None
             opts = dict(built.options)
             opts["ipopt"] = {**WARM_START_OPTIONS, **opts["ipopt"]}
             built.warm_solver = ca.nlpsol("hermite_simpson_warm", "ipopt", built.nlp, opts)
@@ -240,18 +247,24 @@ class HermiteSimpson:
         *,
         check: bool = False,
         warm_start: bool = False,
+        tf: float | None = None,
     ) -> Result:
         """Transcribe (or reuse the cached transcription of) ``ocp`` and solve from ``guess``:
         a :class:`LinearGuess`, an :class:`ArrayGuess`, an earlier :class:`Result` (warm start,
         resampled on the new knots, ``tf`` included), or ``None`` (states mid-bounds or 0,
         controls 0). With ``warm_start`` and a ``Result`` of the same knot count that carries
         multipliers, IPOPT starts from its primal-dual point (:data:`WARM_START_OPTIONS`;
-        typically half the iterations for a neighbouring problem). With ``check``, a failed
-        solve raises :class:`PlanInfeasible`."""
+        typically half the iterations for a neighbouring problem). With ``tf`` (a free-time
+        problem only) the final time is pinned there for this solve: one transcription serves
+        a search over the final time (the guess is stretched onto ``tf``). With ``check``, a
+        failed solve raises :class:`PlanInfeasible`."""
         built = self.build(ocp)
         layout = built.layout
+        if tf is not None and not (ocp.free_time and np.isfinite(tf)):
+            raise ParameterError(f"solve(tf={tf!r}) pins a free final time; this one is fixed")
+        lbx, ubx = layout.variable_bounds(tf)
         x0, u0, tf0 = knot_guess(ocp, self.knots, guess)
-        w0 = layout.pack(x0, u0, tf0)
+        w0 = layout.pack(x0, u0, tf0 if tf is None else float(tf))
         if built.callback is not None:
             built.callback.iteration = 0
         solver, duals = built.solver, {}
@@ -261,7 +274,7 @@ class HermiteSimpson:
             if warm is not None and lam_x.size == layout.nw and lam_g.size == layout.ng:
                 solver, duals = warm, {"lam_x0": lam_x, "lam_g0": lam_g}
         start = time.perf_counter()
-        sol = solver(x0=w0, lbx=layout.lbx, ubx=layout.ubx, lbg=layout.lbg, ubg=layout.ubg, **duals)
+        sol = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=layout.lbg, ubg=layout.ubg, **duals)
         solve_seconds = time.perf_counter() - start
         stats = solver.stats()
         w = np.asarray(sol["x"]).ravel()
@@ -300,24 +313,36 @@ class HermiteSimpson:
         return result
 
 
-def _derived(
-    blocks: list[sparse_nlp.Block], exact: bool, jit: bool, optimization: str
+def derive_blocks(
+    blocks: list[sparse_nlp.Block],
+    *,
+    exact: bool,
+    jit: bool,
+    optimization: str,
+    progress: ProgressFn | None = None,
 ) -> list[sparse_nlp.BlockFunctions]:
-    """Each block's derivative functions (from the derivative cache), compiled with ``jit``."""
+    """Each block's derivative functions (from the derivative cache), compiled with ``jit``;
+    ``progress`` hears of each block that has to be derived or compiled (the slow steps of a
+    first build)."""
     out = []
     for block in blocks:
-        d, key = cached_derive(block, exact)
-        out.append(_compiled(d, optimization, key) if jit else d)
+        d, key = cached_derive(block, exact, progress=progress)
+        out.append(_compiled(d, optimization, key, progress) if jit else d)
     return out
 
 
 def _compiled(
-    d: sparse_nlp.BlockFunctions, optimization: str, key: str | None = None
+    d: sparse_nlp.BlockFunctions, optimization: str, key: str, progress: ProgressFn | None
 ) -> sparse_nlp.BlockFunctions:
     """Compile the derivative functions; the value function stays SX so that CasADi can still
     differentiate ``f`` and ``g`` where it wants to (final multipliers)."""
     fns = [d.jac, d.grad] + ([d.hess] if d.hess is not None else [])
-    out = compile_functions(fns, optimization=optimization, key=key)
+
+    def compiling(text: str) -> None:
+        if progress is not None:
+            progress(Step(text))
+
+    out = compile_functions(fns, optimization=optimization, key=key, on_compile=compiling)
     hess = out[2] if d.hess is not None else None
     return sparse_nlp.BlockFunctions(d.value, out[0], out[1], hess, d.jac_sp, d.grad_sp, d.hess_sp)
 

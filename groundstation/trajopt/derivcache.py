@@ -15,14 +15,15 @@ them in milliseconds. The same key names the compiled library in
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
+import time
 import zlib
 from pathlib import Path
 
 import casadi as ca
 
 from groundstation.errors import ParameterError
+from groundstation.fileio import write_atomic
+from groundstation.trajopt.result import ProgressFn, Step
 from groundstation.trajopt.sparse_nlp import Block, BlockFunctions, derive
 from protocols.dialect import cache_dir
 
@@ -47,15 +48,24 @@ def entry_path(key: str) -> Path:
     return derivative_dir() / f"{key}.casadi.z"
 
 
-def cached_derive(block: Block, exact_hessian: bool) -> tuple[BlockFunctions, str]:
+def cached_derive(
+    block: Block, exact_hessian: bool, *, progress: ProgressFn | None = None
+) -> tuple[BlockFunctions, str]:
     """``derive(block.fn, exact_hessian, block.split)``, from the cache when it is there;
-    also returns the key. A cache entry that cannot be read is an error naming the file."""
+    also returns the key. A cache entry that cannot be read is an error naming the file.
+    ``progress`` hears when a block has to be derived (a first build: seconds for a big
+    model)."""
     key = block_key(block, exact_hessian)
     path = entry_path(key)
     if path.exists():
         return _load(path, block.fn), key
+    if progress is not None:
+        progress(Step(f"deriving the {block.name} block's exact derivatives (first build; cached)"))
+    start = time.perf_counter()
     d = derive(block.fn, exact_hessian, block.split)
     _store(path, d)
+    if progress is not None:
+        progress(Step(f"derived the {block.name} block in {time.perf_counter() - start:.1f} s"))
     return d, key
 
 
@@ -69,14 +79,7 @@ def _store(path: Path, d: BlockFunctions) -> None:
     s.pack(d.jac_sp)
     s.pack(d.grad_sp)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(zlib.compress(s.encode().encode(), 1))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, zlib.compress(s.encode().encode(), 1))  # concurrent builds: last wins
 
 
 def _load(path: Path, value: ca.Function) -> BlockFunctions:

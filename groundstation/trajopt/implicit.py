@@ -22,8 +22,7 @@ CasADi's exact sparse one. Solving, warm starts and results are the explicit met
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,13 +30,20 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError
-from groundstation.trajopt.collocation import (
-    HermiteSimpson,
-    _Built,
-    _derived,
+from groundstation.trajopt.collocation import HermiteSimpson
+from groundstation.trajopt.layout import (
+    GroupSplit,
+    IntervalSymbols,
+    Layout,
+    NamedRows,
+    boundary_block,
+    bounds_vectors,
+    column,
+    interval_params,
+    knot_params,
+    name_groups,
 )
-from groundstation.trajopt.layout import Layout, _Named, _set, _sx
-from groundstation.trajopt.ocp import OptimalControlProblem
+from groundstation.trajopt.ocp import OptimalControlProblem, checked_values
 from groundstation.trajopt.sparse_nlp import Block
 
 
@@ -77,6 +83,13 @@ class ImplicitProblem(OptimalControlProblem):
         if len(names) != nr:
             raise ParameterError(f"{len(names)} residual names for {nr} residual rows")
         self.residual_names = names
+        if self.algebraic_bounds is not None:
+            lo = checked_values("algebraic_bounds lower", self.algebraic_bounds[0], self.na)
+            hi = checked_values("algebraic_bounds upper", self.algebraic_bounds[1], self.na)
+            bad = [self.algebraic_names[int(i)] for i in np.flatnonzero(lo > hi)]
+            if bad:
+                raise ParameterError(f"algebraic_bounds: lower bound above upper for {bad}")
+            self.algebraic_bounds = (tuple(lo), tuple(hi))
 
     @property
     def na(self) -> int:
@@ -139,7 +152,8 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     eq. 5 by linear rows): a smaller Hessian per piece, but 48 more KKT rows per interval,
     and the factorizations, not the derivatives, became the cost (docs/turn.md, Benchmark).
     As in the explicit transcription, state and control bounds hold at the knots; the
-    midpoint accelerations have ``algebraic_bounds``.
+    midpoint accelerations have ``algebraic_bounds``. Like the explicit layout's, the blocks
+    do not depend on the number of knots.
     """
     assert ocp.implicit is not None
     nx, nu, na, nr, n = ocp.nx, ocp.nu, ocp.na, ocp.nr, knots
@@ -153,15 +167,15 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     tf_sym = ca.SX.sym("tf")
     tf: Any = tf_sym if free else float(ocp.tf_guess)
     tf_in = [tf_sym] if free else []
-    kk = ca.SX.sym("k")
-    h = (tf - t0) / (n - 1)
+    cc = ca.SX.sym("c", 2)  # (s_k, ds), see groundstation.trajopt.layout
+    h = cc[1] * (tf - t0)
 
     def sym(name: str) -> tuple[ca.SX, ca.SX, ca.SX]:
         return ca.SX.sym(f"x{name}", nx), ca.SX.sym(f"u{name}", nu), ca.SX.sym(f"a{name}", na)
 
     (xk, uk, ak), (xk1, uk1, ak1) = sym("k"), sym("k1")
     amk = ca.SX.sym("am", na)
-    tk = t0 + kk * h
+    tk = t0 + cc[0] * (tf - t0)
     tm_e, tk1 = tk + h / 2, tk + h
     fk, _ = F(xk, uk, ak, tk)
     fk1, _ = F(xk1, uk1, ak1, tk1)
@@ -171,41 +185,19 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     fm, rm = F(xm, um, amk, tm)
     zeta = fm - (-3 / (2 * h) * (xk - xk1) - (fk + fk1) / 4)  # eq. 7 with eq. 6
 
-    groups = ocp.groups
-    mid_groups = [g for g in groups if g.kind == "path" and g.midpoints]
-    knot_groups = [g for g in groups if g.kind == "path"]
-    int_groups = [g for g in groups if g.kind == "integral"]
-    bnd_groups = [g for g in groups if g.kind == "boundary"]
+    split = GroupSplit.of(ocp)
+    isym = IntervalSymbols(xk, uk, tk, xk1, uk1, tk1, xm, um, tm, h, t0, tf)
+    int_parts = isym.integrals(split.integral)
+    cost = isym.cost(ocp)
 
-    def quad(fn: Callable[..., Any], rule: str) -> ca.SX:
-        a, b = _sx(fn(xk, uk, tk)), _sx(fn(xk1, uk1, tk1))
-        if rule == "simpson":
-            return h / 6 * (a + 4 * _sx(fn(xm, um, tm)) + b)
-        return h / 2 * (a + b)
-
-    int_parts: list[ca.SX] = []
-    for grp in int_groups:
-        val = quad(grp.fn, grp.quadrature)
-        if grp.window is not None:
-            ta, tb = grp.window.bounds(t0, tf)
-            val = ca.fmax(0, ca.fmin(tb, tk1) - ca.fmax(ta, tk)) / h * val
-            length = tb - ta
-        else:
-            length = tf - t0
-        int_parts.append(val / length if grp.average else val)
-    cost = ca.SX(0)
-    for term in ocp.costs:
-        cost += term.weight * quad(term.fn, term.quadrature)[0]
-
-    n_mp = sum(g.size for g in mid_groups)
-    n_per_int = nx + nr + n_mp
-    n_kp = sum(g.size for g in knot_groups)
-    n_integral = sum(g.size for g in int_groups)
+    n_per_int = nx + nr + GroupSplit.size(split.midpoint)
+    n_kp = GroupSplit.size(split.knot)
+    n_integral = GroupSplit.size(split.integral)
     r_res = (n - 1) * n_per_int
     r_kp = r_res + n * nr
     r_integral = r_kp + n * n_kp
     r_bnd = r_integral + n_integral
-    ng = r_bnd + sum(g.size for g in bnd_groups)
+    ng = r_bnd + GroupSplit.size(split.boundary)
     ks, kn = np.arange(n - 1), np.arange(n)
 
     # the dynamics (defect, midpoint residual, midpoint paths) and the costs and integrals are
@@ -213,21 +205,21 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
     # dynamics block as it was, so its derivatives and compiled code come from the caches
     z_int = ca.vertcat(xk, uk, ak, amk, xk1, uk1, ak1, *tf_in)
     y_mid = ca.vertcat(xm, um, tm)
-    inner = ca.Function("ihs_mid", [z_int, kk], [ca.vertcat(xm_e, um_e, tm_e)])
-    y_e = inner(z_int, kk)
+    inner = ca.Function("ihs_mid", [z_int, cc], [ca.vertcat(xm_e, um_e, tm_e)])
+    y_e = inner(z_int, cc)
     idx_int = np.array([list(range(k * s, k * s + s + kw)) + tf_idx for k in ks], dtype=np.int64)
-    c_int = ks[:, None].astype(float)
+    c_int = interval_params(n)
 
     def interval_block(name: str, g_part: ca.SX, cost_part: ca.SX, rows: np.ndarray) -> Block:
         tag = name.replace(" ", "_")
-        outer = ca.Function(f"ihs_{tag}_outer", [z_int, kk, y_mid], [g_part, cost_part])
-        fn = ca.Function(f"ihs_{tag}", [z_int, kk], list(outer(z_int, kk, y_e)))
+        outer = ca.Function(f"ihs_{tag}_outer", [z_int, cc, y_mid], [g_part, cost_part])
+        fn = ca.Function(f"ihs_{tag}", [z_int, cc], list(outer(z_int, cc, y_e)))
         return Block(name, fn, idx_int, c_int, rows.astype(np.int64), (inner, outer))
 
     blocks = [
         interval_block(
             "interval",
-            ca.vertcat(zeta, rm, *[_sx(g.fn(xm, um, tm)) for g in mid_groups]),
+            ca.vertcat(zeta, rm, *[column(g.fn(xm, um, tm)) for g in split.midpoint]),
             ca.SX(0),
             ks[:, None] * n_per_int + np.arange(n_per_int)[None, :],
         )
@@ -243,46 +235,30 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
         )
 
     xs, us, as_ = sym("")
-    cs = ca.SX.sym("c")
-    _, r_expr = F(xs, us, as_, t0 + cs * h)
-    fn_res = ca.Function("ihs_residual", [ca.vertcat(xs, us, as_, *tf_in), cs], [r_expr, ca.SX(0)])
+    t_knot = t0 + cc[0] * (tf - t0)
+    _, r_expr = F(xs, us, as_, t_knot)
+    fn_res = ca.Function("ihs_residual", [ca.vertcat(xs, us, as_, *tf_in), cc], [r_expr, ca.SX(0)])
     at_knots = [list(range(k * s, k * s + kw)) + tf_idx for k in kn]
     rows_res = (r_res + kn[:, None] * nr + np.arange(nr)[None, :]).astype(np.int64)
     blocks.append(
-        Block(
-            "residual",
-            fn_res,
-            np.array(at_knots, dtype=np.int64),
-            kn[:, None].astype(float),
-            rows_res,
-        )
+        Block("residual", fn_res, np.array(at_knots, dtype=np.int64), knot_params(n), rows_res)
     )
 
-    if knot_groups:
+    if split.knot:
         xs, us, _ = sym("knot")
-        gp = ca.vertcat(*[_sx(g.fn(xs, us, t0 + cs * h)) for g in knot_groups])
-        fn_p = ca.Function("ihs_knot_path", [ca.vertcat(xs, us, *tf_in), cs], [gp, ca.SX(0)])
+        gp = ca.vertcat(*[column(g.fn(xs, us, t_knot)) for g in split.knot])
+        fn_p = ca.Function("ihs_knot_path", [ca.vertcat(xs, us, *tf_in), cc], [gp, ca.SX(0)])
         idx_p = np.array([list(range(k * s, k * s + nx + nu)) + tf_idx for k in kn], dtype=np.int64)
         rows_p = (r_kp + kn[:, None] * n_kp + np.arange(n_kp)[None, :]).astype(np.int64)
-        blocks.append(Block("knot path", fn_p, idx_p, kn[:, None].astype(float), rows_p))
+        blocks.append(Block("knot path", fn_p, idx_p, knot_params(n), rows_p))
 
-    if bnd_groups or ocp.terminal:
-        x0s, xfs = ca.SX.sym("x0", nx), ca.SX.sym("xf", nx)
-        gb = ca.vertcat(*[_sx(g.fn(x0s, xfs, ca.SX(t0), tf)) for g in bnd_groups])
-        cb = ca.SX(0)
-        for terminal in ocp.terminal:
-            cb += ca.SX(terminal(xfs, tf))[0]
-        zb = ca.vertcat(x0s, xfs, *tf_in)
-        fn_b = ca.Function("ihs_boundary", [zb, ca.SX.sym("c", 0)], [gb, cb])
-        idx_b = np.array(
-            [list(range(nx)) + list(range((n - 1) * s, (n - 1) * s + nx)) + tf_idx],
-            dtype=np.int64,
-        )
-        rows_b = (r_bnd + np.arange(ng - r_bnd))[None, :].astype(np.int64)
-        blocks.append(Block("boundary", fn_b, idx_b, np.zeros((1, 0)), rows_b))
+    bnd = boundary_block(
+        ocp, split.boundary, name="ihs_boundary", stride=s, knots=n, tf=tf, tf_in=tf_in,
+        first_row=r_bnd,
+    )  # fmt: skip
+    if bnd is not None:
+        blocks.append(bnd)
 
-    xlo, xhi = ocp.state_bounds(n)
-    ulo, uhi = ocp.control_bounds(n)
     if ocp.algebraic_bounds is None:
         a_lo, a_hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
     else:
@@ -290,48 +266,27 @@ def build_implicit_layout(ocp: ImplicitProblem, knots: int) -> ImplicitLayout:
         a_hi = np.tile(np.asarray(ocp.algebraic_bounds[1], dtype=float), (n, 1))
     am_lo, am_hi = a_lo.copy(), a_hi.copy()
     am_lo[-1] = am_hi[-1] = 0.0
-    tlo, thi = ocp.tf_bounds
-    lbx = np.concatenate([np.hstack([xlo, ulo, a_lo, am_lo]).ravel(), [tlo] if free else []])
-    ubx = np.concatenate([np.hstack([xhi, uhi, a_hi, am_hi]).ravel(), [thi] if free else []])
+    lbx, ubx = bounds_vectors(ocp, n, [(a_lo, a_hi), (am_lo, am_hi)])
     lbg, ubg = np.zeros(ng), np.zeros(ng)
 
-    named: list[_Named] = []
-    for i, nm in enumerate(ocp.state_names):
-        named.append(_Named(f"dynamics ({nm})", ks * n_per_int + i, "interval", ks))
+    named = [
+        NamedRows(f"dynamics ({nm})", ks * n_per_int + i, "interval", ks)
+        for i, nm in enumerate(ocp.state_names)
+    ]
     for i, nm in enumerate(ocp.residual_names):
-        named.append(_Named(f"implicit dynamics ({nm})", r_res + kn * nr + i, "knot", kn))
-        named.append(_Named(f"implicit dynamics ({nm})", ks * n_per_int + nx + i, "interval", ks))
-    offset = nx + nr
-    for grp in mid_groups:
-        rows_g = ks[:, None] * n_per_int + offset + np.arange(grp.size)[None, :]
-        _set(lbg, ubg, rows_g, grp)
+        named.append(NamedRows(f"implicit dynamics ({nm})", r_res + kn * nr + i, "knot", kn))
         named.append(
-            _Named(f"{grp.name} (midpoints)", rows_g.ravel(), "interval", np.repeat(ks, grp.size))
+            NamedRows(f"implicit dynamics ({nm})", ks * n_per_int + nx + i, "interval", ks)
         )
-        offset += grp.size
-    offset = 0
-    for grp in knot_groups:
-        rows_g = r_kp + kn[:, None] * n_kp + offset + np.arange(grp.size)[None, :]
-        _set(lbg, ubg, rows_g, grp)
-        named.append(_Named(grp.name, rows_g.ravel(), "knot", np.repeat(kn, grp.size)))
-        offset += grp.size
-    for base, grps, kind in ((r_integral, int_groups, "integral"), (r_bnd, bnd_groups, "boundary")):
-        offset = 0
-        for grp in grps:
-            rows_g = base + offset + np.arange(grp.size)[None, :]
-            _set(lbg, ubg, rows_g, grp)
-            named.append(_Named(grp.name, rows_g.ravel(), kind, np.arange(grp.size)))
-            offset += grp.size
-    for i, nm in enumerate(ocp.state_names):
-        named.append(_Named(f"bound {nm}", kn * s + i, "knot", kn, True))
-    for j, nm in enumerate(ocp.control_names):
-        named.append(_Named(f"bound {nm}", kn * s + nx + j, "knot", kn, True))
-    if free:
-        named.append(_Named("bound tf", np.array([n * s]), "tf", np.zeros(1), True))
+    named += name_groups(
+        ocp, split, lbg, ubg, knots=n, stride=s, per_interval=n_per_int,
+        midpoint_offset=nx + nr, knot_base=r_kp, per_knot=n_kp, knot_offset=0,
+        integral_base=r_integral, boundary_base=r_bnd,
+    )  # fmt: skip
 
     xm_s, um_s, zeta_s = (ca.substitute(e, y_mid, y_e) for e in (xm, um, zeta))
     rm_s = ca.substitute(rm, y_mid, y_e)
-    report = ca.Function("ihs_report", [z_int, kk], [xm_s, um_s, ca.vertcat(zeta_s, rm_s), fk, fk1])
+    report = ca.Function("ihs_report", [z_int, cc], [xm_s, um_s, ca.vertcat(zeta_s, rm_s), fk, fk1])
     return ImplicitLayout(
         ocp, n, nw, ng, lbx, ubx, lbg, ubg, blocks, named, report, False, na, ocp.algebraic_guess
     )
@@ -348,18 +303,10 @@ class ImplicitHermiteSimpson(HermiteSimpson):
             raise ParameterError("lifted=True has no meaning for implicit collocation")
         super().__init__(knots, **options)
 
-    def build(self, ocp: OptimalControlProblem) -> _Built:
+    def layout_for(self, ocp: OptimalControlProblem) -> Layout:
         if not isinstance(ocp, ImplicitProblem):
             raise ParameterError("ImplicitHermiteSimpson transcribes an ImplicitProblem")
-        cached = self._cache.get(id(ocp))
-        if cached is not None and cached.version == ocp.version:
-            return cached
-        start = time.perf_counter()
-        layout = build_implicit_layout(ocp, self.knots)
-        derived = _derived(layout.blocks, self.hessian == "exact", self.jit, self.jit_optimization)
-        built = self._assemble(ocp, layout, derived, "implicit_hermite_simpson", start)
-        self._cache[id(ocp)] = built
-        return built
+        return build_implicit_layout(ocp, self.knots)
 
 
 __all__ = ["ImplicitHermiteSimpson", "ImplicitLayout", "ImplicitProblem", "build_implicit_layout"]

@@ -8,16 +8,17 @@ calling the compiler again.
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import casadi as ca
 
 from groundstation.errors import ParameterError
+from groundstation.fileio import atomic_path
 from protocols.dialect import cache_dir
 
 #: -O0 compiles ~8x faster than -O1 and runs ~6x faster than CasADi's SX virtual machine
@@ -44,12 +45,14 @@ def compile_functions(
     compiler: str = "gcc",
     optimization: str = DEFAULT_OPTIMIZATION,
     key: str | None = None,
+    on_compile: Callable[[str], None] | None = None,
 ) -> list[ca.Function]:
     """Return ``functions`` as compiled ``casadi.external`` functions (same names, same I/O).
 
     The library is named by a hash of the generated C, or, when the caller passes ``key``
     (a hash that already determines ``functions``, e.g. :func:`derivcache.block_key`), by
-    that key: a warm build then loads the library without generating the C."""
+    that key: a warm build then loads the library without generating the C. ``on_compile``
+    is told (one line) before and after the compiler runs: the slow step of a first build."""
     flags = (optimization, "-fPIC", "-shared")
     cc = shutil.which(compiler)
     if cc is None:
@@ -65,11 +68,16 @@ def compile_functions(
     target = jit_dir() / f"{digest[:24]}.so"
     if not target.exists():
         source = source if source is not None else _source(functions)
+        if on_compile is not None:
+            on_compile(
+                f"compiling {names} ({len(source) // 1024} kB of C, {compiler} {optimization}; "
+                "first build only, cached)"
+            )
+        start = time.perf_counter()
         target.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        with tempfile.TemporaryDirectory(dir=target.parent) as tmp, atomic_path(target) as out:
             src = Path(tmp) / "b2gs_jit.c"
             src.write_text(source)
-            out = Path(tmp) / "lib.so"
             proc = subprocess.run(
                 [cc, *flags, str(src), "-o", str(out), "-lm"],
                 capture_output=True,
@@ -80,7 +88,8 @@ def compile_functions(
                 raise ParameterError(
                     f"compiling the collocation functions failed: {proc.stderr.strip()[:500]}"
                 )
-            os.replace(out, target)
+        if on_compile is not None:
+            on_compile(f"compiled in {time.perf_counter() - start:.1f} s")
     return [ca.external(fn.name(), str(target)) for fn in functions]
 
 

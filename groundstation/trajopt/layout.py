@@ -3,6 +3,15 @@
 Variables (stage-wise): ``w = [x_0, u_0, ..., x_{N-1}, u_{N-1}, (tf)]``. Constraint rows:
 per interval ``[zeta (nx), midpoint path groups]``, then per knot the path groups, then the
 integral groups (one set of rows, summed over intervals), then the boundary groups.
+
+The block functions do not depend on the number of knots: each interval (and knot) gets its
+normalized position ``s_k = k / (N - 1)`` and width ``ds = 1 / (N - 1)`` as constants, with
+``t_k = t0 + s_k (tf - t0)`` and ``h = ds (tf - t0)``. A problem solved on several grids
+(a refinement, a search over knot counts) derives, and compiles, its blocks once.
+
+The pieces shared with the implicit transcription (:mod:`groundstation.trajopt.implicit`)
+are public here: :class:`GroupSplit`, :class:`IntervalSymbols` (the quadratures of integral
+constraints and costs), :func:`boundary_block`, :func:`name_groups`, :func:`bounds_vectors`.
 """
 
 from __future__ import annotations
@@ -14,13 +23,14 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from groundstation.errors import ParameterError
 from groundstation.trajopt.ocp import ConstraintGroup, OptimalControlProblem
 from groundstation.trajopt.result import ConstraintViolation
 from groundstation.trajopt.sparse_nlp import Block
 
 
 @dataclass
-class _Named:
+class NamedRows:
     """Rows (or variables, for bounds) of one named group; ``inst`` is the knot or interval
     index of each row (or the component, for boundary and integral groups)."""
 
@@ -41,6 +51,202 @@ class _Named:
         return f"component {k}" if self.rows.size > 1 else self.kind
 
 
+def column(expr: Any) -> ca.SX:
+    """Any CasADi or numeric expression as an SX column vector."""
+    return ca.vec(ca.SX(expr))
+
+
+def interval_params(knots: int) -> np.ndarray:
+    """``(N-1, 2)``: the constants ``(s_k, ds)`` of each interval block instance."""
+    ds = 1.0 / (knots - 1)
+    return np.column_stack([np.arange(knots - 1) * ds, np.full(knots - 1, ds)])
+
+
+def knot_params(knots: int) -> np.ndarray:
+    """``(N, 2)``: the constants ``(s_k, ds)`` of each knot block instance."""
+    ds = 1.0 / (knots - 1)
+    return np.column_stack([np.arange(knots) * ds, np.full(knots, ds)])
+
+
+@dataclass(frozen=True)
+class GroupSplit:
+    """A problem's constraint groups by where the transcription evaluates them."""
+
+    midpoint: list[ConstraintGroup]
+    knot: list[ConstraintGroup]
+    integral: list[ConstraintGroup]
+    boundary: list[ConstraintGroup]
+
+    @classmethod
+    def of(cls, ocp: OptimalControlProblem) -> GroupSplit:
+        g = ocp.groups
+        return cls(
+            [c for c in g if c.kind == "path" and c.midpoints],
+            [c for c in g if c.kind == "path"],
+            [c for c in g if c.kind == "integral"],
+            [c for c in g if c.kind == "boundary"],
+        )
+
+    @staticmethod
+    def size(groups: list[ConstraintGroup]) -> int:
+        return sum(g.size for g in groups)
+
+
+@dataclass(frozen=True)
+class IntervalSymbols:
+    """The symbols of one interval: its knots ``(x_k, u_k, t_k)``, ``(x_k1, u_k1, t_k1)``, its
+    midpoint ``(x_m, u_m, t_m)`` (symbols: the block composes them, see
+    :attr:`~groundstation.trajopt.sparse_nlp.Block.split`), its width ``h`` and the horizon."""
+
+    xk: ca.SX
+    uk: ca.SX
+    tk: ca.SX
+    xk1: ca.SX
+    uk1: ca.SX
+    tk1: ca.SX
+    xm: ca.SX
+    um: ca.SX
+    tm: ca.SX
+    h: ca.SX
+    t0: float
+    tf: Any
+
+    def quad(self, fn: Callable[..., Any], rule: str) -> ca.SX:
+        """The interval's share of ``integral fn(x, u, t) dt`` by the trapezoid rule on the
+        knots or Simpson's rule through the midpoint."""
+        a, b = column(fn(self.xk, self.uk, self.tk)), column(fn(self.xk1, self.uk1, self.tk1))
+        if rule == "simpson":
+            return self.h / 6 * (a + 4 * column(fn(self.xm, self.um, self.tm)) + b)
+        return self.h / 2 * (a + b)
+
+    def integrals(self, groups: list[ConstraintGroup]) -> list[ca.SX]:
+        """Each integral group's contribution of this interval (windowed: in proportion to
+        the interval's overlap with the window; averaged: divided by the window length)."""
+        out = []
+        for grp in groups:
+            val = self.quad(grp.fn, grp.quadrature)
+            if grp.window is not None:
+                ta, tb = grp.window.bounds(self.t0, self.tf)
+                overlap = ca.fmax(0, ca.fmin(tb, self.tk1) - ca.fmax(ta, self.tk)) / self.h
+                val = overlap * val
+                length = tb - ta
+            else:
+                length = self.tf - self.t0
+            out.append(val / length if grp.average else val)
+        return out
+
+    def cost(self, ocp: OptimalControlProblem) -> ca.SX:
+        total = ca.SX(0)
+        for term in ocp.costs:
+            total += term.weight * self.quad(term.fn, term.quadrature)[0]
+        return total
+
+
+def boundary_block(
+    ocp: OptimalControlProblem,
+    groups: list[ConstraintGroup],
+    *,
+    name: str,
+    stride: int,
+    knots: int,
+    tf: Any,
+    tf_in: list[ca.SX],
+    first_row: int,
+) -> Block | None:
+    """The block of the boundary groups and the terminal costs (``x_0``, ``x_{N-1}``, ``tf``)."""
+    if not groups and not ocp.terminal:
+        return None
+    nx = ocp.nx
+    x0s, xfs = ca.SX.sym("x0", nx), ca.SX.sym("xf", nx)
+    gb = ca.vertcat(*[column(g.fn(x0s, xfs, ca.SX(ocp.t0), tf)) for g in groups])
+    cb = ca.SX(0)
+    for terminal in ocp.terminal:
+        cb += ca.SX(terminal(xfs, tf))[0]
+    fn = ca.Function(name, [ca.vertcat(x0s, xfs, *tf_in), ca.SX.sym("c", 0)], [gb, cb])
+    last = (knots - 1) * stride
+    tf_idx = [knots * stride] if tf_in else []
+    idx = np.array([list(range(nx)) + list(range(last, last + nx)) + tf_idx], dtype=np.int64)
+    rows = (first_row + np.arange(GroupSplit.size(groups)))[None, :].astype(np.int64)
+    return Block("boundary", fn, idx, np.zeros((1, 0)), rows)
+
+
+def set_group_bounds(
+    lbg: np.ndarray, ubg: np.ndarray, rows: np.ndarray, grp: ConstraintGroup
+) -> None:
+    """Write ``grp``'s bounds into the rows it occupies (one row set per instance)."""
+    lbg[rows] = grp.lower[None, :] if rows.ndim == 2 else grp.lower
+    ubg[rows] = grp.upper[None, :] if rows.ndim == 2 else grp.upper
+
+
+def name_groups(
+    ocp: OptimalControlProblem,
+    split: GroupSplit,
+    lbg: np.ndarray,
+    ubg: np.ndarray,
+    *,
+    knots: int,
+    stride: int,
+    per_interval: int,
+    midpoint_offset: int,
+    knot_base: int,
+    per_knot: int,
+    knot_offset: int,
+    integral_base: int,
+    boundary_base: int,
+) -> list[NamedRows]:
+    """Name the rows of every constraint group (and write their bounds), then the simple
+    bounds of states, controls and the final time. The dynamics rows are the caller's."""
+    n = knots
+    ks, kn = np.arange(n - 1), np.arange(n)
+    named: list[NamedRows] = []
+    offset = midpoint_offset
+    for grp in split.midpoint:
+        rows = ks[:, None] * per_interval + offset + np.arange(grp.size)[None, :]
+        set_group_bounds(lbg, ubg, rows, grp)
+        inst = np.repeat(ks, grp.size)
+        named.append(NamedRows(f"{grp.name} (midpoints)", rows.ravel(), "interval", inst))
+        offset += grp.size
+    offset = knot_offset
+    for grp in split.knot:
+        rows = knot_base + kn[:, None] * per_knot + offset + np.arange(grp.size)[None, :]
+        set_group_bounds(lbg, ubg, rows, grp)
+        named.append(NamedRows(grp.name, rows.ravel(), "knot", np.repeat(kn, grp.size)))
+        offset += grp.size
+    for base, groups, kind in (
+        (integral_base, split.integral, "integral"),
+        (boundary_base, split.boundary, "boundary"),
+    ):
+        offset = 0
+        for grp in groups:
+            rows = base + offset + np.arange(grp.size)[None, :]
+            set_group_bounds(lbg, ubg, rows, grp)
+            named.append(NamedRows(grp.name, rows.ravel(), kind, np.arange(grp.size)))
+            offset += grp.size
+    for i, name in enumerate(ocp.state_names):
+        named.append(NamedRows(f"bound {name}", kn * stride + i, "knot", kn, True))
+    for j, name in enumerate(ocp.control_names):
+        named.append(NamedRows(f"bound {name}", kn * stride + ocp.nx + j, "knot", kn, True))
+    if ocp.free_time:
+        named.append(NamedRows("bound tf", np.array([n * stride]), "tf", np.zeros(1), True))
+    return named
+
+
+def bounds_vectors(
+    ocp: OptimalControlProblem, knots: int, extra: list[tuple[np.ndarray, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(lbx, ubx)``: per knot the state and control bounds, then ``extra`` per-knot blocks
+    (each a ``(lower, upper)`` pair of ``(N, m)`` arrays), then the final time's bounds."""
+    xlo, xhi = ocp.state_bounds(knots)
+    ulo, uhi = ocp.control_bounds(knots)
+    lows = [xlo, ulo, *(lo for lo, _ in extra)]
+    highs = [xhi, uhi, *(hi for _, hi in extra)]
+    tlo, thi = ocp.tf_bounds
+    tail_lo, tail_hi = ([tlo], [thi]) if ocp.free_time else ([], [])
+    lbx = np.concatenate([np.hstack(lows).ravel(), tail_lo])
+    ubx = np.concatenate([np.hstack(highs).ravel(), tail_hi])
+    return lbx, ubx
+
+
 @dataclass
 class Layout:
     ocp: OptimalControlProblem
@@ -52,7 +258,7 @@ class Layout:
     lbg: np.ndarray
     ubg: np.ndarray
     blocks: list[Block] = field(default_factory=list)
-    named: list[_Named] = field(default_factory=list)
+    named: list[NamedRows] = field(default_factory=list)
     interval_fn: ca.Function | None = None
     lifted: bool = False
 
@@ -76,6 +282,18 @@ class Layout:
 
     def times(self, tf: float) -> np.ndarray:
         return np.linspace(self.ocp.t0, tf, self.knots)
+
+    def variable_bounds(self, tf: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(lbx, ubx)`` for one solve; with ``tf`` (free-time problems only) the final time
+        is pinned there for that solve, the layout itself unchanged."""
+        if tf is None:
+            return self.lbx, self.ubx
+        lo, hi = self.ocp.tf_bounds
+        if not self.ocp.free_time or not lo <= tf <= hi:
+            raise ParameterError(f"tf={tf} can only pin a free final time within [{lo}, {hi}]")
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
+        lbx[-1] = ubx[-1] = tf
+        return lbx, ubx
 
     def max_violation(self, w: np.ndarray, g: np.ndarray) -> float:
         vg = np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0)
@@ -106,14 +324,9 @@ class Layout:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(x_mid, u_mid, zeta, xdot at knots)`` evaluated at ``w``."""
         z = w[self.blocks[0].index]
-        k = np.arange(self.knots - 1, dtype=float)[None, :]
-        xm, um, zeta, fk, fk1 = (np.asarray(a).T for a in fn(z.T, k))
+        xm, um, zeta, fk, fk1 = (np.asarray(a).T for a in fn(z.T, self.blocks[0].params.T))
         xdot = np.vstack([fk, fk1[-1:]])
         return xm, um.reshape(-1, self.ocp.nu), zeta, xdot
-
-
-def _sx(expr: Any) -> ca.SX:
-    return ca.vec(ca.SX(expr))
 
 
 def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -> Layout:
@@ -133,10 +346,11 @@ def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -
     xk1, uk1 = ca.SX.sym("xk1", nx), ca.SX.sym("uk1", nu)
     tf_sym = ca.SX.sym("tf")
     tf: Any = tf_sym if free else float(ocp.tf_guess)
-    kk = ca.SX.sym("k")
-    h = (tf - t0) / (n - 1)
-    tk = t0 + kk * h
-    tm, tk1 = tk + h / 2, tk + h
+    tf_in = [tf_sym] if free else []
+    cc = ca.SX.sym("c", 2)  # (s_k, ds): the interval's place on the normalized grid
+    h = cc[1] * (tf - t0)
+    tk = t0 + cc[0] * (tf - t0)
+    tm_e, tk1 = tk + h / 2, tk + h
     if lifted:
         fk, fk1 = ca.SX.sym("Fk", nx), ca.SX.sym("Fk1", nx)
         stage_k, stage_k1 = ca.vertcat(xk, uk, fk), ca.vertcat(xk1, uk1, fk1)
@@ -147,56 +361,32 @@ def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -
     um_e = (uk + uk1) / 2
     # the interval function reaches f's arguments at the midpoint only through (xm, um, tm):
     # built on symbols for them, and composed below (sparse_nlp's chain-rule Hessian)
-    tm_e = tm
     xm, um, tm = ca.SX.sym("xm", nx), ca.SX.sym("um", nu), ca.SX.sym("tm")
     fm = f(xm, um, tm)
     xdot_m = -3 / (2 * h) * (xk - xk1) - (fk + fk1) / 4  # eq. 6
     zeta = fm - xdot_m  # eq. 7
 
-    groups = ocp.groups
-    mid_groups = [g for g in groups if g.kind == "path" and g.midpoints]
-    knot_groups = [g for g in groups if g.kind == "path"]
-    int_groups = [g for g in groups if g.kind == "integral"]
-    bnd_groups = [g for g in groups if g.kind == "boundary"]
+    split = GroupSplit.of(ocp)
+    sym = IntervalSymbols(xk, uk, tk, xk1, uk1, tk1, xm, um, tm, h, t0, tf)
 
     # ---- interval block
-    def quad(fn: Callable[..., Any], rule: str) -> ca.SX:
-        a, b = _sx(fn(xk, uk, tk)), _sx(fn(xk1, uk1, tk1))
-        if rule == "simpson":
-            return h / 6 * (a + 4 * _sx(fn(xm, um, tm)) + b)
-        return h / 2 * (a + b)
-
-    int_parts: list[ca.SX] = []
-    for grp in int_groups:
-        val = quad(grp.fn, grp.quadrature)
-        if grp.window is not None:
-            ta, tb = grp.window.bounds(t0, tf)
-            overlap = ca.fmax(0, ca.fmin(tb, tk1) - ca.fmax(ta, tk)) / h
-            val = overlap * val
-            length = tb - ta
-        else:
-            length = tf - t0
-        int_parts.append(val / length if grp.average else val)
-    cost = ca.SX(0)
-    for term in ocp.costs:
-        cost += term.weight * quad(term.fn, term.quadrature)[0]
-    g_int = ca.vertcat(zeta, *[_sx(g.fn(xm, um, tm)) for g in mid_groups], *int_parts)
-    z_int = ca.vertcat(stage_k, stage_k1, *([tf_sym] if free else []))
+    int_parts = sym.integrals(split.integral)
+    g_int = ca.vertcat(zeta, *[column(g.fn(xm, um, tm)) for g in split.midpoint], *int_parts)
+    z_int = ca.vertcat(stage_k, stage_k1, *tf_in)
     y_mid = ca.vertcat(xm, um, tm)
-    inner = ca.Function("hs_interval_mid", [z_int, kk], [ca.vertcat(xm_e, um_e, tm_e)])
-    outer = ca.Function("hs_interval_outer", [z_int, kk, y_mid], [g_int, cost])
-    g_int, cost = outer(z_int, kk, inner(z_int, kk))
-    xm, um, zeta = (ca.substitute(e, y_mid, inner(z_int, kk)) for e in (xm, um, zeta))
-    fn_int = ca.Function("hs_interval", [z_int, kk], [g_int, cost])
-    n_per_int = nx + sum(g.size for g in mid_groups)
+    inner = ca.Function("hs_interval_mid", [z_int, cc], [ca.vertcat(xm_e, um_e, tm_e)])
+    outer = ca.Function("hs_interval_outer", [z_int, cc, y_mid], [g_int, sym.cost(ocp)])
+    g_int, cost = outer(z_int, cc, inner(z_int, cc))
+    xm, um, zeta = (ca.substitute(e, y_mid, inner(z_int, cc)) for e in (xm, um, zeta))
+    fn_int = ca.Function("hs_interval", [z_int, cc], [g_int, cost])
+    n_per_int = nx + GroupSplit.size(split.midpoint)
     n_lift = nx if lifted else 0
-    n_knot = n_lift + sum(g.size for g in knot_groups)
-    n_integral = sum(g.size for g in int_groups)
-    n_bnd = sum(g.size for g in bnd_groups)
+    n_knot = n_lift + GroupSplit.size(split.knot)
+    n_integral = GroupSplit.size(split.integral)
     r_knot = (n - 1) * n_per_int
     r_integral = r_knot + n * n_knot
     r_bnd = r_integral + n_integral
-    ng = r_bnd + n_bnd
+    ng = r_bnd + GroupSplit.size(split.boundary)
 
     ks = np.arange(n - 1)
     idx_int = np.array([list(range(k * s, k * s + 2 * s)) + tf_idx for k in ks], dtype=np.int64)
@@ -206,86 +396,46 @@ def build_layout(ocp: OptimalControlProblem, knots: int, lifted: bool = False) -
             np.tile(r_integral + np.arange(n_integral), (n - 1, 1)),
         ]
     ).astype(np.int64)
-    blocks = [
-        Block("interval", fn_int, idx_int, ks[:, None].astype(float), rows_int, (inner, outer))
-    ]
+    blocks = [Block("interval", fn_int, idx_int, interval_params(n), rows_int, (inner, outer))]
 
     # ---- knot block (path constraints at every knot)
-    if knot_groups or lifted:
-        xs, us, ksym = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("k")
+    kn = np.arange(n)
+    if split.knot or lifted:
+        xs, us = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
         fs = ca.SX.sym("F", n_lift)
-        t_knot = t0 + ksym * h
+        t_knot = t0 + cc[0] * (tf - t0)
         lift = [fs - f(xs, us, t_knot)] if lifted else []
-        gk = ca.vertcat(*lift, *[_sx(g.fn(xs, us, t_knot)) for g in knot_groups])
-        zk = ca.vertcat(xs, us, fs, *([tf_sym] if free else []))
-        fn_knot = ca.Function("hs_knot", [zk, ksym], [gk, ca.SX(0)])
-        kn = np.arange(n)
+        gk = ca.vertcat(*lift, *[column(g.fn(xs, us, t_knot)) for g in split.knot])
+        zk = ca.vertcat(xs, us, fs, *tf_in)
+        fn_knot = ca.Function("hs_knot", [zk, cc], [gk, ca.SX(0)])
         idx_k = np.array([list(range(k * s, k * s + s)) + tf_idx for k in kn], dtype=np.int64)
         rows_k = (r_knot + kn[:, None] * n_knot + np.arange(n_knot)[None, :]).astype(np.int64)
-        blocks.append(Block("knot", fn_knot, idx_k, kn[:, None].astype(float), rows_k))
+        blocks.append(Block("knot", fn_knot, idx_k, knot_params(n), rows_k))
 
     # ---- boundary block
-    if bnd_groups or ocp.terminal:
-        x0s, xfs = ca.SX.sym("x0", nx), ca.SX.sym("xf", nx)
-        gb = ca.vertcat(*[_sx(g.fn(x0s, xfs, ca.SX(t0), tf)) for g in bnd_groups])
-        cb = ca.SX(0)
-        for terminal in ocp.terminal:
-            cb += ca.SX(terminal(xfs, tf))[0]
-        zb = ca.vertcat(x0s, xfs, *([tf_sym] if free else []))
-        fn_b = ca.Function("hs_boundary", [zb, ca.SX.sym("c", 0)], [gb, cb])
-        idx_b = np.array(
-            [list(range(nx)) + list(range((n - 1) * s, (n - 1) * s + nx)) + tf_idx],
-            dtype=np.int64,
-        )
-        rows_b = (r_bnd + np.arange(n_bnd))[None, :].astype(np.int64)
-        blocks.append(Block("boundary", fn_b, idx_b, np.zeros((1, 0)), rows_b))
+    bnd = boundary_block(
+        ocp, split.boundary, name="hs_boundary", stride=s, knots=n, tf=tf, tf_in=tf_in,
+        first_row=r_bnd,
+    )  # fmt: skip
+    if bnd is not None:
+        blocks.append(bnd)
 
-    # ---- bounds
-    xlo, xhi = ocp.state_bounds(n)
-    ulo, uhi = ocp.control_bounds(n)
-    tlo, thi = ocp.tf_bounds
+    # ---- bounds and names
     free_f = np.full((n, n_lift), np.inf)
-    lbx = np.concatenate([np.hstack([xlo, ulo, -free_f]).ravel(), [tlo] if free else []])
-    ubx = np.concatenate([np.hstack([xhi, uhi, free_f]).ravel(), [thi] if free else []])
+    lbx, ubx = bounds_vectors(ocp, n, [(-free_f, free_f)])
     lbg, ubg = np.zeros(ng), np.zeros(ng)
-
-    named: list[_Named] = []
-    kn = np.arange(n)
-    for i, name in enumerate(ocp.state_names):
-        named.append(_Named(f"dynamics ({name})", ks * n_per_int + i, "interval", ks))
-    offset = nx
-    for grp in mid_groups:
-        rows_g = ks[:, None] * n_per_int + offset + np.arange(grp.size)[None, :]
-        _set(lbg, ubg, rows_g, grp)
-        inst = np.repeat(ks, grp.size)
-        named.append(_Named(f"{grp.name} (midpoints)", rows_g.ravel(), "interval", inst))
-        offset += grp.size
-    for i, name in enumerate(ocp.state_names[:n_lift]):
-        named.append(_Named(f"knot dynamics ({name})", r_knot + kn * n_knot + i, "knot", kn))
-    offset = n_lift
-    for grp in knot_groups:
-        rows_g = r_knot + kn[:, None] * n_knot + offset + np.arange(grp.size)[None, :]
-        _set(lbg, ubg, rows_g, grp)
-        named.append(_Named(grp.name, rows_g.ravel(), "knot", np.repeat(kn, grp.size)))
-        offset += grp.size
-    for base, grps, kind in ((r_integral, int_groups, "integral"), (r_bnd, bnd_groups, "boundary")):
-        offset = 0
-        for grp in grps:
-            rows_g = base + offset + np.arange(grp.size)[None, :]
-            _set(lbg, ubg, rows_g, grp)
-            named.append(_Named(grp.name, rows_g.ravel(), kind, np.arange(grp.size)))
-            offset += grp.size
-    for i, name in enumerate(ocp.state_names):
-        named.append(_Named(f"bound {name}", kn * s + i, "knot", kn, True))
-    for j, name in enumerate(ocp.control_names):
-        named.append(_Named(f"bound {name}", kn * s + nx + j, "knot", kn, True))
-    if free:
-        named.append(_Named("bound tf", np.array([n * s]), "tf", np.zeros(1), True))
-
-    report = ca.Function("hs_report", [z_int, kk], [xm, um, zeta, fk, fk1])
+    named = [
+        NamedRows(f"dynamics ({name})", ks * n_per_int + i, "interval", ks)
+        for i, name in enumerate(ocp.state_names)
+    ]
+    named += [
+        NamedRows(f"knot dynamics ({name})", r_knot + kn * n_knot + i, "knot", kn)
+        for i, name in enumerate(ocp.state_names[:n_lift])
+    ]
+    named += name_groups(
+        ocp, split, lbg, ubg, knots=n, stride=s, per_interval=n_per_int, midpoint_offset=nx,
+        knot_base=r_knot, per_knot=n_knot, knot_offset=n_lift, integral_base=r_integral,
+        boundary_base=r_bnd,
+    )  # fmt: skip
+    report = ca.Function("hs_report", [z_int, cc], [xm, um, zeta, fk, fk1])
     return Layout(ocp, n, nw, ng, lbx, ubx, lbg, ubg, blocks, named, report, lifted)
-
-
-def _set(lbg: np.ndarray, ubg: np.ndarray, rows: np.ndarray, grp: ConstraintGroup) -> None:
-    lbg[rows] = grp.lower[None, :] if rows.ndim == 2 else grp.lower
-    ubg[rows] = grp.upper[None, :] if rows.ndim == 2 else grp.upper

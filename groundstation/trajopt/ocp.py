@@ -49,6 +49,10 @@ class FreeTime:
     upper: float = math.inf
 
     def __post_init__(self) -> None:
+        if not math.isfinite(self.guess):
+            raise ParameterError(f"FreeTime guess must be finite, got {self.guess!r}")
+        if math.isnan(self.lower) or math.isnan(self.upper):
+            raise ParameterError(f"FreeTime bounds must not be NaN: [{self.lower}, {self.upper}]")
         if not self.lower <= self.guess <= self.upper:
             raise ParameterError(
                 f"FreeTime guess {self.guess} is outside its bounds [{self.lower}, {self.upper}]"
@@ -67,6 +71,14 @@ class Window:
     kind: Literal["between", "fraction", "last"]
     a: float
     b: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.a) and math.isfinite(self.b)):
+            raise ParameterError(f"Window.{self.kind}: values must be finite: {self.a}, {self.b}")
+        if self.kind == "last" and not self.a > 0:
+            raise ParameterError(f"Window.last: the duration must be > 0, got {self.a}")
+        if self.kind != "last" and not self.a < self.b:
+            raise ParameterError(f"Window.{self.kind}: start {self.a} must be before stop {self.b}")
 
     @classmethod
     def between(cls, ta: float, tb: float) -> Window:
@@ -153,11 +165,13 @@ class OptimalControlProblem:
             raise ParameterError(f"duplicate control names in {self.control_names}")
         if self.nx == 0:
             raise ParameterError("an optimal control problem needs at least one state")
+        if not math.isfinite(self.t0):
+            raise ParameterError(f"t0 must be finite, got {self.t0!r}")
         if isinstance(self.tf, FreeTime):
             if self.tf.lower < self.t0:
                 raise ParameterError(f"FreeTime lower bound {self.tf.lower} is before t0={self.t0}")
-        elif not self.tf > self.t0:
-            raise ParameterError(f"final time {self.tf} must be after t0={self.t0}")
+        elif not (math.isfinite(self.tf) and self.tf > self.t0):
+            raise ParameterError(f"final time {self.tf} must be finite and after t0={self.t0}")
         self.f = self._dynamics_function()
         inf = np.full(self.nx, np.inf)
         self._xb = _Bounds(-inf.copy(), inf.copy())
@@ -188,7 +202,8 @@ class OptimalControlProblem:
         return float(self.tf), float(self.tf)
 
     def index(self, name: str) -> int:
-        """Index of a state (or, failing that, a control) by name."""
+        """Index of a state (or, failing that, a control) by name (controls are indexed in
+        ``u``)."""
         if name in self.state_names:
             return self.state_names.index(name)
         if name in self.control_names:
@@ -232,7 +247,9 @@ class OptimalControlProblem:
         return ca.Function("f", [x, u, t], [ca.vec(xdot)], ["x", "u", "t"], ["xdot"])
 
     # ----------------------------------------------------------------- bounds
-    def _vector(self, values: BoundsLike, names: Sequence[str], fill: float) -> np.ndarray:
+    def _vector(
+        self, what: str, values: BoundsLike, names: Sequence[str], fill: float
+    ) -> np.ndarray:
         n = len(names)
         if values is None:
             return np.full(n, fill)
@@ -240,28 +257,34 @@ class OptimalControlProblem:
             out = np.full(n, fill)
             for key, val in values.items():
                 if key not in names:
-                    raise ParameterError(f"unknown name {key!r} in bounds; known: {list(names)}")
-                out[list(names).index(key)] = float(val)
+                    raise ParameterError(f"{what}: unknown name {key!r}; known: {list(names)}")
+                out[list(names).index(key)] = checked_values(f"{what}[{key!r}]", val, 1)[0]
             return out
-        arr = np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
-        return arr
+        return checked_values(what, values, n, names)
 
     def _set_bounds(
-        self, target: _Bounds, names: Sequence[str], lower: BoundsLike, upper: BoundsLike, at: str
+        self,
+        method: str,
+        *,
+        target: _Bounds,
+        names: Sequence[str],
+        lower: BoundsLike,
+        upper: BoundsLike,
+        at: str,
     ) -> None:
-        lo = self._vector(lower, names, -np.inf)
-        hi = self._vector(upper, names, np.inf)
+        if at not in ("all", "initial", "final"):
+            raise ParameterError(f"{method}: 'at' must be 'all', 'initial' or 'final', not {at!r}")
+        lo = self._vector(f"{method}(lower)", lower, names, -np.inf)
+        hi = self._vector(f"{method}(upper)", upper, names, np.inf)
         bad = [names[int(i)] for i in np.flatnonzero(lo > hi)]
         if bad:
-            raise ParameterError(f"lower bound above upper bound for {bad}")
+            raise ParameterError(f"{method}: lower bound above upper bound for {bad}")
         if at == "all":
             target.lower, target.upper = lo, hi
         elif at == "initial":
             target.initial = (lo, hi)
-        elif at == "final":
-            target.final = (lo, hi)
         else:
-            raise ParameterError(f"bounds 'at' must be 'all', 'initial' or 'final', not {at!r}")
+            target.final = (lo, hi)
         self.version += 1
 
     def bound_states(
@@ -271,13 +294,22 @@ class OptimalControlProblem:
         (``"initial"``) or last (``"final"``) knot. ``lower``/``upper`` are a sequence of ``nx``
         values, a scalar, or a mapping ``{state name: value}`` (others unbounded); ``+-inf``
         allowed. Violations are reported as ``"bound <state name>"``."""
-        self._set_bounds(self._xb, self.state_names, lower, upper, at)
+        self._set_bounds(
+            "bound_states", target=self._xb, names=self.state_names, lower=lower, upper=upper, at=at
+        )
 
     def bound_controls(
         self, lower: BoundsLike = None, upper: BoundsLike = None, *, at: str = "all"
     ) -> None:
         """Simple bounds on the controls; same conventions as :meth:`bound_states`."""
-        self._set_bounds(self._ub, self.control_names, lower, upper, at)
+        self._set_bounds(
+            "bound_controls",
+            target=self._ub,
+            names=self.control_names,
+            lower=lower,
+            upper=upper,
+            at=at,
+        )
 
     def state_bounds(self, knots: int) -> tuple[np.ndarray, np.ndarray]:
         """Per-knot state bounds as two ``(knots, nx)`` arrays."""
@@ -298,61 +330,97 @@ class OptimalControlProblem:
         return lo, hi
 
     # ----------------------------------------------------------------- constraint groups
-    def _add(self, group: ConstraintGroup) -> None:
+    def add_group(self, group: ConstraintGroup) -> None:
+        """Add a constraint group as it is (for a problem built from another's groups; the
+        methods below build and check a group from a function and its bounds)."""
         if any(g.name == group.name for g in self.groups):
             raise ParameterError(f"a constraint group named {group.name!r} already exists")
+        if group.lower.shape != group.upper.shape or group.lower.ndim != 1:
+            raise ParameterError(f"constraint {group.name!r}: lower and upper must match in size")
+        if np.isnan(group.lower).any() or np.isnan(group.upper).any():
+            raise ParameterError(f"constraint {group.name!r}: bounds must not be NaN")
         if np.any(group.lower > group.upper):
             raise ParameterError(f"constraint {group.name!r}: lower bound above upper bound")
         self.groups.append(group)
         self.version += 1
 
-    def _size_of(self, kind: str, fn: Callable[..., Any]) -> int:
+    def _size_of(self, name: str, kind: str, fn: Callable[..., Any]) -> int:
         x, u, t = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("t")
         if kind == "boundary":
             expr = fn(x, ca.SX.sym("xf", self.nx), t, ca.SX.sym("tf"))
         else:
             expr = fn(x, u, t)
-        return int(ca.SX(expr).numel())
+        size = int(ca.SX(expr).numel())
+        if size == 0:
+            raise ParameterError(f"constraint {name!r}: the function returns no value")
+        return size
 
-    def _limits(self, name: str, size: int, lower: Any, upper: Any) -> tuple[np.ndarray, ...]:
-        lo = np.broadcast_to(np.asarray(lower, dtype=float), (size,)).copy()
-        hi = np.broadcast_to(np.asarray(upper, dtype=float), (size,)).copy()
+    @staticmethod
+    def _limits(name: str, size: int, lower: Any, upper: Any) -> tuple[np.ndarray, ...]:
+        lo = checked_values(f"constraint {name!r} lower", lower, size)
+        hi = checked_values(f"constraint {name!r} upper", upper, size)
         return lo, hi
 
     def boundary(self, name: str, fn: BoundaryFn, lower: Any, upper: Any | None = None) -> None:
         """``lower <= fn(x0, xf, t0, tf) <= upper``; an equality when ``upper`` is omitted or
         equal to ``lower``. For a slack target ``|g - target| <= eps`` pass
         ``lower=target - eps, upper=target + eps``."""
-        size = self._size_of("boundary", fn)
+        size = self._size_of(name, "boundary", fn)
         lo, hi = self._limits(name, size, lower, lower if upper is None else upper)
-        self._add(ConstraintGroup(name, "boundary", fn, lo, hi))
+        if upper is None and not np.isfinite(lo).all():
+            raise ParameterError(f"constraint {name!r}: an equality needs finite values")
+        self.add_group(ConstraintGroup(name, "boundary", fn, lo, hi))
 
     def initial_equal(
         self, name: str, states: str | Sequence[str] | Sequence[int], value: Any
     ) -> None:
-        """``x0[states] == value`` (states by name or index)."""
-        idx = self._indices(states)
+        """``x0[states] == value`` (states by name or index; one value per state, or a scalar
+        for all of them)."""
+        idx = self._indices(name, states)
         self.boundary(name, lambda x0, xf, t0, tf: x0[idx], value)
 
     def final_equal(
         self, name: str, states: str | Sequence[str] | Sequence[int], value: Any
     ) -> None:
         """``xf[states] == value``."""
-        idx = self._indices(states)
+        idx = self._indices(name, states)
         self.boundary(name, lambda x0, xf, t0, tf: xf[idx], value)
 
     def final_near(
         self, name: str, states: str | Sequence[str] | Sequence[int], target: Any, tolerance: Any
     ) -> None:
         """``|xf[states] - target| <= tolerance`` (the paper's slack final conditions)."""
-        idx = self._indices(states)
-        tgt = np.asarray(target, dtype=float)
-        tol = np.asarray(tolerance, dtype=float)
+        idx = self._indices(name, states)
+        tgt = checked_values(f"constraint {name!r} target", target, len(idx))
+        tol = checked_values(f"constraint {name!r} tolerance", tolerance, len(idx))
+        if not (np.isfinite(tgt).all() and np.isfinite(tol).all() and (tol >= 0).all()):
+            raise ParameterError(
+                f"constraint {name!r}: target and tolerance must be finite, tolerance >= 0"
+            )
         self.boundary(name, lambda x0, xf, t0, tf: xf[idx], tgt - tol, tgt + tol)
 
-    def _indices(self, states: str | Sequence[str] | Sequence[int]) -> list[int]:
+    def _indices(self, name: str, states: str | Sequence[str] | Sequence[int]) -> list[int]:
         items: list[str | int] = [states] if isinstance(states, str | int) else list(states)
-        return [s if isinstance(s, int) else self.index(s) for s in items]
+        if not items:
+            raise ParameterError(f"constraint {name!r}: no states given")
+        out = []
+        for s in items:
+            if isinstance(s, int) and not isinstance(s, bool):
+                if not 0 <= s < self.nx:
+                    raise ParameterError(f"constraint {name!r}: state index {s} out of range")
+                out.append(s)
+            else:
+                out.append(self.state_index(name, s))
+        if len(set(out)) != len(out):
+            raise ParameterError(f"constraint {name!r}: a state is named twice in {items}")
+        return out
+
+    def state_index(self, name: str, state: Any) -> int:
+        if state not in self.state_names:
+            raise ParameterError(
+                f"constraint {name!r}: unknown state {state!r}; states are {list(self.state_names)}"
+            )
+        return self.state_names.index(state)
 
     def path(
         self,
@@ -365,9 +433,9 @@ class OptimalControlProblem:
     ) -> None:
         """``lower <= fn(x, u, t) <= upper`` at every knot (and every interval midpoint, using the
         Hermite-Simpson midpoint state, when ``midpoints``)."""
-        size = self._size_of("path", fn)
+        size = self._size_of(name, "path", fn)
         lo, hi = self._limits(name, size, lower, upper)
-        self._add(ConstraintGroup(name, "path", fn, lo, hi, midpoints=midpoints))
+        self.add_group(ConstraintGroup(name, "path", fn, lo, hi, midpoints=midpoints))
 
     def integral_constraint(
         self,
@@ -385,10 +453,11 @@ class OptimalControlProblem:
         ``over=Window.last(period), average=True``). ``over`` is a :class:`Window`, a tuple of
         absolute times, or ``None`` (the whole horizon). Intervals cut by a window edge count
         in proportion to their overlap."""
-        size = self._size_of("integral", fn)
+        size = self._size_of(name, "integral", fn)
         lo, hi = self._limits(name, size, lower, upper)
+        _check_quadrature(f"constraint {name!r}", quadrature)
         window = Window.between(*over) if isinstance(over, tuple) else over
-        self._add(
+        self.add_group(
             ConstraintGroup(
                 name,
                 "integral",
@@ -407,10 +476,16 @@ class OptimalControlProblem:
     ) -> None:
         """Add ``weight * integral of fn(x, u, t) dt``: by the trapezoid rule on the knots
         (the paper's eq. 9) or by Simpson's rule using the Hermite-Simpson midpoints."""
-        if quadrature not in ("trapezoid", "simpson"):
-            raise ParameterError(f"quadrature must be 'trapezoid' or 'simpson', not {quadrature!r}")
-        self._size_check_scalar(fn)
-        self.costs.append(CostTerm(fn, quadrature, float(weight)))
+        _check_quadrature("running cost", quadrature)
+        if not math.isfinite(weight):
+            raise ParameterError(f"running cost: weight must be finite, got {weight!r}")
+        if self._size_of("running cost", "path", fn) != 1:
+            raise ParameterError("a running cost must return a scalar")
+        self.add_cost(CostTerm(fn, quadrature, float(weight)))
+
+    def add_cost(self, term: CostTerm) -> None:
+        """Add a running-cost term as it is."""
+        self.costs.append(term)
         self.version += 1
 
     def terminal_cost(self, fn: TerminalFn) -> None:
@@ -421,6 +496,34 @@ class OptimalControlProblem:
         self.terminal.append(fn)
         self.version += 1
 
-    def _size_check_scalar(self, fn: StageFn) -> None:
-        if self._size_of("path", fn) != 1:
-            raise ParameterError("a running cost must return a scalar")
+
+def _check_quadrature(what: str, quadrature: str) -> None:
+    if quadrature not in ("trapezoid", "simpson"):
+        raise ParameterError(
+            f"{what}: quadrature must be 'trapezoid' or 'simpson', not {quadrature!r}"
+        )
+
+
+def checked_values(
+    what: str, values: Any, size: int, labels: Sequence[str] | None = None
+) -> np.ndarray:
+    """``values`` as ``size`` floats: one scalar (the same value for all) or exactly ``size``
+    values. A sequence of another length (one value for two states, say) is refused rather
+    than broadcast, and so is NaN (infinite values mean "unbounded"), naming ``what``."""
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{what}: expected numbers, got {values!r}") from exc
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    elif arr.ndim != 1 or arr.size != size:
+        per = f" ({', '.join(labels)})" if labels else ""
+        raise ParameterError(
+            f"{what}: {arr.size} value(s) of shape {arr.shape} for {size} entries{per}; give "
+            f"exactly {size} or one scalar"
+        )
+    nan = np.flatnonzero(np.isnan(arr))
+    if nan.size:
+        where = labels[int(nan[0])] if labels else f"entry {int(nan[0])}"
+        raise ParameterError(f"{what}: NaN for {where}")
+    return arr

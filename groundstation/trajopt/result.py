@@ -9,7 +9,7 @@ on the returned point.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,6 +30,20 @@ class Progress:
     cost: float
     inf_pr: float
     inf_du: float = math.nan
+
+
+@dataclass(frozen=True)
+class Step:
+    """A long step starting (deriving or compiling a block, a solve of a search, a grid
+    refinement), as given to a ``progress`` callable: ``text`` says what and, when known,
+    for how long."""
+
+    text: str
+
+
+#: what a ``progress`` callable receives: a :class:`Step` or a solver iteration
+ProgressEvent = Progress | Step
+ProgressFn = Callable[[ProgressEvent], Any]
 
 
 @dataclass(frozen=True)

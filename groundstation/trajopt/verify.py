@@ -1,11 +1,17 @@
 """Re-simulation of a plan with an accurate integrator.
 
 A plan is not done until it has been re-simulated: :func:`verify` integrates the dynamics from
-the planned initial state under the planned (piecewise-linear) control with SciPy's
-``solve_ivp`` and reports how far the simulated states drift from the plan, together with the
-largest collocation defect and a per-interval error estimate (the dynamics residual of the
-interpolant, ``|d/dt x_spline - f(x_spline, u, t)|``, integrated over each interval by Gauss
-quadrature, as OptimTraj does).
+the planned initial state under the planned (piecewise-linear) control and reports how far the
+simulated states drift from the plan, together with the largest collocation defect and a
+per-interval error estimate (the dynamics residual of the interpolant,
+``|d/dt x_spline - f(x_spline, u, t)|``, integrated over each interval by Gauss quadrature, as
+OptimTraj does).
+
+The integrator is SUNDIALS CVODES through CasADi (Adams-Moulton, variable order and step,
+``rtol`` 1e-9 by default) on the problem's own CasADi dynamics: the whole re-simulation is one
+call into compiled code (``mapaccum`` over the intervals), not one Python call of ``f`` per
+right-hand side. Each interval is integrated on its own, continuing from the simulated state,
+so the integrator never steps across a kink of the control.
 """
 
 from __future__ import annotations
@@ -15,11 +21,19 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from groundstation.errors import ParameterError, PlanInfeasible
 from groundstation.trajopt.ocp import OptimalControlProblem
 from groundstation.trajopt.result import Result
+
+INTEGRATOR = "cvodes"
+#: non-stiff multistep with fixed-point corrector: the plans' dynamics are smooth and not stiff
+#: (same answers as BDF with Newton, half the time, no Jacobian)
+CVODES_OPTIONS = {
+    "linear_multistep_method": "adams",
+    "nonlinear_solver_iteration": "functional",
+    "max_num_steps": 200_000,
+}
 
 
 @dataclass(frozen=True)
@@ -81,52 +95,37 @@ def verify(
     result: Result,
     ocp: OptimalControlProblem,
     *,
-    method: str = "DOP853",
     rtol: float = 1e-9,
     atol: float = 1e-10,
     samples: int = 20,
 ) -> Verification:
     """Re-simulate ``result`` under ``ocp.dynamics``; ``samples`` output points per interval.
 
-    The control is the plan's piecewise-linear interpolant, so each interval is integrated on
-    its own (continuing from the simulated state) to keep the integrator off the control's
-    kinks. ``segment_error[k, i]`` is the integral over interval ``k`` of
-    ``|d/dt x_spline_i - f_i(x_spline, u, t)|`` (7-point Gauss-Legendre)."""
+    ``segment_error[k, i]`` is the integral over interval ``k`` of
+    ``|d/dt x_spline_i - f_i(x_spline, u, t)|`` (7-point Gauss-Legendre). Raises
+    :class:`PlanInfeasible` naming the interval when the integrator fails (the plan's
+    controls drive the model somewhere it cannot be integrated)."""
     if result.x.shape[1] != ocp.nx or result.u.shape[1] != ocp.nu:
         raise ParameterError("the result does not belong to this problem (state/control sizes)")
-    f = ocp.f
-
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        return np.asarray(f(x, result.control(t), t)).ravel()
-
-    jac_fn = ca.Function(
-        "jac_x",
-        [f.mx_in(0), f.mx_in(1), f.mx_in(2)],
-        [ca.jacobian(f(f.mx_in(0), f.mx_in(1), f.mx_in(2)), f.mx_in(0))],
-    )
-
-    def jac(t: float, x: np.ndarray) -> np.ndarray:
-        return np.asarray(jac_fn(x, result.control(t), t))
-
-    times: list[np.ndarray] = [result.t[:1]]
-    states: list[np.ndarray] = [result.x[:1]]
-    x = np.array(result.x[0], dtype=float)
-    for k in range(result.knots - 1):
-        ta, tb = float(result.t[k]), float(result.t[k + 1])
-        t_eval = np.linspace(ta, tb, samples + 1)[1:]
-        kwargs: dict[str, Any] = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
-        sol = solve_ivp(
-            rhs, (ta, tb), x, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **kwargs
+    if not (rtol > 0 and atol > 0 and samples >= 1):
+        raise ParameterError(f"verify needs rtol, atol > 0 and samples >= 1, got {rtol}, {atol}, "
+                             f"{samples}")  # fmt: skip
+    grid = np.linspace(0.0, 1.0, samples + 1)[1:]
+    sweep = _interval_sweep(ocp, grid, rtol, atol).mapaccum("sweep", result.knots - 1)
+    ta, h = result.t[:-1], np.diff(result.t)
+    p = np.vstack([result.u[:-1].T, result.u[1:].T, ta[None, :], h[None, :]])
+    try:
+        _, x_all = sweep(result.x[0], p)
+    except RuntimeError as exc:
+        raise PlanInfeasible(f"re-simulation failed: {str(exc).splitlines()[-1]}") from exc
+    x_sim = np.vstack([result.x[:1], np.asarray(x_all).T])
+    t_all = np.concatenate([result.t[:1], (ta[:, None] + h[:, None] * grid[None, :]).ravel()])
+    bad = np.flatnonzero(~np.isfinite(x_sim).all(axis=1))
+    if bad.size:
+        k = max(0, (int(bad[0]) - 1) // samples)
+        raise PlanInfeasible(
+            f"re-simulation diverged in interval {k} (t={result.t[k]:.4g} s): non-finite state"
         )
-        if not sol.success:
-            raise PlanInfeasible(
-                f"re-simulation failed in interval {k} (t={ta:.4g} s): {sol.message}"
-            )
-        times.append(sol.t)
-        states.append(sol.y.T)
-        x = sol.y[:, -1]
-    t_all = np.concatenate(times)
-    x_sim = np.vstack(states)
     err = np.abs(x_sim - result.state(t_all))
     worst = np.argmax(err, axis=0)
     deviations = tuple(
@@ -134,7 +133,7 @@ def verify(
         for i, name in enumerate(result.state_names)
     )
     return Verification(
-        integrator=method,
+        integrator=INTEGRATOR,
         rtol=rtol,
         atol=atol,
         max_defect=result.max_defect,
@@ -143,6 +142,26 @@ def verify(
         t=t_all,
         x_sim=x_sim,
     )
+
+
+def _interval_sweep(
+    ocp: OptimalControlProblem, grid: np.ndarray, rtol: float, atol: float
+) -> ca.Function:
+    """``(x_k, [u_k, u_k1, t_k, h]) -> (x_k1, x at the grid points)`` for one interval, time
+    normalized to ``tau in [0, 1]`` (``t = t_k + tau h``, ``u`` linear in ``tau``)."""
+    nx, nu = ocp.nx, ocp.nu
+    x = ca.SX.sym("x", nx)
+    p = ca.SX.sym("p", 2 * nu + 2)
+    tau = ca.SX.sym("tau")
+    ua, ub, t_k, h = p[:nu], p[nu : 2 * nu], p[2 * nu], p[2 * nu + 1]
+    ode = h * ocp.f(x, ua + tau * (ub - ua), t_k + tau * h)
+    opts: dict[str, Any] = {**CVODES_OPTIONS, "reltol": rtol, "abstol": atol}
+    sim = ca.integrator(
+        "resim", INTEGRATOR, {"x": x, "p": p, "t": tau, "ode": ode}, 0.0, grid.tolist(), opts
+    )
+    x0, pm = ca.MX.sym("x0", nx), ca.MX.sym("p", p.numel())
+    xs = sim(x0=x0, p=pm)["xf"]
+    return ca.Function("resim_interval", [x0, pm], [xs[:, -1], xs])
 
 
 def segment_errors(result: Result, ocp: OptimalControlProblem, points: int = 7) -> np.ndarray:

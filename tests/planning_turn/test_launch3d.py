@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from groundstation.planning.launch import LaunchOptions, _FixedTime, launch_problem, linear_guess
+from groundstation.planning.launch import LaunchOptions, launch_problem, linear_guess
 from groundstation.planning.launch3d import LONG_INDEX, embed_longitudinal
 from groundstation.planning.model3d import build_model3d
 from groundstation.planning.params import B2Params
@@ -27,7 +27,7 @@ def test_3d_launch_reproduces_the_longitudinal_launch() -> None:
     tight = {"max_iter": 200, "tol": 1e-9}
     hs = HermiteSimpson(KNOTS, jit=False, solver_options=tight)
     guess = linear_guess(p, options, TF)
-    r_long = _FixedTime(hs, long_ocp).solve(TF, guess)
+    r_long = hs.solve(long_ocp, guess, tf=TF)
     assert r_long.success, r_long.explain()
 
     ocp3 = embed_longitudinal(long_ocp, p, turn_dynamics(build_model3d(p)), TF)

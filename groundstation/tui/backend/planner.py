@@ -22,7 +22,7 @@ from groundstation.errors import B2Error
 from groundstation.hil.plan_source import sample_plan
 from groundstation.planning import launch, turn, turn_export
 from groundstation.planning.params import load_params
-from groundstation.trajopt.result import Progress
+from groundstation.trajopt.result import ProgressEvent, Step
 from groundstation.tui.model import (
     ManeuverInfo,
     PlanOptions,
@@ -42,8 +42,9 @@ def maneuvers() -> Sequence[ManeuverInfo]:
 
 
 def plan(options: PlanOptions, progress: ProgressFn) -> PlanSummary:
-    def relay(p: Progress) -> None:
-        progress(PlanProgress(p.iteration, p.cost, p.inf_pr, p.inf_du))
+    def relay(p: ProgressEvent) -> None:
+        if not isinstance(p, Step):
+            progress(PlanProgress(p.iteration, p.cost, p.inf_pr, p.inf_du))
 
     if options.maneuver == TURN:
         return _plan_turn(options, relay)
@@ -74,7 +75,7 @@ def plan(options: PlanOptions, progress: ProgressFn) -> PlanSummary:
     )
 
 
-def _plan_turn(options: PlanOptions, relay: Callable[[Progress], None]) -> PlanSummary:
+def _plan_turn(options: PlanOptions, relay: Callable[[ProgressEvent], None]) -> PlanSummary:
     spec = turn.TurnSpec(
         yaw_deg=options.yaw,
         roll0_deg=options.roll0,
