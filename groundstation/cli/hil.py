@@ -124,12 +124,7 @@ def _run_demo(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        ref = _reference(args)
-    except HilError as exc:
-        if args.ref or "no launch planner" not in str(exc):
-            raise
-        ref = _fallback_reference()
+    ref = _reference(args)
     ref_path = out / "launch.b2r"
     ref_path.write_bytes(ref.data)
     print(f"plan: {ref_path} ({ref.duration_s:.2f} s, launch angle "
@@ -144,20 +139,6 @@ def _run_demo(args: argparse.Namespace) -> int:
     print(f"csv: {write_flight_csv(res, ref, out / 'flight.csv')} (plant truth vs reference)")
     print(f"plot: {figure6(ref, [res], out / 'fig6.png', title='Planned vs HIL-flown launch')}")
     return 0
-
-
-def _fallback_reference() -> Reference:
-    """Without a launch planner: the plant's own open-loop flight (said so on stderr)."""
-    from groundstation.hil import refsim  # noqa: PLC0415
-    from groundstation.hil.flight import shared_plant  # noqa: PLC0415
-    from groundstation.hil.reference import from_bytes  # noqa: PLC0415
-
-    print(
-        "note: no launch planner in this installation; flying the model's open-loop flight "
-        "from a 20 deg, 9 m/s launch as the reference instead",
-        file=sys.stderr,
-    )
-    return from_bytes(refsim.simulated_reference(shared_plant()), "open-loop reference")
 
 
 def _common(p: argparse.ArgumentParser) -> None:

@@ -1,9 +1,13 @@
-"""``b2gs plan launch`` and ``b2gs fit-thrust``: the planner's command-line front end.
+"""``b2gs plan <maneuver>`` and ``b2gs fit-thrust``: the planner's command-line front end.
 
-``b2gs plan launch --out FILE.b2r`` plans the launch (paper eq. 9), re-simulates it, writes the
-reference table and a CSV beside it, and prints a summary (``--json``: one JSON object on
-stdout). Solver progress goes to stderr. ``b2gs fit-thrust DATA.csv`` fits the pronation
-amplitude to load-cell data (paper section II.C) and can write the fitted parameter file.
+``b2gs plan NAME --out FILE.b2r [options]`` plans one of the registered maneuvers
+(:data:`groundstation.planning.registry.MANEUVERS`: ``launch``, ``turn``), whose options
+become this command's arguments, verifies it, writes the reference table and a CSV beside
+it, and prints a summary (``--json``: one JSON object on stdout). Every long step (compiling,
+each search solve, refinements) and the solver's iterations go to stderr. Outputs that exist
+are refused unless ``--force``, before any planning. ``b2gs fit-thrust DATA.csv`` fits the
+pronation amplitude to load-cell data (paper section II.C) and can write the fitted
+parameter file.
 """
 
 from __future__ import annotations
@@ -12,12 +16,19 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
+from dataclasses import fields
 from typing import Any
 
-from groundstation.errors import ParameterError
+from groundstation.errors import OutputError
+from groundstation.fileio import check_output
+from groundstation.planning.exports import check_reference_output, write_plot, write_reference
+from groundstation.planning.maneuver import Maneuver, Plan
 from groundstation.planning.params import B2Params, load_params, write_params
+from groundstation.planning.registry import MANEUVERS
 from groundstation.trajopt.result import ProgressEvent, Step
+
+#: an IPOPT line every this many iterations (each long step is always announced)
+ITERATION_EVERY = 10
 
 
 def _params(path: str | None) -> B2Params:
@@ -28,89 +39,81 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def _progress(p: ProgressEvent) -> None:
+def progress(p: ProgressEvent) -> None:
+    """What ``b2gs plan`` prints while it works (stderr)."""
     if isinstance(p, Step):
         _stderr("  " + p.text)
-    elif p.iteration % 5 == 0:
-        _stderr(
-            f"    ipopt iter {p.iteration:3d}  cost {p.cost:10.4g}  infeasibility {p.inf_pr:.2e}"
-        )
+    elif p.iteration % ITERATION_EVERY == 0:
+        _stderr(f"    ipopt iter {p.iteration:3d}  cost {p.cost:10.4g}  violation {p.inf_pr:.2e}")
 
 
-def _check_out(path: str, suffix: str) -> Path:
-    out = Path(path)
-    if out.suffix != suffix:
-        raise ParameterError(f"output file {out} must end in {suffix}")
-    if not out.parent.exists():
-        raise ParameterError(f"directory {out.parent} does not exist")
-    return out
+def _options(maneuver: Maneuver, args: argparse.Namespace) -> Any:
+    return maneuver.options(**{f.name: getattr(args, f.name) for f in maneuver.option_fields()})
 
 
-def _plan_launch(args: argparse.Namespace) -> int:
-    # imported here: building CasADi models is only needed by this command
-    from groundstation.planning.launch import LaunchOptions, plan_launch  # noqa: PLC0415
-    from groundstation.planning.reference_export import write_reference  # noqa: PLC0415
-
-    out = _check_out(args.out, ".b2r")
+def _run_plan(args: argparse.Namespace) -> int:
+    maneuver: Maneuver = args.maneuver_obj
+    out, _ = check_reference_output(args.out, force=args.force)
     if args.plot:
-        _check_out(args.plot, ".png")
+        plot = check_output(args.plot, force=args.force, what="plot")
+        if plot.suffix != ".png":
+            raise OutputError(f"plot file {plot} must end in .png")
     params = _params(args.params)
-    options = LaunchOptions(
-        altitude_m=args.altitude,
-        speed_ms=args.speed,
-        knots=args.knots,
-        tf_guess_s=args.tf_guess,
-        time_weight=args.time_weight,
-        jit_optimization=args.jit_opt,
-    )
-    _stderr(
-        f"planning the launch to {args.altitude:g} m from {args.speed:g} m/s "
-        f"({args.knots} knots; the first run compiles the collocation functions)"
-    )
-    plan = plan_launch(options, params, progress=_progress, log=lambda s: _stderr("  " + s))
-    b2r_path, csv_path = write_reference(plan, out)
+    options = _options(maneuver, args)
+    _stderr(f"planning the {maneuver.label} ({maneuver.help})")
+    plan = maneuver.plan(options, params, progress=progress)
+    written = write_reference(plan, out, force=args.force)
     summary: dict[str, Any] = plan.summary()
-    summary["reference"] = str(b2r_path)
-    summary["csv"] = str(csv_path)
+    summary["files"] = {"reference": str(written.path), "csv": str(written.csv)}
+    summary["reference"] = {
+        "samples": written.table.n_samples,
+        "identity": f"0x{written.identity:08x}",
+        "channels": [c.name for c in written.table.channels],
+    }
     if args.plot:
-        from groundstation.planning.plots import plot_launch  # noqa: PLC0415
-
-        summary["plot"] = str(plot_launch(plan, args.plot))
+        summary["files"]["plot"] = str(write_plot(maneuver, plan, args.plot, force=args.force))
     if args.json:
         print(json.dumps(summary))
     else:
-        _print_summary(summary)
+        _print_summary(plan, summary)
     return 0
 
 
-def _print_summary(s: dict[str, Any]) -> None:
-    print(f"launch angle      {s['launch_angle_deg']:.2f} deg")
+def _print_summary(plan: Plan, s: dict[str, Any]) -> None:
     print(
-        f"final time        {s['final_time_s']:.3f} s ({s['intervals_per_cycle']:.1f} "
-        f"intervals per flap cycle, {s['knots']} knots)"
+        f"{plan.maneuver}: {plan.duration_s:.3f} s on {plan.knots} knots "
+        f"({plan.intervals_per_cycle:.1f} intervals per flap cycle)"
     )
-    print(f"cost              {s['cost']:.4g} (tail effort {s['tail_effort']:.4g})")
-    print(f"final tail        {s['final_tail_deg']:.2f} deg at {s['final_speed_ms']:.2f} m/s")
+    for key, value in plan.details.items():
+        text = f"{value:.4g}" if isinstance(value, float) else str(value)
+        print(f"  {key:<28} {text}")
+    print("accuracy")
+    for line in str(plan.accuracy).splitlines():
+        print(f"  {line}")
     print(
-        f"solver            {s['iterations']} iterations over {s['tf_evaluations']} t_f "
-        f"evaluations; build {s['build_seconds']:.2f} s, solve {s['solve_seconds']:.2f} s"
+        f"solver: {plan.iterations} iterations in {len(plan.solves)} solve(s) "
+        f"({len(plan.trials) or len(plan.solves)} tried); build {plan.build_seconds:.2f} s, "
+        f"solve {plan.solve_seconds:.2f} s"
     )
+    ref = s["reference"]
+    files = s["files"]
     print(
-        f"verification      max defect {s['max_defect']:.2e}, max segment error "
-        f"{s['max_segment_error']:.2e}, drift {100 * s['max_position_deviation_m']:.2f} cm, "
-        f"pitch {s['max_pitch_deviation_deg']:.3f} deg"
+        f"wrote {files['reference']} ({ref['samples']} samples, identity {ref['identity']}) "
+        f"and {files['csv']}" + (f", {files['plot']}" if "plot" in files else "")
     )
-    print(f"reference         {s['reference']} (+ {s['csv']})")
-    if "plot" in s:
-        print(f"plot              {s['plot']}")
 
 
 def _fit_thrust(args: argparse.Namespace) -> int:
     from groundstation.planning import thrust_fit  # noqa: PLC0415
 
     params = _params(args.params)
-    out = _check_out(args.out, ".toml") if args.out else None
-    plot = _check_out(args.plot, ".png") if args.plot else None
+    inputs = [args.data, *([args.params] if args.params else [])]
+    out = check_output(args.out, force=args.force, inputs=inputs) if args.out else None
+    plot = check_output(args.plot, force=args.force, inputs=inputs) if args.plot else None
+    if out is not None and out.suffix != ".toml":
+        raise OutputError(f"output file {out} must end in .toml")
+    if plot is not None and plot.suffix != ".png":
+        raise OutputError(f"plot file {plot} must end in .png")
     data = thrust_fit.read_csv(args.data)
     fit = thrust_fit.fit_pronation(data, params)
     fitted = params.with_values(pronation={"amplitude_deg": round(fit.amplitude_deg, 3)})
@@ -151,46 +154,61 @@ def _fit_thrust(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return value
+def _number(kind: type) -> Any:
+    """An argparse type for an option of ``kind`` that refuses NaN and infinities."""
+
+    def parse(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a {kind.__name__}: {text!r}") from None
+        if kind is float and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
+def add_maneuver_parser(maneuvers: Any, maneuver: Maneuver) -> argparse.ArgumentParser:
+    """``b2gs plan <name>``: the maneuver's options as arguments, then the common ones."""
+    p: argparse.ArgumentParser = maneuvers.add_parser(maneuver.name, help=maneuver.help)
+    for f in fields(maneuver.options):
+        if "flag" not in f.metadata:
+            continue
+        meta = f.metadata
+        kind = bool if f.type in ("bool", bool) else None
+        if kind is bool:
+            p.add_argument(meta["flag"], dest=f.name, action="store_true", help=meta["help"])
+            continue
+        number = int if "int" in str(f.type) else float if "float" in str(f.type) else str
+        extra = dict(meta["argparse"])
+        kwargs: dict[str, Any] = {"dest": f.name, "default": f.default, "help": meta["help"]}
+        if "choices" not in extra:
+            kwargs["metavar"] = meta["flag"].lstrip("-").replace("-", "_").upper()
+        if number is not str:
+            kwargs["type"] = _number(number)
+        p.add_argument(meta["flag"], **kwargs, **extra)
+    p.add_argument("--params", metavar="FILE", help="parameter override file (TOML)")
+    p.add_argument("--out", required=True, metavar="FILE.b2r", help="reference table to write")
+    p.add_argument("--force", action="store_true", help="replace existing output files")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--plot", metavar="FIG.png", help="draw the maneuver's figure to this PNG")
+    p.set_defaults(func=_run_plan, maneuver_obj=maneuver)
+    return p
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     plan = sub.add_parser("plan", help="plan a maneuver and write its reference table")
     maneuvers = plan.add_subparsers(dest="maneuver", metavar="MANEUVER", required=True)
-    launch = maneuvers.add_parser("launch", help="launch to an altitude (paper eq. 9)")
-    launch.add_argument("--altitude", type=float, default=1.0, help="metres (default 1)")
-    launch.add_argument("--speed", type=_positive, default=9.0, help="launch m/s (default 9)")
-    launch.add_argument("--knots", type=int, default=101, help="collocation knots (101)")
-    launch.add_argument("--params", help="parameter override file (TOML)")
-    launch.add_argument("--out", required=True, help="reference table to write (.b2r)")
-    launch.add_argument("--json", action="store_true", help="print the summary as JSON")
-    launch.add_argument("--plot", help="draw Fig. 4 (p_x, p_z, q_DV) to this PNG")
-    launch.add_argument("--tf-guess", type=_positive, default=1.0, help="seconds (1.0)")
-    launch.add_argument(
-        "--time-weight",
-        type=float,
-        default=1.0,
-        help="cost per second of flight added to the tail effort (1.0)",
-    )
-    launch.add_argument(
-        "--jit-opt",
-        default="-O0",
-        choices=["-O0", "-O1", "-O2"],
-        help="C optimization of the compiled collocation functions (write --jit-opt=-O1)",
-    )
-    launch.set_defaults(func=_plan_launch)
-    from groundstation.cli.turn import add_turn_parser  # noqa: PLC0415
-
-    add_turn_parser(maneuvers)  # b2gs plan turn (banked turn, 3D model)
+    for maneuver in MANEUVERS.values():
+        add_maneuver_parser(maneuvers, maneuver)
 
     fit = sub.add_parser("fit-thrust", help="fit the pronation amplitude to load-cell data")
     fit.add_argument("data", help="CSV with columns time_s, fx_n, flap_hz (1 kHz)")
     fit.add_argument("--params", help="parameter file to start from (TOML)")
     fit.add_argument("--out", help="write the fitted parameter file (.toml)")
     fit.add_argument("--plot", help="draw Fig. 3 (data vs model) to this PNG")
+    fit.add_argument("--force", action="store_true", help="replace existing output files")
     fit.add_argument("--json", action="store_true", help="print the result as JSON")
     fit.set_defaults(func=_fit_thrust)

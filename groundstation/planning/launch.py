@@ -13,7 +13,8 @@ sustainable flight before ``t_max``, spending as little tail acceleration as pos
         mean altitude          |mean_W p_z - h| <= eps_mean_z
         altitude trend         |mean_W c p_z|, |mean_W s p_z| <= eps_c T / (pi sqrt 2)
         pitch trend            |mean_W c q_y|, |mean_W s q_y| <= eps_q T / (pi sqrt 2)
-      and the tail at rest at the end, |dq_DV(t_f)| <= eps_tail,
+      the tail at rest at the end, |dq_DV(t_f)| <= eps_tail,
+      and the flight computer's pitch abort with its margins, |q_y| <= pitch limit,
     with c(t) = cos(pi t / T), s(t) = sin(pi t / T).
 
 **Why these terminal conditions.** With only ``p_z`` and ``dp_z`` constrained at ``t_f``, the
@@ -26,18 +27,14 @@ pitch drifts over the last two cycles. For ``y = a + b (t - t_c) + P(t)`` with `
 in ``T``, the half-frequency weights ``c`` and ``s`` are orthogonal to ``a`` and to every
 harmonic of ``P`` over ``W`` (any phase), and ``|(mean_W c y, mean_W s y)| = |b| T / pi``;
 bounding both components bounds the cycle-averaged rate ``b`` without differentiating the
-ripple. The integrands (``p_z``, ``q_y`` times smooth weights) have little ripple, so the
-transcription's windowed quadrature (intervals cut by the window edge count in proportion)
-stays accurate; integrating the rates themselves would not (``dq_y`` swings +-6 rad/s).
+ripple.
 
-**Why a search over t_f.** In a transcription on normalised time, the flapping phase of
-every knot moves with ``t_f``; a local solver cannot slide ``t_f`` across flap cycles and
-stops near the guess. The cost as a function of a fixed ``t_f`` is, however, smooth and
-unimodal once the terminal conditions above hold. :func:`plan_launch` therefore minimises
-it over ``t_f`` with a bracketing scalar search (each evaluation a fixed-``t_f`` solve from
-the paper's linear guess) and returns the best plan. ``w_t`` (``time_weight``, default 1)
-makes the trade explicit; with ``w_t = 0`` (the paper's cost alone) the tail effort keeps
-falling slowly with ``t_f`` and the optimum drifts towards ``t_max``.
+**What a launch plan promises** (:func:`plan_launch`): the target is checked against the
+reach before any solve (:mod:`groundstation.planning.reach`); ``t_f`` is found by a bracketing
+search over the final times where the target can be met (:mod:`groundstation.planning.search`);
+the grid is chosen, and refined until the plan meets ``[launch_accuracy]`` (intervals per
+flap cycle, segment error, open-loop drift of position and pitch), unless the user gave one,
+which is then refused with the figures if it cannot meet them.
 """
 
 from __future__ import annotations
@@ -45,69 +42,99 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from groundstation.errors import ParameterError, PlanInfeasible
+from groundstation.planning import limits
 from groundstation.planning.longitudinal import build_model
+from groundstation.planning.maneuver import (
+    DEG,
+    Accuracy,
+    Check,
+    Maneuver,
+    Plan,
+    PlanInaccurate,
+    Trial,
+    option,
+)
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl import CONTROL_NAMES, STATE_NAMES, reduced_dynamics
-from groundstation.trajopt.collocation import HermiteSimpson, LinearGuess, ProgressFn
+from groundstation.planning.reach import Reach, launch_reach
+from groundstation.planning.search import minimize_tf
+from groundstation.trajopt.collocation import HermiteSimpson, LinearGuess
 from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
-from groundstation.trajopt.result import Result
+from groundstation.trajopt.result import ProgressFn, Result, Step
 from groundstation.trajopt.verify import Verification, verify
 
-DEG = math.pi / 180.0
 AVERAGING_CYCLES = 2
 #: a t_f evaluation starts from the primal-dual solution of the nearest earlier success
 #: within this distance (else, or if that fails, from the paper's linear guess)
 WARM_RANGE_S = 0.25
+#: grid refinements (each warm-started from the last plan) before a plan is refused
+REFINEMENTS = 3
+CHANNELS: tuple[tuple[str, str | float], ...] = (
+    ("pitch", "q_y"), ("pitch_rate", "dq_y"), ("alt", "p_z"), ("climb", "dp_z"),
+    ("tail", "q_DV"), ("throttle", 1.0),
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
 class LaunchOptions:
-    """What to plan and how. Bounds come from ``params.bounds``."""
+    """What to plan and how. Bounds come from ``params.bounds``, accuracy bounds from
+    ``params.launch_accuracy``."""
 
-    altitude_m: float = 1.0
-    speed_ms: float = 9.0
-    knots: int = 101
+    altitude_m: float = option(1.0, "target altitude above the release point, m", flag="--altitude")
+    speed_ms: float = option(9.0, "launch speed along the initial pitch, m/s", flag="--speed")
+    knots: int | None = option(
+        None, "collocation knots (default: chosen and refined by the planner)", flag="--knots"
+    )
+    tf_guess_s: float = option(1.0, "where the t_f search starts, s", flag="--tf-guess")
+    time_weight: float = option(
+        1.0, "cost per second of flight added to the tail effort", flag="--time-weight"
+    )
+    launch_guess_deg: float = option(
+        20.0, "launch angle of the linear initial guess, deg", flag="--launch-guess"
+    )
+    no_jit: bool = option(
+        False, "evaluate the derivatives in CasADi's virtual machine, not compiled C",
+        flag="--no-jit",
+    )  # fmt: skip
+    jit_optimization: str = option(
+        "-O0", "C optimization of the compiled derivatives (write --jit-opt=-O1)",
+        flag="--jit-opt", choices=["-O0", "-O1", "-O2"],
+    )  # fmt: skip
     altitude_eps_m: float = 0.05  # paper f4 on p_z(t_f)
     climb_eps_ms: float = 1.0  # paper f4 on dp_z(t_f); must exceed the +-0.8 m/s flap ripple
     mean_altitude_eps_m: float = 0.02
     mean_climb_eps_ms: float = 0.02
     mean_pitch_rate_eps_rads: float = 0.05
     tail_rate_eps_rads: float = 0.05
-    time_weight: float = 1.0
-    tf_guess_s: float = 1.0
     tf_tol_s: float = 0.02
-    launch_guess_deg: float = 20.0
-    jit: bool | str = "auto"  # compile when gcc is on PATH (jitcache.resolve_jit)
     lifted: bool = True
-    jit_optimization: str = "-O0"
     max_iter: int = 150  # per t_f evaluation; feasible ones take 12-20
 
     def validate(self, params: B2Params) -> None:
+        """Everything that can be refused without a solve, naming the option or field."""
         positive = (
-            "speed_ms",
-            "altitude_eps_m",
-            "climb_eps_ms",
-            "mean_altitude_eps_m",
-            "mean_climb_eps_ms",
-            "mean_pitch_rate_eps_rads",
-            "tail_rate_eps_rads",
-            "tf_tol_s",
-        )
+            "speed_ms", "tf_guess_s", "altitude_eps_m", "climb_eps_ms", "mean_altitude_eps_m",
+            "mean_climb_eps_ms", "mean_pitch_rate_eps_rads", "tail_rate_eps_rads", "tf_tol_s",
+        )  # fmt: skip
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ParameterError(f"launch option {name} must be > 0, got {value!r}")
-        if not math.isfinite(self.altitude_m):
-            raise ParameterError(f"launch altitude must be finite, got {self.altitude_m!r}")
+        for name in ("altitude_m", "launch_guess_deg", "time_weight"):
+            if not math.isfinite(getattr(self, name)):
+                raise ParameterError(f"launch option {name} must be finite, got "
+                                     f"{getattr(self, name)!r}")  # fmt: skip
         if self.time_weight < 0:
             raise ParameterError(f"time_weight must be >= 0, got {self.time_weight}")
-        if self.knots < 11:
+        if self.knots is not None and (isinstance(self.knots, bool) or self.knots < 11):
             raise ParameterError(f"knots must be >= 11, got {self.knots}")
         b = params.bounds
         window = AVERAGING_CYCLES * params.flap_period_s
@@ -121,95 +148,38 @@ class LaunchOptions:
                 f"constraints 'final altitude' and 'bound p_z' contradict: target "
                 f"{self.altitude_m} m is below bounds.pz_min_m = {b.pz_min_m} m"
             )
-        energy_height = self.speed_ms**2 / (2 * params.environment.gravity_ms2)
-        if self.altitude_m > energy_height:
-            raise PlanInfeasible(
-                f"constraint 'final altitude' cannot be met: {self.altitude_m} m is above the "
-                f"{energy_height:.2f} m a {self.speed_ms} m/s launch can reach ballistically "
-                "(v0^2 / 2g), and the tail cannot add energy"
-            )
+        limits.check_servo_travel(params)
 
 
-@dataclass(frozen=True)
-class LaunchPlan:
-    """A verified launch plan: the transcription result, its re-simulation and summary."""
-
-    result: Result
-    verification: Verification
-    params: B2Params
-    options: LaunchOptions
-    searched: tuple[tuple[float, float], ...] = field(default=())  # (t_f, objective) tried
-    build_seconds: float = 0.0
-    solve_seconds: float = 0.0
-    iterations: int = 0
-
-    @property
-    def launch_angle_deg(self) -> float:
-        return float(self.result.x[0, 0] / DEG)
-
-    @property
-    def tf(self) -> float:
-        return self.result.tf
-
-    @property
-    def intervals_per_cycle(self) -> float:
-        return (self.result.knots - 1) / (self.result.tf * self.params.flapping.frequency_hz)
-
-    def summary(self) -> dict[str, Any]:
-        r, v = self.result, self.verification
-        x = r.x
-        return {
-            "launch_angle_deg": self.launch_angle_deg,
-            "final_time_s": r.tf,
-            "cost": r.cost,
-            "tail_effort": r.cost - self.options.time_weight * r.tf,
-            "final_tail_deg": float(x[-1, 3] / DEG),
-            "final_speed_ms": float(math.hypot(x[-1, 5], x[-1, 6])),
-            "knots": r.knots,
-            "intervals_per_cycle": self.intervals_per_cycle,
-            "iterations": self.iterations,
-            "tf_evaluations": len(self.searched),
-            "build_seconds": self.build_seconds,
-            "solve_seconds": self.solve_seconds,
-            "max_defect": v.max_defect,
-            "max_segment_error": v.max_segment_error,
-            "max_position_deviation_m": max(v.deviation("p_x").max_abs, v.deviation("p_z").max_abs),
-            "max_pitch_deviation_deg": v.deviation("q_y").max_abs / DEG,
-            "success": r.success,
-        }
-
-
-def launch_problem(
-    params: B2Params, options: LaunchOptions, f: ca.Function | None = None
-) -> OptimalControlProblem:
-    """Eq. 9 with the terminal conditions of the module docstring, ``t_f`` free in bounds."""
+def _tf_range(params: B2Params) -> tuple[float, float]:
     b = params.bounds
-    f = reduced_dynamics(build_model(params)) if f is None else f
-    v0, h = options.speed_ms, options.altitude_m
+    return max(b.tf_min_s, AVERAGING_CYCLES * params.flap_period_s + 0.1), b.tf_max_s
+
+
+def _constrain(
+    ocp: OptimalControlProblem,
+    params: B2Params,
+    options: LaunchOptions,
+    target: Callable[[Any], Any],
+) -> None:
+    """Bounds, launch conditions and end conditions on ``ocp`` (the launch problem's and the
+    reach problem's); ``target(x)`` is the altitude the end must reach."""
+    b = params.bounds
+    v0 = options.speed_ms
     T = params.flap_period_s
-    ocp = OptimalControlProblem(
-        f,
-        STATE_NAMES,
-        CONTROL_NAMES,
-        tf=FreeTime(min(max(options.tf_guess_s, b.tf_min_s), b.tf_max_s), b.tf_min_s, b.tf_max_s),
-    )
     ocp.bound_states(
         lower={
-            "q_y": b.pitch_min_deg * DEG,
-            "p_x": b.px_min_m,
-            "p_z": b.pz_min_m,
-            "q_DV": b.tail_min_deg * DEG,
-            "dq_y": -b.pitch_rate_max_rads,
+            "q_y": b.pitch_min_deg * DEG, "p_x": b.px_min_m, "p_z": b.pz_min_m,
+            "q_DV": b.tail_min_deg * DEG, "dq_y": -b.pitch_rate_max_rads,
             "dq_DV": -b.tail_rate_max_rads,
         },
         upper={
-            "q_y": b.pitch_max_deg * DEG,
-            "q_DV": b.tail_max_deg * DEG,
-            "dq_y": b.pitch_rate_max_rads,
-            "dq_DV": b.tail_rate_max_rads,
+            "q_y": b.pitch_max_deg * DEG, "q_DV": b.tail_max_deg * DEG,
+            "dq_y": b.pitch_rate_max_rads, "dq_DV": b.tail_rate_max_rads,
         },
-    )
+    )  # fmt: skip
     ocp.bound_controls(-b.tail_accel_max_rads2, b.tail_accel_max_rads2)
+    limits.pitch_limit(ocp, params, STATE_NAMES.index("q_y"))
     ocp.initial_equal(
         "launch from the origin, tail at 0 and at rest, no pitch rate",
         ["p_x", "p_z", "dq_y", "q_DV", "dq_DV"],
@@ -220,7 +190,8 @@ def launch_problem(
         lambda x0, xf, t0, tf: ca.vertcat(x0[5] - v0 * ca.cos(x0[0]), x0[6] - v0 * ca.sin(x0[0])),
         0.0,
     )
-    ocp.final_near("final altitude", "p_z", h, options.altitude_eps_m)
+    eps = options.altitude_eps_m
+    ocp.boundary("final altitude", lambda x0, xf, t0, tf: xf[2] - target(xf), -eps, eps)
     ocp.final_near("final climb rate", "dp_z", 0.0, options.climb_eps_ms)
     ocp.final_near("tail at rest at the end", "dq_DV", 0.0, options.tail_rate_eps_rads)
     window = Window.last(AVERAGING_CYCLES * T)
@@ -230,39 +201,52 @@ def launch_problem(
     def trend(i: int) -> Callable[[ca.SX, ca.SX, ca.SX], ca.SX]:
         return lambda x, u, t: ca.vertcat(ca.cos(om * t) * x[i], ca.sin(om * t) * x[i])
 
+    e = options.mean_altitude_eps_m
     ocp.integral_constraint(
-        "mean altitude over the last 2 flap cycles",
-        lambda x, u, t: x[2],
-        h - options.mean_altitude_eps_m,
-        h + options.mean_altitude_eps_m,
-        over=window,
-        average=True,
-        quadrature="simpson",
-    )
+        "mean altitude over the last 2 flap cycles", lambda x, u, t: x[2] - target(x), -e, e,
+        over=window, average=True, quadrature="simpson",
+    )  # fmt: skip
     e = options.mean_climb_eps_ms * scale
     ocp.integral_constraint(
-        "mean climb rate over the last 2 flap cycles (altitude trend)",
-        trend(2),
-        -e,
-        e,
-        over=window,
-        average=True,
-        quadrature="simpson",
-    )
+        "mean climb rate over the last 2 flap cycles (altitude trend)", trend(2), -e, e,
+        over=window, average=True, quadrature="simpson",
+    )  # fmt: skip
     e = options.mean_pitch_rate_eps_rads * scale
     ocp.integral_constraint(
-        "mean pitch rate over the last 2 flap cycles (pitch trend)",
-        trend(0),
-        -e,
-        e,
-        over=window,
-        average=True,
-        quadrature="simpson",
+        "mean pitch rate over the last 2 flap cycles (pitch trend)", trend(0), -e, e,
+        over=window, average=True, quadrature="simpson",
+    )  # fmt: skip
+
+
+def launch_problem(
+    params: B2Params, options: LaunchOptions, f: ca.Function | None = None
+) -> OptimalControlProblem:
+    """Eq. 9 with the terminal conditions of the module docstring, ``t_f`` free in bounds."""
+    f = reduced_dynamics(build_model(params)) if f is None else f
+    lo, hi = _tf_range(params)
+    ocp = OptimalControlProblem(
+        f, STATE_NAMES, CONTROL_NAMES, tf=FreeTime(min(max(options.tf_guess_s, lo), hi), lo, hi)
     )
+    h = options.altitude_m
+    _constrain(ocp, params, options, lambda x: h)
     ocp.running_cost(lambda x, u, t: u[0] ** 2)
     if options.time_weight > 0:
         w_t = options.time_weight
         ocp.terminal_cost(lambda xf, tf: w_t * tf)
+    return ocp
+
+
+def reach_problem(params: B2Params, options: LaunchOptions) -> OptimalControlProblem:
+    """The launch problem with the target a decision variable ``h`` (a ninth state, ``h' = 0``)
+    and the cost ``-h`` (plus a 1e-4 tail effort that makes the optimum unique)."""
+    f8 = reduced_dynamics(build_model(params))
+    x, u, t = ca.SX.sym("x", 9), ca.SX.sym("u", 1), ca.SX.sym("t")
+    f9 = ca.Function("b2_reach", [x, u, t], [ca.vertcat(f8(x[:8], u, t), 0)])
+    lo, hi = _tf_range(params)
+    ocp = OptimalControlProblem(f9, (*STATE_NAMES, "h"), CONTROL_NAMES, tf=FreeTime(hi, lo, hi))
+    _constrain(ocp, params, options, lambda x: x[8])
+    ocp.running_cost(lambda x, u, t: 1e-4 * u[0] ** 2)
+    ocp.terminal_cost(lambda xf, tf: -xf[8])
     return ocp
 
 
@@ -276,164 +260,214 @@ def linear_guess(params: B2Params, options: LaunchOptions, tf: float) -> LinearG
     return LinearGuess(x0, xf, 0.0, tf)
 
 
-def plan_launch(
-    options: LaunchOptions | None = None,
-    params: B2Params | None = None,
-    *,
-    progress: ProgressFn | None = None,
-    log: Callable[[str], None] | None = None,
-) -> LaunchPlan:
-    """Plan, verify and return the launch (raises :class:`PlanInfeasible` naming the violated
-    constraints when no plan meets them)."""
-    params = B2Params() if params is None else params
-    options = LaunchOptions() if options is None else options
-    options.validate(params)
-    b = params.bounds
-    start = time.perf_counter()
-    ocp = launch_problem(params, options)
-    hs = HermiteSimpson(
-        options.knots,
-        jit=options.jit,
+def knots_for(params: B2Params, tf: float) -> int:
+    """The fewest knots that give ``launch_accuracy.intervals_per_cycle_min`` at ``tf``."""
+    ipc = params.launch_accuracy.intervals_per_cycle_min
+    return max(11, math.ceil(ipc * params.flapping.frequency_hz * tf - 1e-9) + 1)
+
+
+def _method(options: LaunchOptions, knots: int, progress: ProgressFn | None) -> HermiteSimpson:
+    return HermiteSimpson(
+        knots,
+        jit=False if options.no_jit else "auto",
         jit_optimization=options.jit_optimization,
         lifted=options.lifted,
         progress=progress,
         solver_options={"max_iter": options.max_iter},
     )
-    hs.build(ocp)
-    build_seconds = time.perf_counter() - start
-    tried: dict[float, Result] = {}
-    iterations = 0
-    solve_start = time.perf_counter()
 
-    def objective(tf: float) -> float:
-        nonlocal iterations
-        tf = float(tf)
+
+def reach(
+    params: B2Params, options: LaunchOptions | None = None, *, progress: ProgressFn | None = None
+) -> Reach:
+    """The highest target a launch can meet with these parameters (cached per parameter set)."""
+    options = LaunchOptions() if options is None else options
+
+    def build() -> tuple[OptimalControlProblem, HermiteSimpson, Callable[[float], LinearGuess]]:
+        ocp = reach_problem(params, options)
+        n = knots_for(params, ocp.tf_bounds[1])
+
+        def guess(tf: float) -> LinearGuess:
+            g = linear_guess(params, options, tf)
+            return LinearGuess([*g.x0, 1.0], [*g.xf, 1.0], 0.0, tf)
+
+        return ocp, _method(options, n, progress), guess
+
+    return launch_reach(params, options, build, progress=progress)
+
+
+def _accuracy(plan: Result, v: Verification, params: B2Params) -> Accuracy:
+    a = params.launch_accuracy
+    ipc = (plan.knots - 1) / ((plan.tf - plan.t0) * params.flapping.frequency_hz)
+    drift = max(v.deviation("p_x").max_abs, v.deviation("p_z").max_abs)
+    pitch = v.deviation("q_y").max_abs / DEG
+    return Accuracy(
+        (
+            Check("intervals per flap cycle", ipc, a.intervals_per_cycle_min, ">="),
+            Check("segment error", v.max_segment_error, a.segment_error_max, "<="),
+            Check("re-simulation drift (position)", drift, a.drift_position_max_m, "<=", "m"),
+            Check("re-simulation drift (pitch)", pitch, a.drift_pitch_max_deg, "<=", "deg"),
+        )
+    )
+
+
+def plan_launch(
+    options: LaunchOptions | None = None,
+    params: B2Params | None = None,
+    *,
+    progress: ProgressFn | None = None,
+) -> Plan:
+    """Plan, verify and return the launch. Raises :class:`PlanInfeasible` naming the violated
+    constraints (every ``t_f`` tried, and what it violated) when no plan meets them, and
+    :class:`PlanInaccurate` with the figures when a plan cannot meet its accuracy bounds."""
+    params = B2Params() if params is None else params
+    options = LaunchOptions() if options is None else options
+    options.validate(params)
+
+    def say(text: str) -> None:
+        if progress is not None:
+            progress(Step(text))
+
+    h = options.altitude_m
+    top = reach(params, options, progress=progress)
+    if h > top.altitude_m:
+        raise PlanInfeasible(top.refusal(h))
+    lo, hi = top.feasible_tf(h)
+    start = time.perf_counter()
+    ocp = launch_problem(params, options)
+    guess_tf = min(max(options.tf_guess_s, lo), hi)
+    knots = options.knots if options.knots is not None else knots_for(params, guess_tf)
+    build_seconds = time.perf_counter() - start  # the model and the problem
+    solve_seconds = 0.0
+    trials: list[Trial] = []
+    solves: list[Result] = []
+    warm: Result | None = None
+    for attempt in range(REFINEMENTS + 1):
+        t = time.perf_counter()
+        hs = _method(options, knots, progress)
+        hs.build(ocp)
+        build_seconds += time.perf_counter() - t
+        say(f"t_f search on {knots} knots over [{lo:.2f}, {hi:.2f}] s from {guess_tf:.3f} s")
+        t = time.perf_counter()
+        found = _search(hs, ocp, params, options, warm, lo=lo, hi=hi, guess=guess_tf, say=say)
+        solve_seconds += time.perf_counter() - t
+        trials += found.trials
+        if found.best is None:
+            raise PlanInfeasible(_no_plan(h, knots, found.trials))
+        best = found.best
+        solves.append(best)
+        say("verifying: re-simulation of the plan (CVODES)")
+        v = verify(best, ocp)
+        accuracy = _accuracy(best, v, params)
+        if accuracy.ok:
+            break
+        if options.knots is not None or attempt == REFINEMENTS:
+            raise PlanInaccurate(_inaccurate(best, accuracy, params, options.knots is not None))
+        knots = max(knots_for(params, best.tf * 1.02), math.ceil(1.5 * (knots - 1)) + 1)
+        say(f"refining the grid to {knots} knots: " + "; ".join(map(str, accuracy.failures)))
+        guess_tf, warm = best.tf, best
+    details = {
+        "target_altitude_m": h,
+        "reach_m": top.altitude_m,
+        "launch_angle_deg": float(best.x[0, 0] / DEG),
+        "final_time_s": best.tf,
+        "tail_effort": best.cost - options.time_weight * best.tf,
+        "final_tail_deg": float(best.x[-1, 3] / DEG),
+        "final_speed_ms": float(math.hypot(best.x[-1, 5], best.x[-1, 6])),
+        "max_pitch_deg": float(np.max(np.abs(best.x[:, 0])) / DEG),
+        "pitch_limit_deg": limits.pitch_limit_deg(params),
+        "tf_evaluations": len(trials),
+        "max_position_deviation_m": max(v.deviation("p_x").max_abs, v.deviation("p_z").max_abs),
+        "max_pitch_deviation_deg": v.deviation("q_y").max_abs / DEG,
+    }
+    return Plan(
+        "launch", best, ocp, v, accuracy, params, CHANNELS, details, tuple(solves),
+        build_seconds, solve_seconds, tuple(trials),
+    )  # fmt: skip
+
+
+def _search(
+    hs: HermiteSimpson,
+    ocp: OptimalControlProblem,
+    params: B2Params,
+    options: LaunchOptions,
+    warm: Result | None,
+    *,
+    lo: float,
+    hi: float,
+    guess: float,
+    say: Callable[[str], None],
+) -> Any:
+    tried: dict[float, Result] = {}
+
+    def solve(tf: float) -> Result:
         near = [t for t, r in tried.items() if r.success and abs(t - tf) <= WARM_RANGE_S]
         r = None
         if near:  # primal-dual warm start from the nearest success (half the iterations)
             r = hs.solve(ocp, tried[min(near, key=lambda t: abs(t - tf))], warm_start=True, tf=tf)
-            iterations += r.iterations
+        elif warm is not None:  # a coarser grid's plan, resampled onto this one
+            r = hs.solve(ocp, replace(warm, tf=tf), tf=tf)
         if r is None or not r.success:
             r = hs.solve(ocp, linear_guess(params, options, tf), tf=tf)
-            iterations += r.iterations
         tried[tf] = r
-        if log is not None:
-            state = "ok" if r.success else "failed"
-            how = "warm" if near else "linear guess"
-            log(f"t_f = {tf:.3f} s ({how}): {state}, cost {r.cost:.4g}, {r.iterations} iterations")
-        # failed solves are worse than any success; their cost still points downhill
-        return r.cost if r.success else 1e6 + r.cost + 1e3 * _violation(r)
+        return r
 
-    lo = max(b.tf_min_s, AVERAGING_CYCLES * params.flap_period_s + 0.1)
-    _search(
-        objective,
-        lo,
-        b.tf_max_s,
-        guess=options.tf_guess_s,
-        step=params.flap_period_s,
-        tol=options.tf_tol_s,
-    )
-    successes = {tf: r for tf, r in tried.items() if r.success}
-    solve_seconds = time.perf_counter() - solve_start
-    if not successes:
-        worst = min(tried.values(), key=_violation)
-        raise PlanInfeasible(
-            f"no launch plan meets the constraints (tried t_f in "
-            f"{min(tried):.2f}..{max(tried):.2f} s):\n{worst.explain()}"
-        )
-    tf_best = min(successes, key=lambda t: successes[t].cost)
-    best = successes[tf_best]
-    v = verify(best, ocp)
-    return LaunchPlan(
-        result=best,
-        verification=v,
-        params=params,
-        options=options,
-        searched=tuple(sorted((t, r.cost) for t, r in tried.items())),
-        build_seconds=build_seconds,  # the one transcription, reused by every t_f solve
-        solve_seconds=solve_seconds,
-        iterations=iterations,
-    )
+    return minimize_tf(
+        solve, lo=lo, hi=hi, guess=guess, step=params.flap_period_s, tol=options.tf_tol_s,
+        on_trial=lambda tr: say(str(tr)),
+    )  # fmt: skip
 
 
-def _search(
-    fn: Callable[[float], float], lo: float, hi: float, *, guess: float, step: float, tol: float
-) -> float:
-    """Minimise ``fn`` on ``[lo, hi]`` from ``guess``: walk downhill in steps of one flap
-    period (first towards shorter flights, which the time weight favours) until the value
-    rises (a bracket ``a < b < c`` with ``fn(b)`` lowest), bisect a bracket wider than about
-    two periods, then up to three parabolic steps through the three best points (the cost
-    rises much faster towards short flights, so a parabola is only trusted on a narrow
-    bracket). The cost is smooth only to about 1 % (the end's flap phase still matters a
-    little: between neighbouring t_f 5 ms apart the optimal cost jitters by ~0.5 % and the
-    launch angle by ~0.2 deg), so a finer search buys nothing. Each step is one period, not
-    more: the steps are cheap when warm-started from the previous one, and a longer step
-    overshoots into the steep short-flight side."""
-    cache: dict[float, float] = {}
+def _no_plan(h: float, knots: int, trials: tuple[Trial, ...]) -> str:
+    lines = "\n".join(f"  {t}" for t in sorted(trials, key=lambda t: t.tf))
+    return f"no launch plan to {h:g} m meets the constraints on {knots} knots; tried:\n{lines}"
 
-    def f(t: float) -> float:
-        t = round(min(max(float(t), lo), hi), 4)
-        if t not in cache:
-            cache[t] = fn(t)
-        return cache[t]
 
-    def clip(t: float) -> float:
-        return round(min(max(t, lo), hi), 4)
-
-    width = 2.5 * step
-    b = clip(guess)
-    down, up = clip(b - step), clip(b + step)
-    f(b)  # the guess first, from the linear guess; the neighbours warm-start from it
-    if down != b and f(down) < f(b):
-        c, step = down, -step
-    elif up != b and f(up) < f(b):
-        c = up
+def _inaccurate(r: Result, accuracy: Accuracy, params: B2Params, given: bool) -> str:
+    figures = "\n".join(f"  {c}" for c in accuracy.checks)
+    if given:
+        need = knots_for(params, r.tf)
+        hint = f"give at least {need} knots, or none (the planner then chooses and refines)"
     else:
-        return _refine(f, (down, b, up), tol, cache)
-    a = b
-    while f(c) < f(b):
-        a, b = b, c
-        nxt = clip(c + step)
-        if nxt == c:  # the bound is the best point
-            return min(cache, key=cache.__getitem__)
-        c = nxt
-    a, c = min(a, c), max(a, c)
-    while c - a > width:  # wider than about two flap periods: bisect
-        x = 0.5 * (a + b) if b - a >= c - b else 0.5 * (b + c)
-        if f(x) < f(b):
-            a, b, c = (a, x, b) if x < b else (b, x, c)
-        else:
-            a, c = (x, c) if x < b else (a, x)
-    return _refine(f, (a, b, c), tol, cache)
+        hint = f"refined {REFINEMENTS} times"
+    return f"the launch plan on {r.knots} knots breaks its accuracy bounds ({hint}):\n{figures}"
 
 
-def _refine(
-    f: Callable[[float], float],
-    bracket: tuple[float, float, float],
-    tol: float,
-    cache: dict[float, float],
-) -> float:
-    a, b, c = bracket
-    for _ in range(3):
-        fa, fb, fc = f(a), f(b), f(c)
-        den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
-        if den == 0:
-            break
-        x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / den
-        x = min(max(x, a + tol / 2), c - tol / 2)
-        if abs(x - b) < tol:
-            f(x)
-            break
-        fx = f(x)
-        if fx < fb:
-            a, b, c = (b, x, c) if x > b else (a, x, b)
-        else:
-            a, c = (a, x) if x > b else (x, c)
-    return min(cache, key=cache.__getitem__)
+def plot_launch(plan: Plan, path: Path) -> None:
+    """Fig. 4: body CoM position (p_x, p_z) and tail angle q_DV against time (PNG)."""
+    import matplotlib  # noqa: PLC0415 (slow import, only for plots)
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    r = plan.result
+    t = np.linspace(r.t0, r.tf, 600)
+    x = np.atleast_2d(r.state(t))
+    idx = {n: i for i, n in enumerate(r.state_names)}
+    fig, axes = plt.subplots(3, 1, figsize=(5, 6), sharex=True)
+    for ax, name, scale, unit in (
+        (axes[0], "p_x", 1.0, "m"), (axes[1], "p_z", 1.0, "m"), (axes[2], "q_DV", DEG, "deg"),
+    ):  # fmt: skip
+        ax.plot(t, x[:, idx[name]] / scale, color="tab:blue")
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.grid(True, alpha=0.3)
+    axes[2].set_xlabel("time (s)")
+    axes[0].set_title(f"launch: q_y0 = {plan.launch_pitch_deg:.1f} deg, t_f = {r.tf:.2f} s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)
 
 
-def _violation(r: Result) -> float:
-    return max((v.max_violation for v in r.violations), default=0.0)
+MANEUVER = Maneuver(
+    name="launch",
+    label="launch",
+    help="launch to an altitude (paper eq. 9)",
+    options=LaunchOptions,
+    plan=lambda options, params, *, progress=None: plan_launch(options, params, progress=progress),
+    plot=plot_launch,
+)
 
-
-__all__ = ["LaunchOptions", "LaunchPlan", "launch_problem", "linear_guess", "plan_launch"]
+__all__ = [
+    "MANEUVER", "LaunchOptions", "knots_for", "launch_problem", "linear_guess", "plan_launch",
+    "reach", "reach_problem",
+]  # fmt: skip

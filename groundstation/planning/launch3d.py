@@ -22,7 +22,7 @@ import numpy as np
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl import STATE_NAMES as LONG_STATES
 from groundstation.planning.pfl3d import STATE_NAMES, TurnDynamics
-from groundstation.planning.turn import base_problem
+from groundstation.planning.turn_problem import base_problem
 from groundstation.trajopt.ocp import ConstraintGroup, CostTerm, OptimalControlProblem
 from groundstation.trajopt.result import Result
 
@@ -38,7 +38,7 @@ def embed_longitudinal(
     long_ocp: OptimalControlProblem, params: B2Params, dynamics: TurnDynamics, tf: float
 ) -> Any:
     """The 3D implicit problem equivalent to ``long_ocp`` with the final time fixed at ``tf``."""
-    ocp = base_problem(params, dynamics, tf)  # type: ignore[arg-type]
+    ocp = base_problem(params, dynamics, tf)
     span = params.wing.span_m
     pinned = {"q_RO": 0.0, "dq_RO": 0.0, "q_FO_r": span, "dq_FO_r": 0.0,
               "q_FO_l": span, "dq_FO_l": 0.0}  # fmt: skip

@@ -21,208 +21,37 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from groundstation.errors import ParameterError
+from groundstation.fileio import write_atomic
+from groundstation.planning.sections import (
+    Aero,
+    Body,
+    Bounds,
+    Environment,
+    Flapping,
+    FlightComputer,
+    Fold,
+    LaunchAccuracy,
+    Pronation,
+    Tail,
+    TailRotation,
+    Turn,
+    TurnAccuracy,
+    Wing,
+)
+
+__all__ = [
+    "DEFAULT_FILE", "Aero", "B2Params", "Body", "Bounds", "Environment", "Flapping",
+    "FlightComputer", "Fold", "LaunchAccuracy", "Pronation", "Tail", "TailRotation", "Turn",
+    "TurnAccuracy", "Wing", "default_toml", "load_params", "to_toml", "validate", "write_params",
+]  # fmt: skip
 
 DEFAULT_FILE = Path(__file__).with_name("b2_params.toml")
-
-Check = Callable[[float], bool]
-POSITIVE: tuple[str, Check] = ("must be > 0", lambda v: v > 0)
-NONNEGATIVE: tuple[str, Check] = ("must be >= 0", lambda v: v >= 0)
-ANY: tuple[str, Check] = ("must be finite", lambda v: True)
-
-
-def _p(default: float, doc: str, check: tuple[str, Check] = POSITIVE) -> Any:
-    return field(default=default, metadata={"doc": doc, "check": check})
-
-
-def _angle(default: float, doc: str, lo: float = -180.0, hi: float = 180.0) -> Any:
-    rule = (f"must be within [{lo:g}, {hi:g}] deg", lambda v: lo <= v <= hi)
-    return field(default=default, metadata={"doc": doc, "check": rule})
-
-
-@dataclass(frozen=True)
-class Body:
-    """The fuselage link (everything that is not a wing or the tail)."""
-
-    mass_kg: float = _p(
-        0.084, "derived: total about 100 g (paper) minus two 7 g wings and the 2 g tail"
-    )
-    ixx_kgm2: float = _p(
-        4.0e-5, "assumed: roll inertia of a 0.16 x 0.05 m slender body (3D model only)"
-    )
-    iyy_kgm2: float = _p(
-        1.8e-4, "assumed: pitch inertia, 84 g as a uniform 0.16 m rod (m L^2 / 12)"
-    )
-    izz_kgm2: float = _p(1.8e-4, "assumed: yaw inertia, same as pitch (3D model only)")
-
-
-@dataclass(frozen=True)
-class Wing:
-    """One wing as a flat rigid plate; the two wings mirror each other."""
-
-    mass_kg: float = _p(0.007, "paper: each wing weighs about 7 g")
-    span_m: float = _p(0.22, "paper: wingspan w_s = 0.22 m (one wing, shoulder to tip)")
-    chord_m: float = _p(0.24, "paper: wing chord w_c = 0.24 m")
-    shoulder_x_m: float = _p(
-        0.06,
-        "assumed: shoulder 6 cm ahead of the body CoM, which puts the wing quarter chord "
-        "(aerodynamic centre) over the body CoM",
-        ANY,
-    )
-    shoulder_y_m: float = _p(
-        0.02, "assumed: half the body width; the plates start at the shoulders", NONNEGATIVE
-    )
-    shoulder_z_m: float = _p(0.0, "assumed: shoulders level with the body CoM", ANY)
-    com_chord_fraction: float = field(
-        default=0.25,
-        metadata={
-            "doc": "assumed: most of the wing mass is in the forelimb bones near the leading "
-            "edge (0 = leading edge, 1 = trailing edge); at 0.5 pronation shakes the body "
-            "by +-14 deg",
-            "check": ("must be within [0, 1]", lambda v: 0.0 <= v <= 1.0),
-        },
-    )
-
-
-@dataclass(frozen=True)
-class Tail:
-    """The hindlimbs and tail membrane as one flat plate hinged behind the body (q_DV)."""
-
-    mass_kg: float = _p(0.002, "paper: the tail weighs 2 g")
-    chord_m: float = _p(0.10, "assumed: hindlimb membrane chord, hip to trailing edge")
-    span_m: float = _p(0.15, "assumed: tail plate width between the feet")
-    hinge_x_m: float = _p(
-        -0.10, "assumed: hip hinge 10 cm behind the body CoM (rear of a 16 cm body)", ANY
-    )
-    hinge_z_m: float = _p(0.0, "assumed: hinge level with the body CoM", ANY)
-
-
-@dataclass(frozen=True)
-class Flapping:
-    """q_FL^r(t) = a sin(2 pi f t + b) + c, both wings (positive = wings up)."""
-
-    frequency_hz: float = _p(10.0, "paper: roughly 10 Hz at full throttle")
-    amplitude_deg: float = _angle(
-        40.0,
-        "assumed: +-40 deg stroke (80 deg peak to peak); with less the model cannot hold "
-        "level flight at full throttle",
-        0.0,
-        90.0,
-    )
-    phase_deg: float = _angle(0.0, "assumed: flapping phase origin at launch")
-    offset_deg: float = _angle(
-        0.0, "assumed: zero; the paper notes a slightly positive bias in flight", -45.0, 45.0
-    )
-
-
-@dataclass(frozen=True)
-class Pronation:
-    """q_PS^r(t) = a sin(2 pi f t + b) + c about the leading edge (positive = nose down)."""
-
-    amplitude_deg: float = _angle(
-        30.0,
-        "fitted: load-cell thrust (b2gs fit-thrust on the shipped synthetic data set; "
-        "refit on real data)",
-        0.0,
-        90.0,
-    )
-    phase_deg: float = _angle(
-        -90.0,
-        "assumed: a quarter cycle behind flapping, so the wing is most pronated (nose down) "
-        "at the fastest downstroke and most supinated at the fastest upstroke",
-    )
-    offset_deg: float = _angle(0.0, "assumed: no mean twist", -45.0, 45.0)
-
-
-@dataclass(frozen=True)
-class Environment:
-    rho_kgm3: float = _p(1.1839, "paper: density of air")
-    gravity_ms2: float = _p(9.81, "standard gravity")
-
-
-@dataclass(frozen=True)
-class Aero:
-    """Quasi-steady aerodynamics (Dickinson's fits) and the smoothing IPOPT needs."""
-
-    wing_span_factor: float = _p(
-        4.0 / 3.0, "paper eq. 3: strip integration over the span (tip moves faster)"
-    )
-    speed_epsilon_ms: float = _p(
-        1e-3, "numerical: |v| ~ sqrt(v^2 + eps^2) keeps forces smooth at zero airspeed"
-    )
-    sign_epsilon: float = _p(
-        0.01,
-        "numerical: width d of the smooth sign tanh(x/d) folding the angle of attack at 0 "
-        "and +-90 deg (the lift jump C_L(0) = 0.027 is spread over about +-2 deg)",
-    )
-
-
-@dataclass(frozen=True)
-class Bounds:
-    """Planner bounds (f1-f3 of eq. 9): actuator limits and a forward, upward launch."""
-
-    pitch_min_deg: float = _angle(-45.0, "assumed: keep the plan away from stalls", -90, 90)
-    pitch_max_deg: float = _angle(75.0, "assumed: keep the plan away from stalls", -90, 90)
-    pitch_rate_max_rads: float = _p(30.0, "assumed: generous; flapping ripple is a few rad/s")
-    tail_min_deg: float = _angle(-30.0, "assumed: hindlimb servo travel", -90, 90)
-    tail_max_deg: float = _angle(30.0, "assumed: hindlimb servo travel", -90, 90)
-    tail_rate_max_rads: float = _p(10.0, "assumed: micro servo, about 0.1 s per 60 deg")
-    tail_accel_max_rads2: float = _p(400.0, "assumed: servo torque limit, as nu_DV bound")
-    px_min_m: float = _p(0.0, "paper: the launch is forward (p_x >= 0)", ANY)
-    pz_min_m: float = _p(0.0, "paper: the launch is upward (p_z >= 0)", ANY)
-    tf_min_s: float = _p(0.3, "assumed: at least three flap cycles (averaging window)")
-    tf_max_s: float = _p(2.0, "assumed: t_max, the length of the flight arena run")
-
-
-@dataclass(frozen=True)
-class Fold:
-    """Wing folding q_FO,r / q_FO,l (3D model): each wing's length, shoulder to tip, in metres.
-
-    Retracting a wing shortens its span and area (the 4/3 strip integration runs over the
-    current length) and moves its mass inward (uniform plate over the current length)."""
-
-    min_span_fraction: float = field(
-        default=0.6,
-        metadata={
-            "doc": "assumed: a wing retracts to 60% of its span (forelimb folding travel)",
-            "check": ("must be within (0, 1]", lambda v: 0.0 < v <= 1.0),
-        },
-    )
-    rate_max_ms: float = _p(0.5, "assumed: fold actuator, full travel (9 cm) in about 0.2 s")
-    accel_max_ms2: float = _p(20.0, "assumed: fold actuator force limit, as nu_FO bound")
-
-
-@dataclass(frozen=True)
-class TailRotation:
-    """Tail rotation q_RO (3D model): the hindlimbs moving oppositely, a rotation of the tail
-    plate about its chordwise axis (positive = left foot up, right foot down)."""
-
-    min_deg: float = _angle(-30.0, "assumed: same servo travel as the tail pitch", -90, 90)
-    max_deg: float = _angle(30.0, "assumed: same servo travel as the tail pitch", -90, 90)
-    rate_max_rads: float = _p(10.0, "assumed: micro servo, about 0.1 s per 60 deg")
-    accel_max_rads2: float = _p(400.0, "assumed: servo torque limit, as nu_RO bound")
-
-
-@dataclass(frozen=True)
-class Turn:
-    """Banked-turn planner bounds and targets (paper section III.D)."""
-
-    launch_speed_ms: float = _p(9.0, "paper: hand launch at about 9 m/s")
-    roll0_deg: float = _angle(20.0, "paper: initial roll q_x0 = 20 deg starts the bank", -90, 90)
-    yaw_final_deg: float = _angle(90.0, "paper: the turn changes the yaw by 90 deg", -360, 360)
-    yaw_tolerance_deg: float = _p(1.0, "assumed: epsilon of the final-yaw condition (f4)")
-    sideslip_tolerance_ms: float = _p(
-        0.5, "assumed: at the end the robot flies along its new heading (|lateral speed|)"
-    )
-    roll_max_deg: float = _angle(75.0, "assumed: bank limit |q_x|", 0, 90)
-    angular_rate_max_rads: float = _p(30.0, "assumed: roll and yaw rate bounds, like pitch")
-    tf_min_s: float = _p(0.3, "assumed: at least three flap cycles")
-    tf_max_s: float = _p(3.0, "assumed: t_max of the turn (the paper's turn took 2 s)")
 
 
 @dataclass(frozen=True)
@@ -238,6 +67,9 @@ class B2Params:
     fold: Fold = field(default_factory=Fold)
     tail_rotation: TailRotation = field(default_factory=TailRotation)
     turn: Turn = field(default_factory=Turn)
+    flight_computer: FlightComputer = field(default_factory=FlightComputer)
+    launch_accuracy: LaunchAccuracy = field(default_factory=LaunchAccuracy)
+    turn_accuracy: TurnAccuracy = field(default_factory=TurnAccuracy)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -295,6 +127,22 @@ def validate(params: B2Params) -> None:
         raise ParameterError("tail_rotation.min_deg..max_deg must contain 0 (launch tail)")
     if tu.tf_min_s >= tu.tf_max_s:
         raise ParameterError(f"turn.tf_min_s ({tu.tf_min_s}) must be below turn.tf_max_s")
+    if not tu.altitude_min_m <= 0.0 <= tu.altitude_max_m:
+        raise ParameterError(
+            f"turn.altitude_min_m..altitude_max_m ({tu.altitude_min_m}..{tu.altitude_max_m}) "
+            "must contain the release point, 0"
+        )
+    fc = params.flight_computer
+    if fc.pitch_abort_deg - fc.pitch_ripple_margin_deg - fc.tracking_margin_deg <= 0:
+        raise ParameterError(
+            "flight_computer.pitch_abort_deg leaves no pitch to plan with after "
+            "pitch_ripple_margin_deg and tracking_margin_deg"
+        )
+    if fc.roll_abort_deg - fc.tracking_margin_deg <= abs(tu.roll0_deg):
+        raise ParameterError(
+            f"turn.roll0_deg ({tu.roll0_deg}) is beyond flight_computer.roll_abort_deg less "
+            "tracking_margin_deg: the turn would abort at its start"
+        )
     if not b.tail_min_deg <= 0.0 <= b.tail_max_deg:
         raise ParameterError("bounds.tail_min_deg..tail_max_deg must contain 0 (launch tail)")
     if b.tf_min_s < params.flap_period_s:
@@ -320,6 +168,15 @@ def _merge(base: B2Params, data: Mapping[str, Any], origin: str) -> B2Params:
                 )
             if isinstance(val, bool) or not isinstance(val, int | float):
                 raise ParameterError(f"{origin}: {sec_name}.{key} must be a number, got {val!r}")
+            try:
+                as_float = float(val)
+            except OverflowError:  # a TOML integer of 400 digits parses; no float holds it
+                raise ParameterError(
+                    f"{origin}: {sec_name}.{key} = an integer of {len(str(abs(val)))} digits is "
+                    "too large"
+                ) from None
+            if not math.isfinite(as_float):
+                raise ParameterError(f"{origin}: {sec_name}.{key} must be finite, got {val!r}")
         changes[sec_name] = replace(part, **{k: float(v) for k, v in values.items()})
     return replace(base, **changes)
 
@@ -332,9 +189,21 @@ def load_params(
     if path is not None:
         p = Path(path)
         try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
+            raw = p.read_bytes()
         except FileNotFoundError:
             raise ParameterError(f"parameter file {p} does not exist") from None
+        except IsADirectoryError:
+            raise ParameterError(f"parameter file {p} is a directory") from None
+        except OSError as exc:
+            raise ParameterError(f"parameter file {p} cannot be read: {exc.strerror}") from None
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ParameterError(
+                f"parameter file {p} is not UTF-8 text (byte {exc.start}: {raw[exc.start]:#04x})"
+            ) from None
+        try:
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError(f"parameter file {p} is not valid TOML: {exc}") from None
         params = _merge(params, data, str(p))
@@ -379,9 +248,5 @@ def default_toml() -> str:
 
 
 def write_params(params: B2Params, path: str | Path, *, header: str = "") -> Path:
-    """Write ``params`` as a complete, commented TOML file atomically (temp + rename)."""
-    target = Path(path)
-    tmp = target.with_name(f".{target.name}.tmp")
-    tmp.write_text(to_toml(params, header=header), encoding="utf-8")
-    tmp.replace(target)
-    return target
+    """Write ``params`` as a complete, commented TOML file atomically."""
+    return write_atomic(path, to_toml(params, header=header))

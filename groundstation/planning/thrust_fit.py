@@ -38,6 +38,7 @@ import numpy as np
 from scipy import optimize, signal
 
 from groundstation.errors import ParameterError
+from groundstation.fileio import atomic_path, write_atomic
 from groundstation.planning.longitudinal import LongitudinalModel, build_model
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl import wing_references
@@ -99,13 +100,10 @@ def read_csv(path: str | Path) -> LoadCellData:
 
 def write_csv(data: LoadCellData, path: str | Path) -> None:
     """Write ``data`` in the documented format (atomically)."""
-    target = Path(path)
-    tmp = target.with_name(f".{target.name}.tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
-        fh.write(",".join(COLUMNS) + "\n")
-        for t, fx, fz in zip(data.time_s, data.fx_n, data.flap_hz, strict=True):
-            fh.write(f"{t:.3f},{fx:.3f},{fz:g}\n")
-    tmp.replace(target)
+    lines = [",".join(COLUMNS)]
+    for t, fx, fz in zip(data.time_s, data.fx_n, data.flap_hz, strict=True):
+        lines.append(f"{t:.3f},{fx:.3f},{fz:g}")
+    write_atomic(path, "\n".join(lines) + "\n")
 
 
 def _segments(flap_hz: np.ndarray) -> list[tuple[int, int, float]]:
@@ -285,8 +283,7 @@ def plot_fit(fit: ThrustFit, params: B2Params, path: str | Path) -> Path:
     ax.legend()
     fig.tight_layout()
     target = Path(path)
-    tmp = target.with_name(f".{target.stem}.tmp{target.suffix}")
-    fig.savefig(tmp, dpi=120)
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
-    tmp.replace(target)
     return target

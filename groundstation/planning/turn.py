@@ -3,15 +3,23 @@
 The robot is hand-launched at ``v0`` along its body axis (the optimizer picks the launch
 pitch), starts banked at ``roll0`` and must end with its yaw at ``yaw`` (within
 ``turn.yaw_tolerance_deg``) flying along its new heading (lateral speed within
-``turn.sideslip_tolerance_ms``, at least 1 m/s forward); the duration is free in
-``[turn.tf_min_s, tmax]``. First the feasibility problem (``J = 0``, as in the paper),
-then, warm-started from it, the control effort ``J = integral of sum_i (nu_i / nu_max_i)^2``
-(each actuated acceleration normalized by its bound, so the tail's rad/s^2 and the folds'
-m/s^2 weigh alike).
+``turn.sideslip_tolerance_ms``, at least 1 m/s forward), inside an altitude band about the
+release point (``turn.altitude_min_m..altitude_max_m``, -1 to +1.5 m: a flight arena) and
+the flight computer's pitch and bank aborts with their margins
+(:mod:`groundstation.planning.limits`). The duration is free in ``[turn.tf_min_s, tmax]``.
 
-:func:`launch_problem_3d` states the paper's launch (eq. 9) on the same 3D model with the
-lateral motion pinned (roll 0, equal folds, no tail rotation): it reproduces the longitudinal
-launch, which is how the 3D model and the implicit transcription are cross-checked.
+First the feasibility problem (``J = 0``, as in the paper) from the arc guess, then,
+warm-started from it, ``J = 100 integral of sum_i (nu_i / nu_max_i)^2 + w_t t_f``: the
+control effort (each actuated acceleration normalized by its bound, so the tail's rad/s^2
+and the folds' m/s^2 weigh alike) and a stated time cost (``turn.time_weight``, per second,
+as the launch has), so that the duration is a result of the problem: without it, longer
+turns cost less and the effort optimum sits at ``tmax``.
+
+The turn's accuracy bounds are its own (``[turn_accuracy]``): the transcription's local
+accuracy at planning time, and the closed-loop flight's (final yaw and position against the
+plan) checked by a closed-loop verifier. Its open-loop re-simulation diverges by nature (the
+plan is unstable in pitch and the flight computer closes the loop), so the launch's
+open-loop bounds do not apply; the gap is reported, not bounded.
 
 Every constraint has a name (``"final yaw"``, ``"launch velocity"``, ``"bound q_x"``, ...), so
 a turn the model cannot make fails with the violated constraints spelled out.
@@ -19,36 +27,32 @@ a turn the model cannot make fails with the violated constraints spelled out.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+import time
+from pathlib import Path
+from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from groundstation.errors import ParameterError, PlanInfeasible
+from groundstation.errors import PlanInfeasible
+from groundstation.planning import limits
+from groundstation.planning.maneuver import Accuracy, Check, Maneuver, Plan, PlanInaccurate
 from groundstation.planning.model3d import build_model3d
 from groundstation.planning.params import B2Params
-from groundstation.planning.pfl3d import (
-    ACCEL_NAMES,
-    CONTROL_NAMES,
-    RESIDUAL_NAMES,
-    STATE_NAMES,
-    TurnDynamics,
-    turn_dynamics,
+from groundstation.planning.pfl3d import STATE_NAMES, TurnDynamics, turn_dynamics
+from groundstation.planning.turn_problem import (
+    DEFAULT_KNOTS,
+    DEG,
+    TurnOptions,
+    arc_guess,
+    base_problem,
+    effort,
+    turn_problem,
 )
-from groundstation.trajopt.collocation import ProgressFn
-from groundstation.trajopt.guesses import ArrayGuess, Guess
+from groundstation.trajopt.guesses import Guess
 from groundstation.trajopt.implicit import ImplicitHermiteSimpson, ImplicitProblem
-from groundstation.trajopt.ocp import FreeTime
-from groundstation.trajopt.result import Result, format_violations
+from groundstation.trajopt.result import ProgressFn, Result, Step, format_violations
+from groundstation.trajopt.verify import verify
 
-DEG = math.pi / 180.0
-DEFAULT_KNOTS = 141  # paper section III.D
-#: Generous limits on the body accelerations (the flap ripple is ~400 rad/s^2 of pitch and
-#: ~50 m/s^2) and speeds: they keep IPOPT's trial points physical.
-ANGULAR_ACCEL_MAX = 3000.0
-LINEAR_ACCEL_MAX = 400.0
-SPEED_MAX = 25.0
 #: The minimum-effort solve. ``mu_strategy adaptive`` (with :data:`MUMPS_OPTIONS`): 30-43
 #: iterations from the feasibility point instead of 60, and a lower cost (the optimum is flat
 #: and not unique; docs/turn.md, Benchmark). ``constr_viol_tol`` 1e-6 (IPOPT's default is
@@ -70,181 +74,6 @@ FEASIBILITY_OPTIONS = {
     "acceptable_constr_viol_tol": 1e-8, "acceptable_dual_inf_tol": 1e20,
     "acceptable_compl_inf_tol": 1e20, "acceptable_obj_change_tol": 1e20,
 }  # fmt: skip
-
-
-@dataclass(frozen=True)
-class TurnSpec:
-    """What to fly. Angles in degrees; ``None`` takes the value from ``params.turn``."""
-
-    yaw_deg: float | None = None
-    roll0_deg: float | None = None
-    tmax_s: float | None = None
-    knots: int = DEFAULT_KNOTS
-    cost: bool = True  # after the feasibility solve, minimize the control effort
-    cost_weight: float = 100.0  # scales J so that it is not lost in the solver tolerances
-
-
-@dataclass(frozen=True)
-class TurnPlan:
-    """A solved turn: the final result (effort-optimal when asked, else feasibility), the
-    feasibility result it started from, and the launch the optimizer chose."""
-
-    result: Result
-    feasibility: Result
-    problem: ImplicitProblem
-    params: B2Params
-    yaw_deg: float
-    roll0_deg: float
-
-    @property
-    def launch_pitch_deg(self) -> float:
-        return float(self.result.x[0, STATE_NAMES.index("q_y")]) / DEG
-
-    @property
-    def duration_s(self) -> float:
-        return float(self.result.tf - self.result.t0)
-
-    def column(self, name: str) -> np.ndarray:
-        """A state or control at the knots by name."""
-        if name in STATE_NAMES:
-            return np.asarray(self.result.x[:, STATE_NAMES.index(name)])
-        return np.asarray(self.result.u[:, CONTROL_NAMES.index(name)])
-
-
-def _i(name: str) -> int:
-    return STATE_NAMES.index(name)
-
-
-def base_problem(params: B2Params, dynamics: TurnDynamics, tf: FreeTime) -> ImplicitProblem:
-    """The 3D implicit problem with bounds (f1, f2), launch conditions (g2) and no target."""
-    b, fo, tr, tu = params.bounds, params.fold, params.tail_rotation, params.turn
-    span = params.wing.span_m
-    ocp = ImplicitProblem(
-        dynamics.explicit,
-        STATE_NAMES,
-        CONTROL_NAMES,
-        t0=0.0,
-        tf=tf,
-        implicit=dynamics.implicit,
-        algebraic_names=ACCEL_NAMES,
-        residual_names=tuple(f"{n} equation of motion" for n in RESIDUAL_NAMES),
-        algebraic_guess=dynamics.accel,
-        algebraic_bounds=(
-            [-ANGULAR_ACCEL_MAX] * 3 + [-LINEAR_ACCEL_MAX] * 3,
-            [ANGULAR_ACCEL_MAX] * 3 + [LINEAR_ACCEL_MAX] * 3,
-        ),
-    )
-    w, fr = tu.angular_rate_max_rads, fo.rate_max_ms
-    lower = {
-        "q_x": -tu.roll_max_deg * DEG, "q_y": b.pitch_min_deg * DEG, "p_z": b.pz_min_m,
-        "q_DV": b.tail_min_deg * DEG, "q_RO": tr.min_deg * DEG,
-        "q_FO_r": fo.min_span_fraction * span, "q_FO_l": fo.min_span_fraction * span,
-        "dq_x": -w, "dq_y": -b.pitch_rate_max_rads, "dq_z": -w,
-        "dq_DV": -b.tail_rate_max_rads, "dq_RO": -tr.rate_max_rads,
-        "dq_FO_r": -fr, "dq_FO_l": -fr,
-        "dp_x": -SPEED_MAX, "dp_y": -SPEED_MAX, "dp_z": -SPEED_MAX,
-    }  # fmt: skip
-    upper = {
-        "q_x": tu.roll_max_deg * DEG, "q_y": b.pitch_max_deg * DEG,
-        "q_DV": b.tail_max_deg * DEG, "q_RO": tr.max_deg * DEG,
-        "q_FO_r": span, "q_FO_l": span,
-        "dq_x": w, "dq_y": b.pitch_rate_max_rads, "dq_z": w,
-        "dq_DV": b.tail_rate_max_rads, "dq_RO": tr.rate_max_rads,
-        "dq_FO_r": fr, "dq_FO_l": fr,
-        "dp_x": SPEED_MAX, "dp_y": SPEED_MAX, "dp_z": SPEED_MAX,
-    }  # fmt: skip
-    ocp.bound_states(lower=lower, upper=upper)
-    # launch conditions (g2) that sit on a bound (p_z = 0, wings fully open) are fixed through
-    # the first knot's bounds, not equality constraints: an equality on an active bound makes
-    # the interior point's bound multipliers blow up
-    fixed = {
-        "p_x": 0.0, "p_y": 0.0, "p_z": 0.0, "q_z": 0.0, "dq_x": 0.0, "dq_y": 0.0, "dq_z": 0.0,
-        "q_DV": 0.0, "dq_DV": 0.0, "q_RO": 0.0, "dq_RO": 0.0,
-        "q_FO_r": span, "dq_FO_r": 0.0, "q_FO_l": span, "dq_FO_l": 0.0,
-    }  # fmt: skip
-    ocp.bound_states(lower={**lower, **fixed}, upper={**upper, **fixed}, at="initial")
-    na, nf = b.tail_accel_max_rads2, fo.accel_max_ms2
-    ocp.bound_controls(
-        lower=[-na, -tr.accel_max_rads2, -nf, -nf], upper=[na, tr.accel_max_rads2, nf, nf]
-    )
-    v0 = tu.launch_speed_ms
-    iy, ix, iz = _i("q_y"), _i("dp_x"), _i("dp_z")
-    iv = _i("dp_y")
-    # launch along the body axis: no initial angle of attack (paper, g2)
-    ocp.boundary(
-        "launch velocity",
-        lambda x0, xf, t0, t1: ca.vertcat(
-            x0[ix] - v0 * ca.cos(x0[iy]), x0[iv], x0[iz] - v0 * ca.sin(x0[iy])
-        ),
-        0.0,
-    )
-    return ocp
-
-
-def turn_problem(params: B2Params, spec: TurnSpec, dynamics: TurnDynamics) -> ImplicitProblem:
-    tu = params.turn
-    yaw = tu.yaw_final_deg if spec.yaw_deg is None else float(spec.yaw_deg)
-    roll0 = tu.roll0_deg if spec.roll0_deg is None else float(spec.roll0_deg)
-    tmax = tu.tf_max_s if spec.tmax_s is None else float(spec.tmax_s)
-    if not tmax > tu.tf_min_s:
-        raise ParameterError(f"--tmax {tmax:g} s must exceed turn.tf_min_s ({tu.tf_min_s:g} s)")
-    if abs(roll0) > tu.roll_max_deg:
-        raise ParameterError(f"initial roll {roll0:g} deg exceeds turn.roll_max_deg")
-    ocp = base_problem(params, dynamics, FreeTime(min(2.0, tmax), tu.tf_min_s, tmax))
-    ocp.initial_equal("initial roll", ["q_x"], [roll0 * DEG])
-    ocp.final_near("final yaw", ["q_z"], [yaw * DEG], [tu.yaw_tolerance_deg * DEG])
-    # a turn changes the flight direction, not only the body's: at the end the horizontal
-    # velocity is along the new heading (no sideslip) and forward
-    iz, ix, iy = _i("q_z"), _i("dp_x"), _i("dp_y")
-    eps = tu.sideslip_tolerance_ms
-
-    def lateral(x0: ca.SX, xf: ca.SX, t0: ca.SX, t1: ca.SX) -> ca.SX:
-        # world y is left; heading psi (positive right) points along (cos psi, -sin psi)
-        return ca.sin(xf[iz]) * xf[ix] + ca.cos(xf[iz]) * xf[iy]
-
-    def forward(x0: ca.SX, xf: ca.SX, t0: ca.SX, t1: ca.SX) -> ca.SX:
-        return ca.cos(xf[iz]) * xf[ix] - ca.sin(xf[iz]) * xf[iy]
-
-    ocp.boundary("final heading (no sideslip)", lateral, -eps, eps)
-    ocp.boundary("final forward speed", forward, 1.0, SPEED_MAX)
-    return ocp
-
-
-def effort(params: B2Params) -> ca.Function:
-    """``sum_i (nu_i / nu_max_i)^2`` as a running-cost integrand."""
-    u = ca.SX.sym("u", len(CONTROL_NAMES))
-    scale = ca.DM(
-        [
-            params.bounds.tail_accel_max_rads2,
-            params.tail_rotation.accel_max_rads2,
-            params.fold.accel_max_ms2,
-            params.fold.accel_max_ms2,
-        ]
-    )
-    return ca.Function("effort", [u], [ca.sumsqr(u / scale)])
-
-
-def arc_guess(params: B2Params, yaw_deg: float, roll0_deg: float, tf: float) -> ArrayGuess:
-    """A constant-speed circular arc from the launch to the final heading, wings open, level
-    pitch, the bank held: the documented initial guess (positions and velocities consistent
-    with the yaw; no dynamics simulated)."""
-    n = 61
-    s = np.linspace(0.0, 1.0, n)
-    v0 = params.turn.launch_speed_ms
-    psi = s * yaw_deg * DEG
-    total = max(abs(yaw_deg * DEG), 1e-6)
-    radius = v0 * tf / total
-    sign = 1.0 if yaw_deg >= 0 else -1.0
-    x = np.zeros((n, len(STATE_NAMES)))
-    x[:, _i("q_x")] = roll0_deg * DEG
-    x[:, _i("q_z")] = psi
-    x[:, _i("p_x")] = radius * np.sin(np.abs(psi))
-    x[:, _i("p_y")] = -sign * radius * (1.0 - np.cos(psi))
-    x[:, _i("dp_x")] = v0 * np.cos(psi)
-    x[:, _i("dp_y")] = -v0 * np.sin(psi)
-    x[:, _i("dq_z")] = yaw_deg * DEG / tf
-    x[:, _i("q_FO_r")] = x[:, _i("q_FO_l")] = params.wing.span_m
-    return ArrayGuess(s * tf, x, np.zeros((n, len(CONTROL_NAMES))), tf=tf)
 
 
 #: MUMPS without its own row/column scaling (``mumps_scaling`` 0, ``mumps_permuting_scaling``
@@ -307,40 +136,151 @@ def _infeasible(what: str, r: Result) -> str:
     return f"{what} cannot be planned in {r.knots} knots; " + "\n".join(parts) + f"\n{tail}"
 
 
-def plan_turn(
-    params: B2Params,
-    spec: TurnSpec = TurnSpec(),
-    *,
-    jit: bool | str = "auto",
-    parallel: int = 2,
-    dynamics: TurnDynamics | None = None,
-    progress: ProgressFn | None = None,
-) -> TurnPlan:
-    """Solve the turn; raises :class:`PlanInfeasible` naming the violated constraints.
+CHANNELS: tuple[tuple[str, str | float], ...] = (
+    ("pitch", "q_y"), ("pitch_rate", "dq_y"), ("alt", "p_z"), ("climb", "dp_z"),
+    ("tail", "q_DV"), ("throttle", 1.0), ("roll", "q_x"), ("yaw", "q_z"),
+    ("fold_r", "q_FO_r"), ("fold_l", "q_FO_l"), ("tail_rot", "q_RO"),
+)  # fmt: skip
 
-    ``progress`` is called with each IPOPT iteration of both solves (feasibility, then
-    effort: the iteration count restarts), as in ``plan_launch``. ``jit``: compile the
-    derivatives (``"auto"``: when gcc is on PATH; the first build of a parameter set compiles
-    for ~11 s, later ones load the cached library; docs/turn.md, Benchmark).
-    """
-    dyn = dynamics or turn_dynamics(build_model3d(params))
-    ocp = turn_problem(params, spec, dyn)
-    yaw = params.turn.yaw_final_deg if spec.yaw_deg is None else float(spec.yaw_deg)
-    roll0 = params.turn.roll0_deg if spec.roll0_deg is None else float(spec.roll0_deg)
-    guess = arc_guess(params, yaw, roll0, ocp.tf_guess)
-    feas = _solve(
-        solver(spec.knots, feasibility=True, jit=jit, parallel=parallel, progress=progress),
-        ocp,
-        guess,
+
+def _accuracy(r: Result, params: B2Params, segment_error: float) -> Accuracy:
+    a = params.turn_accuracy
+    ipc = (r.knots - 1) / ((r.tf - r.t0) * params.flapping.frequency_hz)
+    return Accuracy(
+        (
+            Check("intervals per flap cycle", ipc, a.intervals_per_cycle_min, ">="),
+            Check("segment error", segment_error, a.segment_error_max, "<="),
+        ),
+        closed_loop=(
+            "pending: no closed-loop verifier is registered yet (the HIL turn flight); its "
+            f"bounds: final yaw within {a.closed_loop_yaw_error_max_deg:g} deg and final "
+            f"position within {a.closed_loop_position_error_max_m:g} m of the plan"
+        ),
     )
+
+
+def plan_turn(
+    options: TurnOptions | None = None,
+    params: B2Params | None = None,
+    *,
+    progress: ProgressFn | None = None,
+    dynamics: TurnDynamics | None = None,
+) -> Plan:
+    """Plan the turn; raises :class:`PlanInfeasible` naming the violated constraints and
+    :class:`PlanInaccurate` with the figures when the plan breaks its accuracy bounds.
+
+    ``progress`` hears each long step (deriving and compiling the blocks on a first build of
+    a parameter set, ~11 s; each solve) and each IPOPT iteration of both solves (feasibility,
+    then effort: the iteration count restarts)."""
+    params = B2Params() if params is None else params
+    options = TurnOptions() if options is None else options
+    yaw, roll0, _, w_t = options.resolved(params)
+
+    def say(text: str) -> None:
+        if progress is not None:
+            progress(Step(text))
+
+    start = time.perf_counter()
+    dyn = dynamics or turn_dynamics(build_model3d(params))
+    ocp = turn_problem(params, options, dyn)
+    model_seconds = time.perf_counter() - start
+    jit = False if options.no_jit else "auto"
+    guess = arc_guess(params, yaw, roll0, options.tf_guess_s)
+    method = solver(options.knots, feasibility=True, jit=jit, parallel=options.parallel,
+                    progress=progress)  # fmt: skip
+    say(f"feasibility solve (J = 0) on {options.knots} knots")
+    feas = _solve(method, ocp, guess)
     if not feas.success:
         raise PlanInfeasible(_infeasible(f"a {yaw:g} deg turn from a {roll0:g} deg bank", feas))
-    result = feas
-    if spec.cost:
-        cost_fn = effort(params)
-        ocp.running_cost(lambda x, u, t: cost_fn(u), weight=spec.cost_weight)
-        method = solver(spec.knots, jit=jit, parallel=parallel, progress=progress)
-        result = _solve(method, ocp, feas)
-        if not result.success:
-            raise PlanInfeasible(_infeasible("the minimum-effort turn", result))
-    return TurnPlan(result, feas, ocp, params, yaw, roll0)
+    cost_fn = effort(params)
+    ocp.running_cost(lambda x, u, t: cost_fn(u), weight=options.cost_weight)
+    if w_t > 0:
+        ocp.terminal_cost(lambda xf, tf: w_t * tf)
+    method = solver(options.knots, jit=jit, parallel=options.parallel, progress=progress)
+    say(f"minimum effort + {w_t:g}/s time solve, warm-started from the feasible turn")
+    result = _solve(method, ocp, feas)
+    if not result.success:
+        raise PlanInfeasible(_infeasible("the minimum-effort turn", result))
+    say("verifying: re-simulation of the plan (CVODES) and its segment errors")
+    check = verify(result, ocp, rtol=1e-8, atol=1e-9, samples=5)
+    accuracy = _accuracy(result, params, check.max_segment_error)
+    if not accuracy.ok:
+        figures = "\n".join(f"  {c}" for c in accuracy.checks)
+        raise PlanInaccurate(
+            f"the turn plan on {result.knots} knots breaks its accuracy bounds:\n{figures}"
+        )
+    details = _details(result, params, yaw, roll0, w_t)
+    details["open_loop_gap_m"] = max(check.deviation(n).max_abs for n in ("p_x", "p_y", "p_z"))
+    solves = (feas, result)
+    return Plan(
+        "turn", result, ocp, check, accuracy, params, CHANNELS, details, solves,
+        model_seconds + sum(r.build_seconds for r in solves), sum(r.solve_seconds for r in solves),
+    )  # fmt: skip
+
+
+def _details(r: Result, params: B2Params, yaw: float, roll0: float, w_t: float) -> dict[str, Any]:
+    def col(name: str) -> np.ndarray:
+        return np.asarray(r.x[:, STATE_NAMES.index(name)])
+
+    return {
+        "yaw_deg": yaw,
+        "roll0_deg": roll0,
+        "time_weight": w_t,
+        "launch_pitch_deg": float(col("q_y")[0] / DEG),
+        "launch_speed_ms": params.turn.launch_speed_ms,
+        "final_yaw_deg": float(col("q_z")[-1] / DEG),
+        "max_roll_deg": float(np.max(np.abs(col("q_x"))) / DEG),
+        "max_pitch_deg": float(np.max(np.abs(col("q_y"))) / DEG),
+        "pitch_limit_deg": limits.pitch_limit_deg(params),
+        "roll_limit_deg": limits.roll_limit_deg(params),
+        "altitude_band_m": [params.turn.altitude_min_m, params.turn.altitude_max_m],
+        "altitude_range_m": [float(col("p_z").min()), float(col("p_z").max())],
+        "min_fold_m": {"right": float(col("q_FO_r").min()), "left": float(col("q_FO_l").min())},
+        "tail_rot_range_deg": [float(v / DEG) for v in (col("q_RO").min(), col("q_RO").max())],
+        "final_position_m": [float(col(n)[-1]) for n in ("p_x", "p_y", "p_z")],
+    }
+
+
+def plot_turn(plan: Plan, path: Path) -> None:
+    """Fig. 5 of the paper: the CoM trajectory in 3D and its projection on the xy plane."""
+    import matplotlib  # noqa: PLC0415 (only this function needs matplotlib)
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    r = plan.result
+    t = np.linspace(r.t0, r.tf, 800)
+    x = np.atleast_2d(r.state(t))
+    px, py, pz = (x[:, STATE_NAMES.index(n)] for n in ("p_x", "p_y", "p_z"))
+    fig = plt.figure(figsize=(7, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    floor = float(min(pz.min(), 0.0))
+    ax.plot(px, py, np.full_like(pz, floor), color="0.6", label="xy projection")
+    ax.plot(px, py, pz, color="tab:blue", label="body CoM")
+    ax.scatter([px[0]], [py[0]], [pz[0]], color="tab:green", label="launch")
+    ax.set_xlabel("p_x (m)")
+    ax.set_ylabel("p_y (m, left)")
+    ax.set_zlabel("p_z (m)")
+    d = plan.details
+    ax.set_title(
+        f"banked turn: yaw {d['yaw_deg']:g} deg, roll0 {d['roll0_deg']:g} deg, "
+        f"launch {plan.launch_pitch_deg:.1f} deg, {plan.duration_s:.2f} s"
+    )
+    ax.legend(loc="upper left")
+    fig.savefig(path, format="png", dpi=110)
+    plt.close(fig)
+
+
+MANEUVER = Maneuver(
+    name="turn",
+    label="banked turn",
+    help="the banked turn (paper section III.D, 3D model)",
+    options=TurnOptions,
+    plan=lambda options, params, *, progress=None: plan_turn(options, params, progress=progress),
+    plot=plot_turn,
+)
+
+__all__ = [
+    "DEFAULT_KNOTS", "MANEUVER", "TurnOptions", "arc_guess", "base_problem", "effort",
+    "plan_turn", "solver", "turn_problem",
+]  # fmt: skip

@@ -114,21 +114,25 @@ class ManeuverInfo:
 
 @dataclass(frozen=True)
 class PlanOptions:
+    """The options the Plan screen sets; each sets the maneuver's option of the same name."""
+
     maneuver: str = "launch"
     altitude: float = 1.0  # m above the launch point at the end of the maneuver
     speed: float = 9.0  # m/s launch speed (the paper's hand launch)
-    knots: int = 31
+    knots: int | None = None  # None: the planner chooses (and refines) the grid
     yaw: float = 90.0  # deg, banked turn: final yaw (positive right)
     roll0: float = 20.0  # deg, banked turn: initial bank (positive right wing down)
-    feasibility_only: bool = True  # banked turn: skip the slow minimum-effort solve
 
 
 @dataclass(frozen=True)
 class PlanProgress:
+    """A solver iteration, or with ``note`` a long step starting (compiling, a search solve)."""
+
     iteration: int
     cost: float
     inf_pr: float
     inf_du: float
+    note: str = ""
 
 
 @dataclass(frozen=True)
@@ -150,6 +154,7 @@ class PlanSummary:
     roll: tuple[float, ...] = ()  # the turn's extra channels at the knots (rad, empty else)
     yaw: tuple[float, ...] = ()
     tail_rot: tuple[float, ...] = ()
+    accuracy: tuple[str, ...] = ()  # each stated accuracy bound against the plan, one line each
 
 
 @dataclass(frozen=True)

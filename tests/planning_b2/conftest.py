@@ -1,12 +1,13 @@
-"""Shared, expensive fixtures: one launch plan per session (about 5 s once compiled)."""
+"""Shared, expensive fixtures: one launch plan per session (a few seconds once compiled)."""
 
 from __future__ import annotations
 
 import pytest
 
-from groundstation.planning.launch import LaunchOptions, LaunchPlan, plan_launch
+from groundstation.planning.launch import LaunchOptions, plan_launch
+from groundstation.planning.maneuver import Plan
 
 
 @pytest.fixture(scope="session")
-def launch_plan() -> LaunchPlan:
+def launch_plan() -> Plan:
     return plan_launch(LaunchOptions(tf_guess_s=1.0))

@@ -1,27 +1,26 @@
-"""The planning side of the backend: maneuvers, the solve with live progress, ``.b2r`` export.
+"""The planning side of the backend: the registered maneuvers, the solve with live progress,
+``.b2r`` export.
 
-The launch is :func:`groundstation.planning.launch.plan_launch`. Its ``.b2r`` comes from the
-planner's own exporter (``groundstation.planning.reference_export``) when this build has one,
-else from the HIL layer's 100 Hz sampling of the plan's Hermite-Simpson interpolant (the same
-bytes ``b2gs hil`` flies by default).
-
-The banked turn is :func:`groundstation.planning.turn.plan_turn` (feasibility, then the
-minimum-effort solve unless ``feasibility_only``); its ``.b2r`` (and the CSV beside it) comes
-from :func:`groundstation.planning.turn_export.write_reference`, as ``b2gs plan turn`` writes.
+Every maneuver of :data:`groundstation.planning.registry.MANEUVERS` is offered under its
+label; the TUI's :class:`~groundstation.tui.model.PlanOptions` set the maneuver's options of
+the same names (``altitude``, ``speed``, ``knots``, ``yaw``, ``roll0``: the options' flags),
+so a new maneuver needs nothing here. The plan is saved by the planner's one exporter
+(:func:`groundstation.planning.exports.write_reference`, ``.b2r`` and CSV), as ``b2gs plan``
+writes it; an existing file is refused, as there.
 """
 
 from __future__ import annotations
 
-import importlib
-import os
-from collections.abc import Callable, Sequence
+import math
+from collections.abc import Sequence
+from dataclasses import fields
 from pathlib import Path
-from typing import Any
 
 from groundstation.errors import B2Error
-from groundstation.hil.plan_source import sample_plan
-from groundstation.planning import launch, turn, turn_export
+from groundstation.planning.exports import write_reference
+from groundstation.planning.maneuver import Plan
 from groundstation.planning.params import load_params
+from groundstation.planning.registry import MANEUVERS, maneuver
 from groundstation.trajopt.result import ProgressEvent, Step
 from groundstation.tui.model import (
     ManeuverInfo,
@@ -31,113 +30,68 @@ from groundstation.tui.model import (
     ProgressFn,
 )
 
-EXPORT_MODULE = "groundstation.planning.reference_export"
-EXPORTER_NAMES = ("reference_bytes", "to_b2r_bytes", "encode_plan")
-STATE_PITCH, STATE_ALT, STATE_TAIL = "q_y", "p_z", "q_DV"
-LAUNCH, TURN = "launch", "banked turn"
+#: the states the Plan screen draws, when the plan has them
+PLOTTED = {"pitch": "q_y", "alt": "p_z", "tail": "q_DV", "roll": "q_x", "yaw": "q_z",
+           "tail_rot": "q_RO"}  # fmt: skip
 
 
 def maneuvers() -> Sequence[ManeuverInfo]:
-    return (ManeuverInfo(LAUNCH, True), ManeuverInfo(TURN, True))
+    return tuple(ManeuverInfo(m.label, True) for m in MANEUVERS.values())
 
 
 def plan(options: PlanOptions, progress: ProgressFn) -> PlanSummary:
+    m = maneuver(options.maneuver)
+    values = {f.name: getattr(options, f.name) for f in fields(options)}
+    last = [0]
+
     def relay(p: ProgressEvent) -> None:
-        if not isinstance(p, Step):
+        if isinstance(p, Step):  # a long step: shown as a note, at the last iteration seen
+            progress(PlanProgress(last[0], math.nan, math.nan, math.nan, note=p.text))
+        else:
+            last[0] = p.iteration
             progress(PlanProgress(p.iteration, p.cost, p.inf_pr, p.inf_du))
 
-    if options.maneuver == TURN:
-        return _plan_turn(options, relay)
-    if options.maneuver != LAUNCH:
-        raise B2Error(f"the {options.maneuver} maneuver cannot be planned from the TUI")
-    opts = launch.LaunchOptions(
-        altitude_m=options.altitude, speed_ms=options.speed, knots=options.knots
-    )
-    result = launch.plan_launch(opts, progress=relay)  # PlanInfeasible names the constraints
-    r = result.result
-    names = list(r.state_names)
-    summary = result.summary()
+    # PlanInfeasible (violated constraints named), PlanInaccurate (the figures) and
+    # ParameterError reach the UI as they are
+    result = m.plan(m.make_options(values), load_params(None), progress=relay)
+    return _summary(m.label, result)
 
-    def column(name: str) -> tuple[float, ...]:
-        return tuple(float(v) for v in r.x[:, names.index(name)])
 
+def _summary(label: str, p: Plan) -> PlanSummary:
+    r = p.result
+    names = set(r.state_names)
+
+    def column(key: str) -> tuple[float, ...]:
+        state = PLOTTED[key]
+        return tuple(float(v) for v in p.column(state)) if state in names else ()
+
+    gap = max(p.verification.deviation(n).max_abs for n in ("p_x", "p_z"))
     return PlanSummary(
-        success=bool(r.success),
-        message=f"launch at {result.launch_angle_deg:.1f} deg, t_f {result.tf:.2f} s",
+        success=bool(r.success and p.accuracy.ok),
+        message=(
+            f"{label}: launch at {p.launch_pitch_deg:.1f} deg, t_f {p.duration_s:.2f} s, "
+            f"{p.knots} knots"
+        ),
         cost=float(r.cost),
-        iterations=int(result.iterations),
+        iterations=int(p.iterations),
         t=tuple(float(v) for v in r.t),
-        pitch=column(STATE_PITCH),
-        alt=column(STATE_ALT),
-        tail=column(STATE_TAIL),
-        sim_gap=float(summary["max_position_deviation_m"]),
-        handle=result,
+        pitch=column("pitch"),
+        alt=column("alt"),
+        tail=column("tail"),
+        sim_gap=float(gap),
+        handle=p,
+        maneuver=label,
+        roll=column("roll"),
+        yaw=column("yaw"),
+        tail_rot=column("tail_rot"),
+        accuracy=tuple(str(p.accuracy).splitlines()),
     )
-
-
-def _plan_turn(options: PlanOptions, relay: Callable[[ProgressEvent], None]) -> PlanSummary:
-    spec = turn.TurnSpec(
-        yaw_deg=options.yaw,
-        roll0_deg=options.roll0,
-        knots=options.knots,
-        cost=not options.feasibility_only,
-    )
-    # PlanInfeasible (violated constraints named) and ParameterError reach the UI as they are
-    plan_obj = turn.plan_turn(load_params(None), spec, progress=relay)
-    r = plan_obj.result
-    check = turn_export.resimulate(plan_obj)
-    solve = "feasible" if options.feasibility_only else "min-effort"
-    iterations = r.iterations + (0 if options.feasibility_only else plan_obj.feasibility.iterations)
-
-    def column(name: str) -> tuple[float, ...]:
-        return tuple(float(v) for v in plan_obj.column(name))
-
-    return PlanSummary(
-        success=bool(r.success),
-        message=f"{solve} {plan_obj.yaw_deg:g} deg turn, t_f {plan_obj.duration_s:.2f} s",
-        cost=float(r.cost),
-        iterations=int(iterations),
-        t=tuple(float(v) for v in r.t),
-        pitch=column(STATE_PITCH),
-        alt=column(STATE_ALT),
-        tail=column(STATE_TAIL),
-        sim_gap=max(check.deviation(n).max_abs for n in ("p_x", "p_y", "p_z")),  # m
-        handle=plan_obj,
-        maneuver=TURN,
-        roll=column("q_x"),
-        yaw=column("q_z"),
-        tail_rot=column("q_RO"),
-    )
-
-
-def _exporter() -> Callable[[Any], bytes] | None:
-    try:
-        module = importlib.import_module(EXPORT_MODULE)
-    except ModuleNotFoundError as exc:
-        if exc.name != EXPORT_MODULE:
-            raise
-        return None
-    for name in EXPORTER_NAMES:
-        fn = getattr(module, name, None)
-        if fn is not None:
-            return fn
-    return None
 
 
 def save(summary: PlanSummary, path: Path) -> Path:
-    """Write the plan's ``.b2r`` to ``path`` atomically; returns the path."""
-    plan_obj = summary.handle
+    """Write the plan's ``.b2r`` (and its CSV) to ``path``; returns the path."""
+    if not isinstance(summary.handle, Plan):
+        raise B2Error("nothing to save: plan a maneuver first")
     if path.suffix != ".b2r":
         path = path.with_suffix(".b2r")
-    if isinstance(plan_obj, turn.TurnPlan):
-        written, _csv, _table = turn_export.write_reference(plan_obj, path)  # atomic, + .csv
-        return written
-    if not isinstance(plan_obj, launch.LaunchPlan):
-        raise B2Error("nothing to save: plan a maneuver first")
-    exporter = _exporter()
-    data = bytes(exporter(plan_obj)) if exporter else sample_plan(plan_obj.result)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-    return path
+    return write_reference(summary.handle, path).path

@@ -13,8 +13,8 @@ from typing import Any
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
-from textual.validation import Integer, Number
-from textual.widgets import Button, Checkbox, Input, Label, RadioButton, RadioSet, Static
+from textual.validation import Function, Integer, Number
+from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Static
 
 from groundstation.tui.messages import PlanProgressed
 from groundstation.tui.model import Backend, PlanOptions, PlanProgress, PlanSummary
@@ -24,14 +24,23 @@ from groundstation.tui.widgets.plot import BraillePlot, Series
 DEG = 180.0 / math.pi
 
 TURN = "banked turn"
+
+
+def _knots_or_auto(value: str) -> bool:
+    text = value.strip()
+    return not text or (text.isdigit() and 11 <= int(text) <= 401)
+
+
+#: empty: the planner chooses the grid (and refines it until the accuracy bounds hold)
+KNOTS_OR_AUTO = Function(_knots_or_auto, "an integer 11..401, or empty: chosen by the planner")
 #: (input id, label, validator, default) of each maneuver's options; ``*knots`` is
 #: PlanOptions.knots.
-Field = tuple[str, str, Number | Integer, str]
+Field = tuple[str, str, Number | Integer | Function, str]
 FIELDS: dict[str, tuple[Field, ...]] = {
     "launch": (
         ("altitude", "Final altitude [m]", Number(-2.0, 20.0), "1.0"),
         ("speed", "Launch speed [m/s]", Number(1.0, 20.0), "9.0"),
-        ("knots", "Knots", Integer(11, 401), "31"),
+        ("knots", "Knots (empty: auto)", KNOTS_OR_AUTO, ""),
     ),
     TURN: (
         ("yaw", "Final yaw [deg]", Number(-180.0, 180.0), "90"),
@@ -39,10 +48,11 @@ FIELDS: dict[str, tuple[Field, ...]] = {
         ("turn-knots", "Knots", Integer(11, 401), "141"),
     ),
 }
-EFFORT_NOTE = "unticked: + minimum effort, 40-50 s at 141 knots"
 
 
 def progress_text(p: PlanProgress) -> str:
+    if p.note:
+        return p.note
     return f"iter {p.iteration:4d}  cost {p.cost:.5g}  inf_pr {p.inf_pr:.2e}  inf_du {p.inf_du:.2e}"
 
 
@@ -50,7 +60,7 @@ class PlanPane(Pane):
     DEFAULT_CSS = """
     PlanPane RadioSet, PlanPane RadioSet:focus { border: none; height: auto; padding: 0; }
     PlanPane #plots { height: 1fr; }
-    PlanPane #plan-progress { height: 2; }
+    PlanPane #plan-progress { height: auto; max-height: 7; }
     PlanPane #turn-options { display: none; }
     PlanPane .options { height: auto; }
     """
@@ -92,9 +102,6 @@ class PlanPane(Pane):
                         for key, text, validator, default in fields:
                             yield Label(text, markup=False)
                             yield Input(default, id=key, validators=[validator], compact=True)
-                        if maneuver == TURN:
-                            yield Checkbox("feasibility only", True, id="feasibility", compact=True)
-                            yield Static(EFFORT_NOTE, classes="note", id="effort-note")
                 with Horizontal(classes="buttons"):
                     yield Button("Plan", id="run", variant="primary", compact=True)
                     yield Button("Save", id="save", disabled=True, compact=True)
@@ -129,13 +136,12 @@ class PlanPane(Pane):
                 knots=int(values["turn-knots"]),
                 yaw=float(values["yaw"]),
                 roll0=float(values["roll0"]),
-                feasibility_only=self.query_one("#feasibility", Checkbox).value,
             )
         return PlanOptions(
             maneuver=maneuver,
             altitude=float(values["altitude"]),
             speed=float(values["speed"]),
-            knots=int(values["knots"]),
+            knots=int(values["knots"]) if values["knots"].strip() else None,
         )
 
     def on_radio_set_changed(self, event: RadioSet.Changed) -> None:
@@ -175,8 +181,9 @@ class PlanPane(Pane):
         self.last_progress = None
         self.live_updates = 0
         self.query_one("#save", Button).disabled = True
+        grid = "the planner's grid" if options.knots is None else f"{options.knots} knots"
         self.query_one("#plan-progress", Static).update(
-            f"planning {options.maneuver} with {options.knots} knots..."
+            f"planning {options.maneuver} with {grid}..."
         )
         self.background("Planner", self.backend.plan, options, self._progress)
 
@@ -211,9 +218,11 @@ class PlanPane(Pane):
 
     def show_plan(self, summary: PlanSummary) -> None:
         self.summary = summary
-        gap = "" if summary.sim_gap is None else f"  re-sim gap {summary.sim_gap:.3g}"
+        gap = "" if summary.sim_gap is None else f"  re-sim gap {summary.sim_gap:.3g} m"
+        checks = "".join(f"\n{line}" for line in summary.accuracy)
         self.query_one("#plan-progress", Static).update(
             f"{summary.message}: {summary.iterations} iterations, cost {summary.cost:.5g}{gap}"
+            f"{checks}"
         )
         t = summary.t
         x_range = (t[0], t[-1]) if t else None
