@@ -7,7 +7,8 @@ maneuver, with margins for what the plan cannot know:
   flown pitch runs about +-12 deg around the planned one (the wingbeat ripple out of phase
   with the plan's: the motor spins up at the trigger, docs/hil.md) and the PD loop adds its
   slow tracking error; with 60, 12 and 3 deg the plan may pitch to 45 deg.
-* **bank** (the turn): ``|q_x| <= roll abort - tracking``.
+* **bank** (the turn): ``|q_x| <= roll abort - bank margin`` (the bank loop's tracking error
+  and a hand launch's roll error: 60 - 8 = 52 deg).
 * **servo travel**: each hindlimb servo turns +-60 deg about neutral (``protocols.hil``:
   500 us of pulse at 477 us/rad); the tail is their mean and the tail rotation half their
   difference, so ``|q_DV| + |q_RO| <= 60 deg``. The planner's bounds must keep inside it
@@ -41,7 +42,7 @@ def pitch_limit_deg(params: B2Params) -> float:
 
 def roll_limit_deg(params: B2Params) -> float:
     fc = params.flight_computer
-    return fc.roll_abort_deg - fc.tracking_margin_deg
+    return fc.roll_abort_deg - fc.bank_margin_deg
 
 
 def pitch_limit(ocp: OptimalControlProblem, params: B2Params, index: int) -> None:
@@ -61,7 +62,7 @@ def roll_limit(ocp: OptimalControlProblem, params: B2Params, index: int) -> None
     lim = roll_limit_deg(params) * DEG
     ocp.path(
         f"flight computer bank abort ({fc.roll_abort_deg:g} deg less "
-        f"{fc.tracking_margin_deg:g} deg tracking)",
+        f"{fc.bank_margin_deg:g} deg tracking and launch error)",
         lambda x, u, t: x[index], -lim, lim, midpoints=True,
     )  # fmt: skip
 

@@ -138,10 +138,10 @@ def validate(params: B2Params) -> None:
             "flight_computer.pitch_abort_deg leaves no pitch to plan with after "
             "pitch_ripple_margin_deg and tracking_margin_deg"
         )
-    if fc.roll_abort_deg - fc.tracking_margin_deg <= abs(tu.roll0_deg):
+    if fc.roll_abort_deg - fc.bank_margin_deg <= abs(tu.roll0_deg):
         raise ParameterError(
             f"turn.roll0_deg ({tu.roll0_deg}) is beyond flight_computer.roll_abort_deg less "
-            "tracking_margin_deg: the turn would abort at its start"
+            "bank_margin_deg: the turn would abort at its start"
         )
     if not b.tail_min_deg <= 0.0 <= b.tail_max_deg:
         raise ParameterError("bounds.tail_min_deg..tail_max_deg must contain 0 (launch tail)")

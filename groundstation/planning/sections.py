@@ -239,7 +239,13 @@ class FlightComputer:
         45,
     )
     tracking_margin_deg: float = _angle(
-        3.0, "assumed: the PD loop's slow tracking error on pitch and bank", 0, 45
+        3.0, "assumed: the PD loop's slow pitch tracking error", 0, 45
+    )
+    bank_margin_deg: float = _angle(
+        8.0,
+        "assumed: the bank loop's tracking error (3 deg) and a hand launch's roll error (5 deg)",
+        0,
+        45,
     )
 
 

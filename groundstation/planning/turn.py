@@ -42,9 +42,11 @@ from groundstation.planning.pfl3d import STATE_NAMES, TurnDynamics, turn_dynamic
 from groundstation.planning.turn_problem import (
     DEFAULT_KNOTS,
     DEG,
+    GUESS_FACTORS,
     TurnOptions,
     arc_guess,
     base_problem,
+    coordinated_turn_s,
     effort,
     turn_problem,
 )
@@ -174,7 +176,7 @@ def plan_turn(
     then effort: the iteration count restarts)."""
     params = B2Params() if params is None else params
     options = TurnOptions() if options is None else options
-    yaw, roll0, _, w_t = options.resolved(params)
+    yaw, roll0, tmax, w_t, tf_guess = options.resolved(params)
 
     def say(text: str) -> None:
         if progress is not None:
@@ -185,11 +187,18 @@ def plan_turn(
     ocp = turn_problem(params, options, dyn)
     model_seconds = time.perf_counter() - start
     jit = False if options.no_jit else "auto"
-    guess = arc_guess(params, yaw, roll0, options.tf_guess_s)
     method = solver(options.knots, feasibility=True, jit=jit, parallel=options.parallel,
                     progress=progress)  # fmt: skip
-    say(f"feasibility solve (J = 0) on {options.knots} knots")
-    feas = _solve(method, ocp, guess)
+    # without a user's guess, longer arcs are tried when one is too short to be feasible
+    estimate = coordinated_turn_s(params, yaw)
+    durations = [tf_guess]
+    if options.tf_guess_s is None:
+        durations += [min(f * estimate, tmax) for f in GUESS_FACTORS[1:] if f * estimate > tf_guess]
+    for duration in durations:
+        say(f"feasibility solve (J = 0) on {options.knots} knots from a {duration:.2f} s arc")
+        feas = _solve(method, ocp, arc_guess(params, yaw, roll0, duration))
+        if feas.success:
+            break
     if not feas.success:
         raise PlanInfeasible(_infeasible(f"a {yaw:g} deg turn from a {roll0:g} deg bank", feas))
     cost_fn = effort(params)

@@ -52,7 +52,10 @@ class TurnOptions:
         DEFAULT_KNOTS, f"collocation knots (default {DEFAULT_KNOTS}, as in the paper)",
         flag="--knots",
     )  # fmt: skip
-    tf_guess_s: float = option(2.0, "duration of the initial arc guess, s", flag="--tf-guess")
+    tf_guess_s: float | None = option(
+        None, "duration of the initial arc guess, s (default: the coordinated-turn estimate)",
+        flag="--tf-guess",
+    )  # fmt: skip
     time_weight: float | None = option(
         None, "cost per second of the turn (default turn.time_weight)", flag="--time-weight"
     )
@@ -64,24 +67,28 @@ class TurnOptions:
     parallel: int = 2  # threads for the mapped block evaluations
     cost_weight: float = 100.0  # scales the effort so that it is not lost in the tolerances
 
-    def resolved(self, params: B2Params) -> tuple[float, float, float, float]:
-        """``(yaw, roll0, tmax, time weight)`` with the parameter file's defaults, checked."""
+    def resolved(self, params: B2Params) -> tuple[float, float, float, float, float]:
+        """``(yaw, roll0, tmax, time weight, tf guess)`` with the parameter file's defaults
+        (and the coordinated-turn estimate for the guess), checked."""
         tu = params.turn
         yaw = tu.yaw_final_deg if self.yaw_deg is None else float(self.yaw_deg)
         roll0 = tu.roll0_deg if self.roll0_deg is None else float(self.roll0_deg)
         tmax = tu.tf_max_s if self.tmax_s is None else float(self.tmax_s)
         w_t = tu.time_weight if self.time_weight is None else float(self.time_weight)
-        for name, value in (("yaw", yaw), ("roll0", roll0), ("tmax", tmax), ("time weight", w_t),
-                            ("tf guess", self.tf_guess_s)):  # fmt: skip
+        for name, value in (("yaw", yaw), ("roll0", roll0), ("tmax", tmax), ("time weight", w_t)):
             if not math.isfinite(value):
                 raise ParameterError(f"turn {name} must be finite, got {value!r}")
         if not tmax > tu.tf_min_s:
             raise ParameterError(f"--tmax {tmax:g} s must exceed turn.tf_min_s ({tu.tf_min_s:g} s)")
-        if not tu.tf_min_s <= self.tf_guess_s <= tmax:
-            raise ParameterError(
-                f"--tf-guess {self.tf_guess_s:g} s is outside [turn.tf_min_s, tmax] = "
-                f"[{tu.tf_min_s:g}, {tmax:g}] s"
-            )
+        if self.tf_guess_s is None:
+            guess = min(max(GUESS_FACTORS[0] * coordinated_turn_s(params, yaw), tu.tf_min_s), tmax)
+        else:
+            guess = float(self.tf_guess_s)
+            if not (math.isfinite(guess) and tu.tf_min_s <= guess <= tmax):
+                raise ParameterError(
+                    f"--tf-guess {guess:g} s is outside [turn.tf_min_s, tmax] = "
+                    f"[{tu.tf_min_s:g}, {tmax:g}] s"
+                )
         if abs(roll0) > tu.roll_max_deg:
             raise ParameterError(f"initial roll {roll0:g} deg exceeds turn.roll_max_deg")
         if abs(roll0) > limits.roll_limit_deg(params):
@@ -93,7 +100,21 @@ class TurnOptions:
             raise ParameterError(f"turn time weight must be >= 0, got {w_t:g}")
         if isinstance(self.knots, bool) or self.knots < 11:
             raise ParameterError(f"knots must be >= 11, got {self.knots}")
-        return yaw, roll0, tmax, w_t
+        return yaw, roll0, tmax, w_t, guess
+
+
+#: the arc guess's duration against the coordinated-turn estimate: the first, then the next
+#: when the feasibility problem fails from it (a turn too short to roll into its bank)
+GUESS_FACTORS = (1.0, 1.3, 1.7, 2.2)
+
+
+def coordinated_turn_s(params: B2Params, yaw_deg: float) -> float:
+    """How long a coordinated turn of ``yaw_deg`` takes at the launch speed and the bank the
+    flight computer allows: ``|psi| v / (g tan phi)``. The arc guess's duration when none is
+    given: it depends on the problem only, so the plan does not depend on a user's guess."""
+    bank = limits.roll_limit_deg(params) * DEG
+    v, g = params.turn.launch_speed_ms, params.environment.gravity_ms2
+    return abs(yaw_deg) * DEG * v / (g * math.tan(bank))
 
 
 def _i(name: str) -> int:
@@ -176,10 +197,10 @@ def base_problem(
 def turn_problem(params: B2Params, options: TurnOptions, dynamics: TurnDynamics) -> ImplicitProblem:
     """The turn of the module docstring without its cost (the feasibility problem)."""
     tu = params.turn
-    yaw, roll0, tmax, _ = options.resolved(params)
+    yaw, roll0, tmax, _, guess = options.resolved(params)
     limits.check_servo_travel(params, rotation=True)
     ocp = base_problem(
-        params, dynamics, FreeTime(options.tf_guess_s, tu.tf_min_s, tmax),
+        params, dynamics, FreeTime(guess, tu.tf_min_s, tmax),
         (tu.altitude_min_m, tu.altitude_max_m),
     )  # fmt: skip
     limits.pitch_limit(ocp, params, _i("q_y"))
@@ -217,31 +238,24 @@ def effort(params: B2Params) -> ca.Function:
     return ca.Function("effort", [u], [ca.sumsqr(u / scale)])
 
 
-def arc_guess(
-    params: B2Params, yaw_deg: float, roll0_deg: float, tf: float, until: float | None = None
-) -> ArrayGuess:
-    """A constant-speed circular arc from the launch to the final heading over ``tf``, wings
-    open, level pitch, the bank held, then (to ``until``, a free end's grid) straight flight
-    along the new heading, wings level: the documented initial guess (positions and velocities
-    consistent with the yaw; no dynamics simulated)."""
+def arc_guess(params: B2Params, yaw_deg: float, roll0_deg: float, tf: float) -> ArrayGuess:
+    """A constant-speed circular arc from the launch to the final heading, wings open, level
+    pitch, the bank held: the documented initial guess (positions and velocities consistent
+    with the yaw; no dynamics simulated)."""
     n = 61
+    s = np.linspace(0.0, 1.0, n)
     v0 = params.turn.launch_speed_ms
-    end = tf if until is None else max(until, tf)
-    t = np.linspace(0.0, end, n if end == tf else 2 * n)
-    s = np.minimum(t / tf, 1.0)
     psi = s * yaw_deg * DEG
     total = max(abs(yaw_deg * DEG), 1e-6)
     radius = v0 * tf / total
     sign = 1.0 if yaw_deg >= 0 else -1.0
-    after = np.maximum(t - tf, 0.0)  # straight on after the turn
-    heading = yaw_deg * DEG
-    x = np.zeros((t.size, len(STATE_NAMES)))
-    x[:, _i("q_x")] = np.where(t <= tf, roll0_deg * DEG, 0.0)
+    x = np.zeros((n, len(STATE_NAMES)))
+    x[:, _i("q_x")] = roll0_deg * DEG
     x[:, _i("q_z")] = psi
-    x[:, _i("p_x")] = radius * np.sin(np.abs(psi)) + v0 * after * math.cos(heading)
-    x[:, _i("p_y")] = -sign * radius * (1.0 - np.cos(psi)) - v0 * after * math.sin(heading)
+    x[:, _i("p_x")] = radius * np.sin(np.abs(psi))
+    x[:, _i("p_y")] = -sign * radius * (1.0 - np.cos(psi))
     x[:, _i("dp_x")] = v0 * np.cos(psi)
     x[:, _i("dp_y")] = -v0 * np.sin(psi)
-    x[:, _i("dq_z")] = np.where(t <= tf, yaw_deg * DEG / tf, 0.0)
+    x[:, _i("dq_z")] = yaw_deg * DEG / tf
     x[:, _i("q_FO_r")] = x[:, _i("q_FO_l")] = params.wing.span_m
-    return ArrayGuess(t, x, np.zeros((t.size, len(CONTROL_NAMES))), tf=tf)
+    return ArrayGuess(s * tf, x, np.zeros((n, len(CONTROL_NAMES))), tf=tf)

@@ -1,6 +1,7 @@
 """Pilot test of the Plan screen with the real planner: an infeasible request is refused with
-its reason; a launch with few knots runs in a worker with live IPOPT progress while the UI
-keeps answering, is plotted, and is saved as a ``.b2r`` the flight computer would accept."""
+its reason, and so is a grid too coarse for the accuracy bounds; a launch on the planner's own
+grid runs in a worker with live IPOPT progress while the UI keeps answering, is plotted with
+its accuracy shown, and is saved as a ``.b2r`` the flight computer would accept."""
 
 from __future__ import annotations
 
@@ -8,10 +9,10 @@ import math
 from pathlib import Path
 
 from textual.pilot import Pilot
-from textual.widgets import Button, Checkbox, Input, RadioSet
+from textual.widgets import Button, Input, RadioSet
 
+from groundstation.planning.maneuver import Plan
 from groundstation.planning.pfl3d import STATE_NAMES
-from groundstation.planning.turn import TurnPlan
 from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.screens.help import HelpScreen
@@ -19,7 +20,7 @@ from groundstation.tui.widgets.plot import BraillePlot
 from protocols import b2r
 from tests.tui.conftest import notifications, run_async, wait_until
 
-KNOTS = 21
+KNOTS = 101  # the planner's own grid for a 1 m launch
 
 
 async def type_into(pilot: Pilot[int], box: Input, text: str, submit: bool = False) -> None:
@@ -38,19 +39,28 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         await wait_until(pilot, lambda: app.focused is not None, "the initial focus")
         knots = pane.query_one("#knots", Input)
         altitude = pane.query_one("#altitude", Input)
-        await type_into(pilot, knots, str(KNOTS))
+        assert knots.value == ""  # the planner chooses the grid
 
-        # above what a 9 m/s throw reaches ballistically: the planner says which constraint
+        # above the launch's reach: the planner says which constraint, with the figure
         await type_into(pilot, altitude, "5", submit=True)
         await wait_until(
             pilot, lambda: any("Planner failed" in n for n in notifications(pilot)), "refusal"
         )
-        assert any("final altitude" in n for n in notifications(pilot)), notifications(pilot)
+        assert any("above the launch's reach" in n for n in notifications(pilot))
         assert "planner failed" in str(pane.query_one("#plan-progress").render())
         assert pane.summary is None and pane.query_one("#save", Button).disabled
 
-        # a feasible launch: progress arrives while the event loop keeps running
-        await type_into(pilot, altitude, "1.0", submit=True)
+        # a grid too coarse for the accuracy bounds: refused with the figures
+        await type_into(pilot, altitude, "1.0")
+        await type_into(pilot, knots, "31", submit=True)
+        await wait_until(
+            pilot, lambda: any("intervals per flap cycle" in n for n in notifications(pilot)),
+            "the accuracy refusal", 120,
+        )  # fmt: skip
+        assert pane.summary is None
+
+        # the planner's grid: progress arrives while the event loop keeps running
+        await type_into(pilot, knots, "", submit=True)
         await wait_until(pilot, lambda: pane.last_progress is not None, "IPOPT progress", 60)
         assert "iter" in str(pane.query_one("#plan-progress").render())
         ticks = app.refresh_count
@@ -63,6 +73,8 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         summary = pane.summary
         assert summary is not None and summary.success
         assert len(summary.t) == KNOTS
+        assert any("re-simulation drift (position)" in line for line in summary.accuracy)
+        assert "intervals per flap cycle" in str(pane.query_one("#plan-progress").render())
         assert pane.last_progress is not None and pane.last_progress.iteration >= 1
         assert pane.live_updates >= 1  # shown by the event loop while the worker was solving
         pitch_plot = pane.query_one("#plot-pitch", BraillePlot)
@@ -85,8 +97,8 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         assert app.upload_pane.query_one("#b2r-path", Input).value == str(target)
 
 
-TURN_KNOTS = 21
-TURN_YAW = 30.0  # feasible in 21 knots (the 90 deg default needs more knots)
+TURN_KNOTS = 41
+TURN_YAW = 30.0  # a short turn: 41 knots meet the turn's grid bound (7 intervals per cycle)
 TURN_CHANNELS = ("roll", "yaw", "fold_r", "fold_l", "tail_rot")
 
 
@@ -103,7 +115,6 @@ async def test_turn_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         await wait_until(pilot, lambda: pane.maneuver() == "banked turn", "the turn chosen")
         assert pane.query_one("#turn-options").display
         assert not pane.query_one("#launch-options").display
-        assert pane.query_one("#feasibility", Checkbox).value  # the fast solve by default
         assert pane.query_one("#save-path", Input).value == str(tmp_path / "turn.b2r")
 
         # a bank beyond turn.roll_max_deg: refused by the planner, naming the limit
@@ -146,7 +157,7 @@ async def test_turn_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         assert math.isclose(table.column("roll")[0], summary.roll[0], abs_tol=1e-4)
         # the last sample (at most 10 ms before t_f) against the plan's own interpolant there
         plan = summary.handle
-        assert isinstance(plan, TurnPlan)
+        assert isinstance(plan, Plan) and plan.maneuver == "turn"
         t_last = plan.result.t0 + table.column("time")[-1]
         state = plan.result.state(t_last)
         for channel, name in (("yaw", "q_z"), ("roll", "q_x"), ("fold_r", "q_FO_r")):
