@@ -41,11 +41,13 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         altitude = pane.query_one("#altitude", Input)
         assert knots.value == ""  # the planner chooses the grid
 
-        # above the launch's reach: the planner says which constraint, with the figure
+        # above the launch's reach: the planner says which constraint, with the figure (the
+        # reach is found once per parameter set: on a cold cache this takes a while)
         await type_into(pilot, altitude, "5", submit=True)
         await wait_until(
-            pilot, lambda: any("Planner failed" in n for n in notifications(pilot)), "refusal"
-        )
+            pilot, lambda: any("Planner failed" in n for n in notifications(pilot)), "refusal",
+            180,
+        )  # fmt: skip
         assert any("above the launch's reach" in n for n in notifications(pilot))
         assert "planner failed" in str(pane.query_one("#plan-progress").render())
         assert pane.summary is None and pane.query_one("#save", Button).disabled
@@ -61,8 +63,8 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
 
         # the planner's grid: progress arrives while the event loop keeps running
         await type_into(pilot, knots, "", submit=True)
-        await wait_until(pilot, lambda: pane.last_progress is not None, "IPOPT progress", 60)
-        assert "iter" in str(pane.query_one("#plan-progress").render())
+        shown = pane.query_one("#plan-progress")
+        await wait_until(pilot, lambda: "iter" in str(shown.render()), "IPOPT progress", 60)
         ticks = app.refresh_count
         await pilot.press("f1")
         await wait_until(pilot, lambda: isinstance(app.screen, HelpScreen), "help while solving")
@@ -92,7 +94,12 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         duration = summary.t[-1] - summary.t[0]
         assert table.n_samples == math.floor(duration * 100 + 1e-9) + 1
         assert math.isclose(table.column("pitch")[0], summary.pitch[0], abs_tol=1e-4)
-        assert math.isclose(table.column("alt")[-1], summary.alt[-1], abs_tol=1e-3)
+        # the last sample (at most 10 ms before t_f) against the plan's own spline there
+        plan = summary.handle
+        assert isinstance(plan, Plan)
+        t_last = plan.result.t0 + table.column("time")[-1]
+        alt = float(plan.result.state(t_last)[plan.result.state_names.index("p_z")])
+        assert math.isclose(table.column("alt")[-1], alt, abs_tol=1e-4)
         # the Upload screen is ready to send it
         assert app.upload_pane.query_one("#b2r-path", Input).value == str(target)
 
