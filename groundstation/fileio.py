@@ -8,8 +8,15 @@ disk, and are renamed over the target only when whole, so a crash or an error le
 file or nothing, never half of one. Temporaries are created with mode 0666 (0777 for
 directories) so the kernel applies the user's umask, as ``open()`` would.
 
-The output policy (:func:`check_output`): an existing output is refused unless the user
-passed ``--force``; a command's input is never an output, force or not.
+The output policy (:func:`check_output` for a file, :func:`check_output_directory` for a
+directory of files): an existing output is refused unless the user passed ``--force``; a
+command's input is never an output, force or not; a directory is replaced, even with
+``--force``, only when everything in it is what the command itself writes there.
+
+The user's files are read with :func:`read_input`: only regular files (a FIFO would hang,
+``/dev/zero`` never ends), within a size limit checked before a byte is read, every failure an
+:class:`~groundstation.errors.InputError` naming the file. :func:`shown` is a path as text
+that any terminal prints (a name that is not UTF-8 has surrogates a strict stdout refuses).
 """
 
 from __future__ import annotations
@@ -18,10 +25,65 @@ import contextlib
 import os
 import secrets
 import shutil
-from collections.abc import Iterable, Iterator
+import stat
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
-from groundstation.errors import OutputError
+from groundstation.errors import InputError, OutputError
+
+
+def shown(path: str | Path) -> str:
+    """``path`` as printable text: the bytes of a name that are not UTF-8 as ``\\xNN``."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
+
+
+_KINDS = {
+    stat.S_IFDIR: "a directory",
+    stat.S_IFIFO: "a FIFO",
+    stat.S_IFCHR: "a character device",
+    stat.S_IFBLK: "a block device",
+    stat.S_IFSOCK: "a socket",
+}
+
+
+def read_input(
+    path: str | Path,
+    *,
+    what: str = "file",
+    max_bytes: int | None = None,
+    limit: str = "the limit",
+) -> bytes:
+    """The bytes of the user's file ``path``.
+
+    Refused with :class:`InputError` naming ``what`` and the file when it does not exist, is
+    not a regular file (checked on the open descriptor, which a FIFO does not block), holds
+    more than ``max_bytes`` (checked before reading, and again while reading a file that
+    grows), or cannot be read."""
+    p = Path(path)
+    name = f"{what} {shown(p)}"
+    try:
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise InputError(f"{name} does not exist") from None
+    except OSError as exc:
+        raise InputError(f"cannot read {name}: {exc.strerror}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = _KINDS.get(stat.S_IFMT(st.st_mode), "not a file")
+            raise InputError(f"{name} is {kind}, not a regular file")
+        too_big = f"larger than {limit} ({max_bytes} bytes)"
+        if max_bytes is not None and st.st_size > max_bytes:
+            raise InputError(f"{name} is {st.st_size} bytes, {too_big}")
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            data = f.read(-1 if max_bytes is None else max_bytes + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read {name}: {exc.strerror}") from None
+    finally:
+        os.close(fd)
+    if max_bytes is not None and len(data) > max_bytes:
+        raise InputError(f"{name} grew while being read, {too_big}")
+    return data
 
 
 def _temp_name(target: Path) -> Path:
@@ -113,20 +175,63 @@ def check_output(
     inputs: Iterable[str | Path] = (),
     what: str = "output",
 ) -> Path:
-    """Refuse to write ``path`` over one of ``inputs`` (always), over an existing file or
-    directory (unless ``force``), or into a directory that does not exist. Returns the path.
+    """Refuse to write the file ``path`` over one of ``inputs`` (always), over a directory
+    (always), over an existing file (unless ``force``), or into a directory that does not
+    exist. Returns the path.
     """
     target = Path(path)
+    name = f"{what} {shown(target)}"
     for src in inputs:
         if _same_file(target, Path(src)):
-            raise OutputError(f"{what} {target} is the input {src}; choose another name")
-    if target.exists() or target.is_symlink():
+            raise OutputError(f"{name} is the input {shown(src)}; choose another name")
+    if target.is_dir():
+        raise OutputError(f"{name} is a directory; name a file")
+    if (target.exists() or target.is_symlink()) and not force:
+        raise OutputError(f"{name} exists as a file; pass --force to replace it")
+    _check_parent(target, name)
+    return target
+
+
+def check_output_directory(
+    path: str | Path,
+    *,
+    force: bool,
+    ours: Callable[[Path], bool],
+    inputs: Iterable[str | Path] = (),
+    what: str = "output directory",
+) -> Path:
+    """Refuse to write the directory ``path`` over or around one of ``inputs`` (always), over
+    a file (always), over an existing directory (unless ``force``), over one holding anything
+    for which ``ours(entry)`` is false (always: the command did not write it), over the
+    current directory or one containing it, or into a directory that does not exist.
+
+    Returns the absolute path (so ``.`` or ``a/..`` have a name to put a temporary beside).
+    """
+    target = Path(os.path.abspath(path))
+    name = f"{what} {shown(path)}"
+    for src in inputs:
+        s = Path(os.path.abspath(src))
+        if _same_file(target, s) or target in s.parents:
+            raise OutputError(f"{name} holds the input {shown(src)}; choose another name")
+    if target.is_symlink() or (target.exists() and not target.is_dir()):
+        raise OutputError(f"{name} exists and is not a directory; name a new directory")
+    if target.exists():
         if not force:
-            kind = "directory" if target.is_dir() else "file"
-            raise OutputError(f"{what} {target} exists ({kind}); pass --force to replace it")
-        if target.is_dir() and not target.is_symlink():
-            raise OutputError(f"{what} {target} is a directory; name a file")
+            raise OutputError(f"{name} exists; pass --force to replace it")
+        cwd = Path.cwd()
+        if target == cwd or target in cwd.parents:
+            raise OutputError(f"{name} is or holds the current directory; name a new directory")
+        foreign = sorted(e.name for e in target.iterdir() if not ours(e))
+        if foreign:
+            listed = ", ".join(shown(n) for n in foreign[:3]) + (", ..." if foreign[3:] else "")
+            raise OutputError(
+                f"{name} holds {listed}, which this command did not write; name another directory"
+            )
+    _check_parent(target, name)
+    return target
+
+
+def _check_parent(target: Path, name: str) -> None:
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
-        raise OutputError(f"{what} {target}: directory {parent} does not exist")
-    return target
+        raise OutputError(f"{name}: directory {shown(parent)} does not exist")

@@ -120,3 +120,7 @@ STAGED_PATH = "/ref/staged.b2r"
 ACTIVE_PATH = "/ref/active.b2r"
 #: The signing key: never readable over FTP.
 SIGNING_PATH = "/signing.bin"
+#: The flight computer's reference store (the RAM copy of the active table, and the bound of
+#: a staged one), bytes: the largest ``.b2r`` it accepts. The ground refuses a larger table
+#: before sending a byte; the firmware's RAM budget (``firmware_emulator.board``) reserves it.
+REF_STORE_BYTES = 64 * 1024

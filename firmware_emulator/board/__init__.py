@@ -11,13 +11,15 @@ Numbers of the part (STM32F429II, as on B2):
 
 from __future__ import annotations
 
+# The reference store's size is a wire fact (the largest table the ground may send): it is
+# defined in protocols/ and reserved here, in the RAM budget.
+from protocols.wire import REF_STORE_BYTES
+
 SYSCLK_HZ = 180_000_000
 APB1_TIMER_HZ = 90_000_000
 APB2_TIMER_HZ = 180_000_000
 SRAM_BYTES = 192 * 1024
 
-#: Reference store (RAM copy of the active table plus the staging buffer's bound), bytes.
-REF_STORE_BYTES = 64 * 1024
 #: The flash partition that holds ``/ref/`` (two 128 KB sectors of the F429's 2 MB): the
 #: sum of every file's size there, bytes, and how many files and directories it may hold.
 REF_PARTITION_BYTES = 256 * 1024

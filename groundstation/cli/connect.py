@@ -8,8 +8,9 @@ import contextlib
 from collections.abc import Iterator
 
 from groundstation.errors import LinkTimeout
+from groundstation.fileio import shown
 from groundstation.link.connection import Connection
-from groundstation.link.signing import key_from_env, read_key_file
+from groundstation.link.signing import KeyFile, key_from_env, read_key_file
 from groundstation.telemetry.tlog import TlogWriter
 from protocols.hil import TELEMETRY_BAUD
 
@@ -34,11 +35,20 @@ def connect(args: argparse.Namespace, recorder: TlogWriter | None = None) -> Ite
         try:
             conn.wait_heartbeat(args.timeout)
         except LinkTimeout as exc:
-            hint = " (or the signing key)" if key is not None else ""
-            raise LinkTimeout(f"{exc}{hint}") from None
+            raise LinkTimeout(f"{exc}{_key_hint(args) if key is not None else ''}") from None
         yield conn
     finally:
         conn.close()
+
+
+def _key_hint(args: argparse.Namespace) -> str:
+    pending = KeyFile(args.key_file).pending_path if getattr(args, "key_file", None) else None
+    if pending is not None and pending.exists():
+        return (
+            f" (or the signing key: a key change was interrupted, {shown(pending)} is there; "
+            f"'b2gs signing rotate --key-file {shown(args.key_file)}' finishes it)"
+        )
+    return " (or the signing key)"
 
 
 def add_port_arguments(p: argparse.ArgumentParser, *, signing: bool = True) -> None:

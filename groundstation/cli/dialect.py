@@ -15,46 +15,43 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
+from groundstation.errors import OutputError
+from groundstation.fileio import shown, write_atomic
 from protocols import dialect
 from protocols.errors import DialectError
 
 INSTALLED = (f"{dialect.DIALECT_NAME}.py", f"{dialect.DIALECT_NAME}.xml")
 
 
-def _copy_atomic(src: Path, dest: Path) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", dir=dest.parent)
-    os.close(fd)
-    try:
-        shutil.copyfile(src, tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, dest)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def install(dest: Path | None = None) -> Path:
-    """Copy the generated bindings into pymavlink's dialects/v20 (or ``dest``)."""
-    generated = dialect.generated_path()
-    xml = dialect.definition_dir() / f"{dialect.DIALECT_NAME}.xml"
+def install(dest: Path | None = None, *, force: bool = False) -> Path:
+    """Copy the generated bindings into pymavlink's dialects/v20 (an earlier install there is
+    replaced) or into ``dest``, a directory made if missing, where a file of the same name
+    holding something else is replaced only with ``force``."""
+    sources = [dialect.generated_path(), dialect.definition_dir() / INSTALLED[1]]
+    if dest is not None:  # mavgen wants the included definitions beside b2.xml
+        sources += [
+            dialect.definition_dir() / n for n in ("common.xml", "standard.xml", "minimal.xml")
+        ]
+    files = {INSTALLED[0]: sources[0].read_bytes()} | {p.name: p.read_bytes() for p in sources[1:]}
     target = dest if dest is not None else dialect.pymavlink_xml_dir()
-    target.mkdir(parents=True, exist_ok=True)
+    if target.exists() and not target.is_dir():
+        raise OutputError(f"--dest {shown(target)} is a file; name a directory")
+    if dest is not None and not force:
+        for name, data in files.items():
+            path = target / name
+            if path.exists() and (not path.is_file() or path.read_bytes() != data):
+                raise OutputError(f"{shown(path)} exists; pass --force to replace it")
     try:
-        _copy_atomic(generated, target / INSTALLED[0])
-        _copy_atomic(xml, target / INSTALLED[1])
-        if dest is not None:
-            for name in ("common.xml", "standard.xml", "minimal.xml"):
-                _copy_atomic(dialect.definition_dir() / name, target / name)
-    except PermissionError as exc:
+        target.mkdir(parents=True, exist_ok=True)
+        for name, data in files.items():
+            write_atomic(target / name, data)
+    except OSError as exc:
         raise DialectError(
-            f"cannot write into {target} ({exc.strerror}): install b2gs in a virtualenv you "
-            f"own, or run 'b2gs dialect install' with the rights to write there"
+            f"cannot write into {shown(target)} ({exc.strerror}): install b2gs in a virtualenv "
+            f"you own, or run 'b2gs dialect install' with the rights to write there"
         ) from None
     if dest is None:
         importlib.invalidate_caches()
@@ -77,7 +74,10 @@ def uninstall() -> list[Path]:
     for name in INSTALLED:
         path = dialect.pymavlink_xml_dir() / name
         if path.exists():
-            path.unlink()
+            try:
+                path.unlink()
+            except OSError as exc:
+                raise DialectError(f"cannot remove {shown(path)}: {exc.strerror}") from None
             removed.append(path)
     return removed
 
@@ -86,9 +86,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.action == "path":
         print(dialect.definition_dir() / f"{dialect.DIALECT_NAME}.xml")
     elif args.action == "install":
-        target = install(Path(args.dest) if args.dest else None)
+        target = install(Path(args.dest) if args.dest else None, force=args.force)
         if args.dest:
-            print(f"dialect files copied to {target}")
+            print(f"dialect files copied to {shown(target)}")
         else:
             print(
                 f"B2 dialect installed in {target} for {sys.executable}; "
@@ -109,4 +109,5 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--dest",
         help="install: copy b2.py and the XML definitions here instead of into pymavlink",
     )
+    p.add_argument("--force", action="store_true", help="install --dest: replace other files")
     p.set_defaults(func=_run)

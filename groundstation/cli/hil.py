@@ -9,7 +9,9 @@ pitch and altitude).
 ``b2gs demo [--out DIR]`` plans the default launch (cached after the first time), flies it,
 and writes into ``DIR`` (``./b2gs-demo``): the plan ``launch.b2r``, the ``flight.tlog``, its
 CSV export ``tlog-csv/`` (one table per message), ``flight.csv`` (plant truth against the
-reference) and the Fig. 6-style ``fig6.png``.
+reference) and the Fig. 6-style ``fig6.png``. The folder is built beside ``DIR`` and moved
+into place when whole; an earlier demo's folder is replaced, a ``DIR`` holding anything else
+is refused (:data:`DEMO_OUTPUTS`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from groundstation.errors import HilError
+from groundstation.fileio import atomic_directory, check_output, check_output_directory, shown
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, summary
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.reference import Reference, load
@@ -52,21 +55,21 @@ def _config(args: argparse.Namespace) -> FlightConfig:
     )
 
 
-def _check_new(path: Path) -> None:
-    if path.is_dir():
-        raise HilError(f"{path} is a directory; give a file name for the log")
-    path.parent.mkdir(parents=True, exist_ok=True)
+#: What ``b2gs demo`` writes into its folder (an earlier demo's folder holds nothing else).
+DEMO_OUTPUTS = frozenset({"launch.b2r", "flight.tlog", "tlog-csv", "flight.csv", "fig6.png"})
 
 
 def _fly_one(ref: Reference, cfg: FlightConfig, log: Path | None) -> FlightResult:
-    if log is not None:
-        _check_new(log)
     res = fly(ref, cfg, log_path=log)
     print(summary(res))
     return res
 
 
 def _run_hil(args: argparse.Namespace) -> int:
+    inputs = [args.ref] if args.ref else []
+    for path, what in ((args.log, "log"), (args.plot, "figure")):
+        if path:
+            check_output(path, force=args.force, inputs=inputs, what=what)
     ref = _reference(args)
     cfg = _config(args)
     out = Path(args.out)
@@ -122,27 +125,33 @@ def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.hil.plots import figure6  # noqa: PLC0415
     from groundstation.telemetry.export import export  # noqa: PLC0415
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_directory(
+        args.out,
+        force=True,  # its help says so: an earlier demo's folder is replaced
+        ours=lambda entry: entry.name in DEMO_OUTPUTS,
+        inputs=[args.ref] if args.ref else [],
+        what="demo folder",
+    )
     try:
         ref = _reference(args)
     except HilError as exc:
         if args.ref or "no launch planner" not in str(exc):
             raise
         ref = _fallback_reference()
-    ref_path = out / "launch.b2r"
-    ref_path.write_bytes(ref.data)
-    print(f"plan: {ref_path} ({ref.duration_s:.2f} s, launch angle "
-          f"{math.degrees(ref.launch_angle_rad):.1f} deg)")  # fmt: skip
-    log = out / "flight.tlog"
-    if log.exists():
-        log.unlink()  # a demo run replaces the previous one
     cfg = replace(_config(args), spread=LaunchSpread.none() if args.nominal else LaunchSpread())
-    res = _fly_one(ref, cfg, log)
-    tables, _ = export(log, "csv", out / "tlog-csv")
-    print(f"csv: {out / 'tlog-csv'} (the .tlog, one CSV per message: {len(tables)} tables)")
-    print(f"csv: {write_flight_csv(res, ref, out / 'flight.csv')} (plant truth vs reference)")
-    print(f"plot: {figure6(ref, [res], out / 'fig6.png', title='Planned vs HIL-flown launch')}")
+    shown_out = shown(args.out)
+    with atomic_directory(out, replace=out.exists()) as tmp:
+        (tmp / "launch.b2r").write_bytes(ref.data)
+        print(f"plan: {shown_out}/launch.b2r ({ref.duration_s:.2f} s, launch angle "
+              f"{math.degrees(ref.launch_angle_rad):.1f} deg)")  # fmt: skip
+        res = _fly_one(ref, cfg, tmp / "flight.tlog")
+        tables, _ = export(tmp / "flight.tlog", "csv", tmp / "tlog-csv")
+        write_flight_csv(res, ref, tmp / "flight.csv")
+        figure6(ref, [res], tmp / "fig6.png", title="Planned vs HIL-flown launch")
+    print(f"log: {shown_out}/flight.tlog")
+    print(f"csv: {shown_out}/tlog-csv (the .tlog, one CSV per message: {len(tables)} tables)")
+    print(f"csv: {shown_out}/flight.csv (plant truth vs reference)")
+    print(f"plot: {shown_out}/fig6.png")
     return 0
 
 
@@ -192,9 +201,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=".", help="directory for Monte Carlo outputs (.)")
     p.add_argument("--plot", metavar="FILE.png", help="draw Fig. 6 to FILE")
     p.add_argument("--log-all", action="store_true", help="Monte Carlo: keep every .tlog")
+    p.add_argument("--force", action="store_true", help="replace an existing --log or --plot")
     p.set_defaults(func=_run_hil)
 
     d = sub.add_parser("demo", help="plan the default launch, fly it in HIL, export and plot")
     _common(d)
-    d.add_argument("--out", default="b2gs-demo", help="output directory (./b2gs-demo)")
+    d.add_argument(
+        "--out",
+        default="b2gs-demo",
+        help="output folder (./b2gs-demo); an earlier demo's folder there is replaced, a "
+        "folder holding other files is refused",
+    )
     d.set_defaults(func=_run_demo)

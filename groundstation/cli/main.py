@@ -1,10 +1,18 @@
-"""The ``b2gs`` command: the parser and the top-level error handler.
+"""The ``b2gs`` command: the parser and the one top-level error handler.
 
 Each command group is a module of this package with ``register(subparsers) -> None`` that
 adds its parsers and sets ``func`` (a callable taking the parsed ``argparse.Namespace``
-and returning an exit code). Errors of the
-:class:`groundstation.errors.B2Error` tree (and the wire contracts' ``ProtocolError``)
-become one line on stderr and exit code 1; usage errors exit 2 (argparse).
+and returning an exit code).
+
+Bad input ends every command with one line on stderr naming the cause and a non-zero exit:
+
+* the project's own errors (the :class:`groundstation.errors.B2Error` tree, raised where
+  the input is understood: ``InputError``/``OutputError`` name the file; the wire
+  contracts' ``ProtocolError`` and ``DialectError``) become ``b2gs CMD: error: ...``, exit 1;
+* usage errors become ``b2gs CMD: error: ... (see 'b2gs CMD --help')``, exit 2;
+* Ctrl-C is ``interrupted``, exit 130.
+
+Nothing else is caught: any other exception is a bug and shows its traceback.
 """
 
 from __future__ import annotations
@@ -12,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from groundstation.cli import dialect, flight, hil, params, plan, signing, telemetry, tui, upload
 from groundstation.errors import B2Error
@@ -20,9 +29,19 @@ from protocols.errors import DialectError, ProtocolError
 #: Command groups, in the order ``b2gs --help`` lists them.
 COMMAND_GROUPS = (dialect, plan, upload, params, flight, signing, telemetry, hil, tui)
 
+#: What the top-level handler turns into one line: the project's errors, nothing broader.
+EXPECTED_ERRORS = (B2Error, ProtocolError, DialectError)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with usage errors on one line (sub-parsers inherit the class)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="b2gs",
         description="B2 (Bat Bot) hardware-in-the-loop ground station.",
     )
@@ -32,13 +51,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def one_line(exc: BaseException) -> str:
+    """The error's message on one line (its lines joined by ``; ``)."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    return "; ".join(lines) or type(exc).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         code = args.func(args)
-    except (B2Error, ProtocolError, DialectError, OSError) as exc:
-        print(f"b2gs {args.command}: error: {exc}", file=sys.stderr)
+    except EXPECTED_ERRORS as exc:
+        print(f"b2gs {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"b2gs {args.command}: interrupted", file=sys.stderr)

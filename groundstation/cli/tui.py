@@ -7,17 +7,34 @@ import signal
 from pathlib import Path
 from types import FrameType
 
+from groundstation.errors import InputError
+from groundstation.fileio import shown
 from groundstation.tui.config import DEFAULT_BAUD, TuiConfig
 
 
+def _directory(path: str | None, what: str, *, must_exist: bool) -> Path | None:
+    """``path`` resolved; InputError before the app starts if it cannot be that directory."""
+    if path is None:
+        return None
+    p = Path(path).expanduser().resolve()
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{what} {shown(path)} is a file, not a directory")
+    if must_exist and not p.exists():
+        raise InputError(f"{what} {shown(path)} does not exist")
+    return p
+
+
 def config_from_args(args: argparse.Namespace) -> TuiConfig:
+    plans = _directory(args.plans, "plans directory", must_exist=True)
+    logs = _directory(args.logs, "logs directory", must_exist=False)
+    assert plans is not None and logs is not None
     return TuiConfig(
         port=args.port,
         baud=args.baud,
         hil=args.hil,
-        plan_dir=Path(args.plans).expanduser().resolve(),
-        log_dir=Path(args.logs).expanduser().resolve(),
-        flash_dir=None if args.flash is None else Path(args.flash).expanduser().resolve(),
+        plan_dir=plans,
+        log_dir=logs,
+        flash_dir=_directory(args.flash, "flash directory", must_exist=False),
         record_on_connect=args.record,
     )
 

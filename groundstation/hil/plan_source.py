@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib
-import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from groundstation.errors import HilError
+from groundstation.fileio import write_atomic
 from groundstation.hil.reference import Reference, from_bytes
 from protocols import b2r
 from protocols.dialect import cache_dir
@@ -113,7 +113,5 @@ def default_reference(*, log: Callable[[str], None] = print) -> Reference:
     data = plan()
     ref = from_bytes(data, str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)  # atomic: parallel runs see all or nothing
+    write_atomic(path, data)  # parallel runs see all or nothing
     return ref

@@ -15,8 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.errors import HilError
+from groundstation.fileio import read_input, shown
 from groundstation.link.client import validate_reference
 from protocols import b2r
+from protocols.wire import REF_STORE_BYTES
 
 
 @dataclass(frozen=True)
@@ -68,12 +70,8 @@ def from_bytes(data: bytes, source: str = "reference") -> Reference:
 
 
 def load(path: str | Path) -> Reference:
-    """Read and check ``path``; ``FileNotFoundError``/``ReferenceFormatError`` name the file."""
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise FileNotFoundError(f"reference file {p} does not exist") from None
-    except IsADirectoryError:
-        raise IsADirectoryError(f"reference {p} is a directory, not a .b2r file") from None
-    return from_bytes(data, str(p))
+    """Read and check ``path``; ``InputError``/``ReferenceFormatError`` name the file."""
+    data = read_input(
+        path, what="reference", max_bytes=REF_STORE_BYTES, limit="the flight computer's store"
+    )
+    return from_bytes(data, shown(path))

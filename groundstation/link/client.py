@@ -15,13 +15,13 @@ from groundstation.link.commands import CommandResult, CommandService
 from groundstation.link.connection import Connection
 from groundstation.link.events import MessageEvent
 from groundstation.link.ftp import FtpUpload, UploadResult
-from groundstation.link.messages import B2FcStatus, Heartbeat
+from groundstation.link.messages import B2FcStatus
 from groundstation.link.params import Param, ParamRead, ParamReadAll, ParamWrite
 from groundstation.link.service import run_service
 from groundstation.link.signing import setup_signing_message
-from protocols import b2r
+from protocols import b2r, dialect
 from protocols.ftp import MAX_DATA
-from protocols.wire import STAGED_PATH, B2Command, FcState
+from protocols.wire import REF_STORE_BYTES, STAGED_PATH, B2Command, FcState, MavCmd
 
 #: How long B2_FC_STATUS (2 Hz) may take to show a table active after its activation.
 ACTIVATION_STATUS_TIMEOUT_S = 2.0
@@ -36,8 +36,14 @@ class ReferenceUpload:
 
 
 def validate_reference(data: bytes, source: str = "reference") -> b2r.ReferenceTable:
-    """Decode and check a ``.b2r`` locally, before anything is sent (ProtocolError if bad)."""
+    """Decode and check a ``.b2r`` locally, before anything is sent (ProtocolError if bad,
+    or larger than the flight computer's reference store)."""
     try:
+        if len(data) > REF_STORE_BYTES:
+            raise b2r.ReferenceFormatError(
+                f"{len(data)} bytes, larger than the flight computer's reference store "
+                f"({REF_STORE_BYTES} bytes)"
+            )
         table = b2r.decode(data)
         b2r.validate_for_flight(table)
     except b2r.ReferenceFormatError as exc:
@@ -209,22 +215,62 @@ class FlightComputer:
                     return ev
         raise LinkTimeout(f"no {kind.__name__} from the flight computer within {timeout:g} s")
 
-    def setup_signing(self, key: bytes, *, attempts: int = 3, timeout: float = 2.0) -> None:
-        """Give the flight computer ``key`` and sign everything from now on.
+    def sign_with(self, key: bytes | None) -> None:
+        """Sign this connection's traffic with ``key`` and accept only frames signed with it
+        (``None``: unsigned both ways)."""
+        if key is None:
+            self.conn.disable_signing()
+        else:
+            self.conn.enable_signing(key)
 
-        SETUP_SIGNING has no ACK: success is a signed heartbeat from the flight computer
-        (which we can only accept once we verify with the same key).
+    def answers_signed(self, timeout: float = 2.0) -> bool:
+        """A signed round trip with the connection's key: does the flight computer answer a
+        command signed with it, with an answer signed with it?
+
+        The command is REQUEST_MESSAGE(HEARTBEAT) (harmless, answered in any state); any
+        COMMAND_ACK counts, a refusal too, since the codec accepts only frames that verify
+        with the key and the flight computer answers only frames that verify with its own."""
+        probe = CommandService(
+            MavCmd.REQUEST_MESSAGE,
+            (dialect.load().MAVLINK_MSG_ID_HEARTBEAT,),
+            target=self._target(),
+            timeout_s=timeout / 4,
+            retries=3,
+        )
+        try:
+            self.command(probe)
+        except CommandRefused:
+            return True
+        except LinkTimeout:
+            return False
+        return True
+
+    def setup_signing(
+        self,
+        key: bytes,
+        *,
+        current: bytes | None = None,
+        attempts: int = 3,
+        timeout: float = 2.0,
+    ) -> None:
+        """Give the flight computer ``key`` and sign everything with it from now on.
+
+        ``current`` is the key the flight computer holds now (``None``: it has none): the
+        SETUP_SIGNING goes signed with it, as a flight computer that signs requires (a key
+        rotation). SETUP_SIGNING has no ACK: success is a signed round trip with the new key
+        (:meth:`answers_signed`). After ``attempts`` without one, LinkError; the connection
+        then signs with ``current`` again (the flight computer may hold either key: a lost
+        answer and a refusal look the same).
         """
         for _ in range(attempts):
+            self.sign_with(current)
             msg = setup_signing_message(key, self.conn.clock.time_us(), target=self._target())
             self.conn.send(msg)
             self.conn.enable_signing(key, initial_timestamp=msg.initial_timestamp)
-            try:
-                self.wait_for(Heartbeat, timeout, lambda ev: ev.signed)
+            if self.answers_signed(timeout):
                 return
-            except LinkTimeout:
-                self.conn.disable_signing()
+        self.sign_with(current)
         raise LinkError(
-            "the flight computer did not start signing after SETUP_SIGNING: "
-            "check that it supports signing and that the link is up"
+            f"the flight computer did not answer signed with the new key after {attempts} "
+            "SETUP_SIGNING"
         )

@@ -3,8 +3,13 @@
 * The key is SHA-256 of the passphrase's UTF-8 bytes, as QGroundControl derives it, so
   the same passphrase typed into QGroundControl gives the same key.
 * The key file holds the key as 64 hex digits and a newline. It is created with mode 0600
-  from the first byte (``os.open(..., 0o600)`` on a temporary name, then renamed into
-  place), and refused when group or others can read it.
+  from the first byte (:func:`groundstation.fileio.write_atomic`: a temporary name, then a
+  rename), and refused when group or others can read it.
+* A key change goes through a *pending* key file beside it (:class:`KeyFile`): the new key
+  is written to ``F.pending`` before the flight computer is told, and replaces ``F`` only
+  after a signed round trip with it (SETUP_SIGNING has no ACK). Until then ``F`` holds the
+  key the flight computer had, so neither a refusal nor a crash mid-change locks the
+  operator out: whichever of the two keys the flight computer answers to is the one kept.
 * SETUP_SIGNING carries the key in clear: send it only over a link you trust (the USB
   cable on the bench), never over a radio.
 
@@ -16,10 +21,10 @@ from __future__ import annotations
 import hashlib
 import os
 import stat
-import tempfile
 from pathlib import Path
 
-from groundstation.errors import B2Error
+from groundstation.errors import B2Error, OutputError
+from groundstation.fileio import shown, write_atomic
 from groundstation.link.codec import FC_COMPID, FC_SYSID, signing_timestamp_now
 from groundstation.link.messages import SetupSigning
 
@@ -51,42 +56,79 @@ def write_key_file(path: str | Path, key: bytes) -> Path:
     if len(key) != KEY_LEN:
         raise SigningKeyError(f"a signing key is {KEY_LEN} bytes")
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)  # mode 0600
     try:
-        os.fchmod(fd, 0o600)
-        os.write(fd, key.hex().encode("ascii") + b"\n")
-        os.fsync(fd)
-    except OSError:
-        os.close(fd)
-        os.unlink(tmp)
-        raise
-    os.close(fd)
-    os.replace(tmp, path)
-    return path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return write_atomic(path, key.hex() + "\n", mode=0o600)
+    except OSError as exc:
+        raise OutputError(f"cannot write signing key file {shown(path)}: {exc.strerror}") from None
 
 
 def read_key_file(path: str | Path) -> bytes:
     path = Path(path)
+    name = f"signing key file {shown(path)}"
     try:
         st = path.stat()
     except FileNotFoundError:
         raise SigningKeyError(
-            f"signing key file {path} does not exist: create it with 'b2gs signing setup'"
+            f"{name} does not exist: create it with 'b2gs signing setup'"
         ) from None
+    except OSError as exc:
+        raise SigningKeyError(f"cannot read {name}: {exc.strerror}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise SigningKeyError(f"{name} is not a regular file")
     if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise SigningKeyError(
-            f"signing key file {path} is readable by others (mode {stat.S_IMODE(st.st_mode):o}): "
-            f"run chmod 600 {path}"
+            f"{name} is readable by others (mode {stat.S_IMODE(st.st_mode):o}): "
+            f"run chmod 600 {shown(path)}"
         )
-    text = path.read_text(encoding="ascii", errors="replace").strip()
+    try:
+        text = path.read_bytes()[: 2 * KEY_LEN + 2].decode("ascii", errors="replace").strip()
+    except OSError as exc:
+        raise SigningKeyError(f"cannot read {name}: {exc.strerror}") from None
     try:
         key = bytes.fromhex(text)
     except ValueError:
-        raise SigningKeyError(f"signing key file {path} does not hold 64 hex digits") from None
+        raise SigningKeyError(f"{name} does not hold 64 hex digits") from None
     if len(key) != KEY_LEN:
-        raise SigningKeyError(f"signing key file {path} does not hold 64 hex digits")
+        raise SigningKeyError(f"{name} does not hold 64 hex digits")
     return key
+
+
+class KeyFile:
+    """A key file ``path`` and its pending sibling ``path.pending`` (the module docstring).
+
+    ``stage(new)`` writes the pending file; ``commit()`` renames it over the key file;
+    ``discard()`` removes it. A crash leaves at most the two files, each whole."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.pending_path = self.path.with_name(self.path.name + ".pending")
+
+    def exists(self) -> bool:
+        return self.path.exists()
+
+    def read(self) -> bytes:
+        return read_key_file(self.path)
+
+    def pending(self) -> bytes | None:
+        """The key of an unfinished change, or None."""
+        if not (self.pending_path.exists() or self.pending_path.is_symlink()):
+            return None
+        return read_key_file(self.pending_path)
+
+    def stage(self, key: bytes) -> None:
+        write_key_file(self.pending_path, key)
+
+    def commit(self) -> bytes:
+        """The pending key becomes the key file's (rewritten whole, then the pending file
+        removed: a crash in between leaves both holding the new key); returns it."""
+        key = read_key_file(self.pending_path)
+        write_key_file(self.path, key)
+        self.discard()
+        return key
+
+    def discard(self) -> None:
+        self.pending_path.unlink(missing_ok=True)
 
 
 def setup_signing_message(

@@ -28,6 +28,7 @@ all frequencies (coarse scan, then bounded scalar minimisation).
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import math
 from dataclasses import dataclass
@@ -37,7 +38,8 @@ import casadi as ca
 import numpy as np
 from scipy import optimize, signal
 
-from groundstation.errors import ParameterError
+from groundstation.errors import InputError, ParameterError
+from groundstation.fileio import read_input, shown
 from groundstation.planning.longitudinal import LongitudinalModel, build_model
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl import wing_references
@@ -75,10 +77,12 @@ def read_csv(path: str | Path) -> LoadCellData:
     """Read a load-cell CSV (see the module docstring); refuses missing columns and bad rows."""
     p = Path(path)
     try:
-        fh = p.open(newline="", encoding="utf-8")
-    except FileNotFoundError:
-        raise ParameterError(f"load-cell file {p} does not exist") from None
-    with fh:
+        text = read_input(p, what="load-cell file").decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"load-cell file {shown(p)} is not UTF-8 (byte {exc.start})") from None
+    if "\0" in text:
+        raise InputError(f"load-cell file {shown(p)} holds NUL bytes: not a CSV")
+    with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
         missing = [c for c in COLUMNS if c not in (reader.fieldnames or [])]
         if missing:

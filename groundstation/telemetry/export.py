@@ -10,22 +10,30 @@ Layout (documented in docs/link.md): one table per message type, rows in log ord
   spread over ``name_0 .. name_k``; FILE_TRANSFER_PROTOCOL's payload reduced to its FTP
   header fields (``ftp_*``); SETUP_SIGNING is never exported (it would hold the key).
 
-Targets, each written atomically (a temporary sibling, then a rename):
+Targets, each written atomically (:mod:`groundstation.fileio`: a temporary sibling, then a
+rename, with the user's umask):
 
 * ``csv``: a directory of ``<MESSAGE>.csv``, or a zip of them when OUT ends in ``.zip``;
-* ``parquet``: a directory of ``<MESSAGE>.parquet`` (pyarrow);
+* ``parquet``: a directory of ``<MESSAGE>.parquet`` (pyarrow), one file per message type:
+  ``pq.read_table(OUT / "B2_CONTROL.parquet")`` is that message's table. OUT may not end in
+  ``.parquet``: it is a directory, and ``pq.read_table`` of a directory would read the
+  different tables as one dataset with the first file's schema (the rest null);
 * ``mat``: one ``.mat`` file with a struct per message (scipy.io.savemat).
+
+An existing OUT is refused unless ``force``; even then a directory is replaced only when it
+holds nothing but ``<MESSAGE>.csv``/``<MESSAGE>.parquet`` files (an earlier export), and the
+log itself is never an output. A log that is empty, or of which no frame decodes, is an
+:class:`~groundstation.errors.InputError`; frames that do not decode are counted in the
+:class:`~groundstation.telemetry.tlog.ReadReport`.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import os
-import shutil
-import tempfile
+import re
 import zipfile
-from collections.abc import Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -35,6 +43,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import scipy.io
 
+from groundstation.errors import InputError, OutputError
+from groundstation.fileio import (
+    atomic_directory,
+    atomic_path,
+    check_output,
+    check_output_directory,
+    shown,
+)
 from groundstation.link.messages import (
     B2Control,
     FileTransferProtocol,
@@ -144,85 +160,106 @@ def _csv_bytes(table: Table) -> bytes:
     return buf.getvalue().encode()
 
 
-def _replace_dir(tmp: Path, out: Path) -> None:
-    """Put directory ``tmp`` at ``out``, replacing an existing directory there."""
-    if out.exists() and not out.is_dir():
-        raise FileExistsError(f"{out} exists and is not a directory")
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old)
+def _write_csv_zip(tables: dict[str, Table], tmp: Path) -> None:
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, t in tables.items():
+            z.writestr(f"{name}.csv", _csv_bytes(t))
 
 
-def _write_dir(out: Path, files: Iterable[tuple[str, Any]], writer: Any) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        for name, payload in files:
-            writer(tmp / name, payload)
-        _replace_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+def _write_csv(table: Table, path: Path) -> None:
+    path.write_bytes(_csv_bytes(table))
 
 
-def _write_file(out: Path, writer: Any) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
-    os.close(fd)
-    try:
-        writer(Path(tmp))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _write_parquet(table: Table, path: Path) -> None:
+    arrays = {}
+    for k, v in table.columns.items():
+        a = _array(v)
+        arrays[k] = pa.array(a.tolist() if a.dtype == object else a)
+    pq.write_table(pa.table(arrays), path)
 
 
-def export_csv(tables: dict[str, Table], out: Path) -> None:
-    if out.suffix == ".zip":
-
-        def write_zip(tmp: Path) -> None:
-            with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-                for name, t in tables.items():
-                    z.writestr(f"{name}.csv", _csv_bytes(t))
-
-        _write_file(out, write_zip)
-        return
-    items = [(f"{name}.csv", t) for name, t in tables.items()]
-    _write_dir(out, items, lambda p, t: p.write_bytes(_csv_bytes(t)))
-
-
-def export_parquet(tables: dict[str, Table], out: Path) -> None:
-    def write(p: Path, t: Table) -> None:
-        arrays = {}
-        for k, v in t.columns.items():
-            a = _array(v)
-            arrays[k] = pa.array(a.tolist() if a.dtype == object else a)
-        pq.write_table(pa.table(arrays), p)
-
-    _write_dir(out, [(f"{name}.parquet", t) for name, t in tables.items()], write)
-
-
-def export_mat(tables: dict[str, Table], out: Path) -> None:
+def _write_mat(tables: dict[str, Table], tmp: Path) -> None:
     data = {name: {k: _array(v) for k, v in t.columns.items()} for name, t in tables.items()}
-
-    def write(p: Path) -> None:
-        with p.open("wb") as f:
-            scipy.io.savemat(f, data, long_field_names=True, do_compression=True)
-
-    _write_file(out, write)
+    with tmp.open("wb") as f:
+        scipy.io.savemat(f, data, long_field_names=True, do_compression=True)
 
 
-def export(log: str | Path, fmt: str, out: str | Path) -> tuple[dict[str, Table], ReadReport]:
-    """Read ``log`` and write it as ``fmt`` at ``out``; returns the tables and read report."""
+#: Per directory format: the per-table writer and the file suffix.
+_DIRECTORY_WRITERS: dict[str, tuple[Callable[[Table, Path], None], str]] = {
+    "csv": (_write_csv, ".csv"),
+    "parquet": (_write_parquet, ".parquet"),
+}
+_EXPORT_FILE = re.compile(r"^[A-Z0-9_]+\.(csv|parquet)$")
+
+
+def _earlier_export(entry: Path) -> bool:
+    """What an export directory holds: ``<MESSAGE>.csv`` or ``<MESSAGE>.parquet`` files."""
+    return bool(_EXPORT_FILE.match(entry.name)) and entry.is_file() and not entry.is_symlink()
+
+
+@dataclass(frozen=True)
+class _Target:
+    """Where an export goes, checked before the log is read (:func:`_plan_target`)."""
+
+    fmt: str
+    path: Path
+    directory: bool
+
+
+def _plan_target(log: str | Path, fmt: str, out: str | Path, *, force: bool = False) -> _Target:
+    """Check ``out`` for ``fmt`` under the output policy (module docstring); OutputError if
+    it cannot be written there."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown export format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    path = Path(out)
+    suffix = path.suffix.lower()
+    if fmt == "mat" or (fmt == "csv" and suffix == ".zip"):
+        if fmt == "mat" and suffix != ".mat":
+            raise OutputError(f"a MAT export is one file: name it FILE.mat, not {shown(path)}")
+        return _Target(fmt, check_output(path, force=force, inputs=[log]), directory=False)
+    if suffix in (".parquet", ".csv", ".mat", ".zip", ".tlog"):
+        raise OutputError(
+            f"a {fmt} export is a directory with one {_DIRECTORY_WRITERS[fmt][1]} file per "
+            f"message type (docs/link.md); name a directory, not {shown(path)}"
+        )
+    checked = check_output_directory(path, force=force, ours=_earlier_export, inputs=[log])
+    return _Target(fmt, checked, directory=True)
+
+
+def _write_tables(tables: dict[str, Table], target: _Target) -> None:
+    """Write ``tables`` at a checked ``target``, atomically."""
+    if target.directory:
+        writer, suffix = _DIRECTORY_WRITERS[target.fmt]
+        with atomic_directory(target.path, replace=target.path.exists()) as tmp:
+            for name, t in tables.items():
+                writer(t, tmp / f"{name}{suffix}")
+        return
+    with atomic_path(target.path) as tmp:
+        (_write_mat if target.fmt == "mat" else _write_csv_zip)(tables, tmp)
+
+
+def export(
+    log: str | Path, fmt: str, out: str | Path, *, force: bool = False
+) -> tuple[dict[str, Table], ReadReport]:
+    """Read ``log`` and write it as ``fmt`` at ``out``; returns the tables and read report.
+
+    The output is checked before the log is read, and nothing is written when the log is
+    empty or nothing in it decodes (InputError)."""
+    target = _plan_target(log, fmt, out, force=force)
     report = ReadReport()
     tables = load_tables(log, report)
-    target = Path(out)
-    {"csv": export_csv, "parquet": export_parquet, "mat": export_mat}[fmt](tables, target)
+    if not tables:
+        raise InputError(f"log {shown(log)}: {_nothing_decoded(report)}; nothing exported")
+    _write_tables(tables, target)
     return tables, report
+
+
+def _nothing_decoded(report: ReadReport) -> str:
+    if report.records == 0:
+        return "no whole record" if report.truncated_bytes else "the file is empty"
+    if report.undecodable == report.records:
+        return (
+            f"none of its {report.records} records decodes as MAVLink 2 of the B2 dialect "
+            f"(bad CRC or unknown message)"
+        )
+    return "it holds only messages that are never exported (SETUP_SIGNING)"

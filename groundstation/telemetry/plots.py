@@ -8,8 +8,6 @@ and the shading spans their minimum and maximum. Time is time since the launch t
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,12 +15,16 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure  # Agg canvas; no pyplot, no GUI backend
 
-from groundstation.errors import B2Error
+from groundstation.errors import B2Error, InputError, OutputError
+from groundstation.fileio import atomic_path, check_output, read_input, shown
 from groundstation.link.messages import B2Control
 from groundstation.telemetry.tlog import read_frames
 from protocols import b2r
+from protocols.errors import ReferenceFormatError
+from protocols.wire import FcState
 
-B2_FC_STATE_FLYING = 4
+#: Figure formats by file suffix (what Agg and its siblings write without a GUI).
+FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 
 
 @dataclass(frozen=True)
@@ -51,12 +53,12 @@ def load_flight(path: str | Path) -> FlightTrace:
     rows: list[tuple[float, float, float, float, float]] = []
     for _rec, frame in read_frames(path):
         m = frame.message
-        if isinstance(m, B2Control) and m.state >= B2_FC_STATE_FLYING and m.t_ref_ms > 0:
+        if isinstance(m, B2Control) and m.state >= FcState.FLYING and m.t_ref_ms > 0:
             si = m.si
             rows.append((si.t_ref_s, si.pitch_meas, si.alt_meas, si.pitch_ref, si.alt_ref))
     if not rows:
         raise NoFlightDataError(
-            f"{path} has no B2_CONTROL after a launch trigger: was the flight recorded?"
+            f"{shown(path)} has no B2_CONTROL after a launch trigger: was the flight recorded?"
         )
     rows.sort()
     a = np.asarray(rows)
@@ -64,13 +66,37 @@ def load_flight(path: str | Path) -> FlightTrace:
 
 
 def load_reference(path: str | Path) -> ReferenceTrace:
-    table = b2r.decode(Path(path).read_bytes())
-    n = table.n_samples
-    if "time" in {c.name for c in table.channels}:
+    """Pitch and altitude of a ``.b2r`` (InputError naming the file if it has neither)."""
+    name = f"reference {shown(path)}"
+    try:
+        table = b2r.decode(read_input(path, what="reference"))
+    except ReferenceFormatError as exc:
+        raise InputError(f"{name} is not a valid .b2r: {exc}") from None
+    names = [c.name for c in table.channels]
+    missing = [c for c in ("pitch", "alt") if c not in names]
+    if missing:
+        raise InputError(
+            f"{name} has no {' or '.join(missing)} channel to plot (it has {', '.join(names)})"
+        )
+    if "time" in names:
         t = np.asarray(table.column("time"))
     else:
-        t = np.arange(n) * table.sample_period_us / 1e6
+        t = np.arange(table.n_samples) * table.sample_period_us / 1e6
     return ReferenceTrace(t, np.asarray(table.column("pitch")), np.asarray(table.column("alt")))
+
+
+def check_figure(
+    out: str | Path, *, force: bool = False, inputs: Sequence[str | Path] = ()
+) -> Path:
+    """Check a figure's output name before any work: a known suffix, and the output policy
+    of :func:`groundstation.fileio.check_output` (OutputError otherwise)."""
+    target = check_output(out, force=force, inputs=inputs, what="figure")
+    if target.suffix.lower() not in FORMATS:
+        raise OutputError(
+            f"figure {shown(target)}: name it with one of {', '.join(FORMATS)} "
+            "(the suffix chooses the format)"
+        )
+    return target
 
 
 def plot_flights(
@@ -78,8 +104,12 @@ def plot_flights(
     out: str | Path,
     *,
     reference: str | Path | None = None,
+    force: bool = False,
 ) -> Path:
-    """Write the figure to ``out`` (PNG, PDF or SVG by suffix), atomically."""
+    """Write the figure to ``out`` (PNG, PDF or SVG by suffix), atomically; an existing
+    ``out`` is replaced only with ``force``, and never when it is one of the inputs."""
+    inputs = [*logs, *([] if reference is None else [reference])]
+    target = check_figure(out, force=force, inputs=inputs)
     flights = [load_flight(p) for p in logs]
     if reference is not None:
         ref = load_reference(reference)
@@ -115,15 +145,6 @@ def plot_flights(
     ax_p.legend(loc="best", fontsize="small")
     ax_p.grid(alpha=0.3)
     ax_z.grid(alpha=0.3)
-    target = Path(out)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, dpi=120, format=FORMATS[target.suffix.lower()])
     return target

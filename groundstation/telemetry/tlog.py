@@ -15,6 +15,7 @@ virtual time logs identical bytes for the same seed.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import os
 import struct
@@ -23,6 +24,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from groundstation.errors import OutputError
+from groundstation.fileio import read_input, shown
 from groundstation.link.codec import MAGIC_V2, Frame, MavCodec, frame_length
 from protocols.errors import ProtocolError
 
@@ -37,14 +40,24 @@ class TlogFormatError(ProtocolError):
     """A .tlog is damaged somewhere other than its last record."""
 
 
+class LogExistsError(OutputError):
+    """A new log was asked for at a path that exists (logs are never overwritten)."""
+
+
 class TlogWriter:
     """Append-only recorder; ``record`` is thread-safe and matches the connection's Recorder."""
 
     def __init__(self, path: str | Path, *, exclusive: bool = True) -> None:
+        """A new log at ``path`` (``exclusive``: refused if it exists; else truncated)."""
         self.path = Path(path)
-        flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | getattr(os, "O_CLOEXEC", 0)
+        flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_CLOEXEC
         flags |= os.O_EXCL if exclusive else os.O_TRUNC
-        self._fd: int | None = os.open(self.path, flags, 0o644)
+        try:
+            self._fd: int | None = os.open(self.path, flags, 0o666)  # the umask applies
+        except FileExistsError:
+            raise LogExistsError(f"log {shown(self.path)} exists; choose another name") from None
+        except OSError as exc:
+            raise OutputError(f"cannot create log {shown(self.path)}: {exc.strerror}") from None
         self._lock = threading.Lock()
         self.records = 0
         self.bytes_written = 0
@@ -87,13 +100,14 @@ def log_name(time_us: int, n: int) -> str:
 def open_flight_log(log_dir: str | Path = DEFAULT_LOG_DIR, *, time_us: int) -> TlogWriter:
     """A new recorder at ``log_dir/YYYYmmdd-HHMMSS-<n>.tlog`` (n: first free from 1)."""
     directory = Path(log_dir)
-    directory.mkdir(parents=True, exist_ok=True)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot make log directory {shown(directory)}: {exc.strerror}") from None
     for n in range(1, 10_000):
-        try:
+        with contextlib.suppress(LogExistsError):  # taken: try the next number
             return TlogWriter(directory / log_name(time_us, n), exclusive=True)
-        except FileExistsError:
-            continue
-    raise FileExistsError(f"no free log name in {directory} for this second")
+    raise OutputError(f"no free log name in {shown(directory)} for this second")
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,7 +129,7 @@ class ReadReport:
     undecodable: int = 0
 
 
-def _frame_len(data: bytes, pos: int) -> int | None:
+def _frame_len(data: bytes, pos: int, source: str) -> int | None:
     """Frame length at ``pos`` from its header, or None if too few bytes to tell."""
     if pos >= len(data):
         return None
@@ -125,13 +139,18 @@ def _frame_len(data: bytes, pos: int) -> int | None:
     if magic == MAGIC_V1:
         return data[pos + 1] + 8 if pos + 2 <= len(data) else None
     raise TlogFormatError(
-        f"byte {pos}: 0x{magic:02x} is not a MAVLink start marker; the log is damaged there"
+        f"{source}: byte {pos}: 0x{magic:02x} is not a MAVLink start marker "
+        "(not a .tlog, or damaged there)"
     )
 
 
 def read_records(path: str | Path, report: ReadReport | None = None) -> Iterator[TlogRecord]:
-    """Every whole record of a .tlog; a truncated last record is counted, not an error."""
-    data = Path(path).read_bytes()
+    """Every whole record of a .tlog; a truncated last record is counted, not an error.
+
+    The file is read whole first (:func:`~groundstation.fileio.read_input`: a missing,
+    unreadable or non-regular file is an InputError naming it)."""
+    data = read_input(path, what="log")
+    source = f"log {shown(path)}"
     rep = report if report is not None else ReadReport()
     pos = 0
     end = len(data)
@@ -140,7 +159,7 @@ def read_records(path: str | Path, report: ReadReport | None = None) -> Iterator
             rep.truncated_bytes = end - pos
             return
         (stamp,) = STAMP.unpack_from(data, pos)
-        length = _frame_len(data, pos + STAMP.size)
+        length = _frame_len(data, pos + STAMP.size, source)
         if length is None or pos + STAMP.size + length > end:
             rep.truncated_bytes = end - pos
             return

@@ -2,19 +2,24 @@
 
 from __future__ import annotations
 
+import io
 import os
 import random
 import stat
+import sys
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from groundstation.cli import main
+from groundstation.link.client import FlightComputer, validate_reference
 from groundstation.link.signing import key_from_passphrase, read_key_file
 from groundstation.telemetry.tlog import read_frames
 from protocols import b2r
 from protocols.vlink import PtyPair, open_pty_pair
+from protocols.wire import REF_STORE_BYTES
 from tests.link.relay import B2fc, Relay
 from tests.link.test_b2fc import reference
 
@@ -70,7 +75,72 @@ def test_invalid_reference_is_refused_before_any_port_is_opened(
     code, _, err = run(capsys, "upload", str(lacking), "--port", "/dev/does-not-exist")
     assert code == 1 and "lacks required channels" in err
     code, _, err = run(capsys, "upload", str(tmp_path / "none.b2r"), "--port", "/dev/x")
-    assert code == 1 and "cannot read" in err
+    assert code == 1 and "reference " in err and "none.b2r does not exist" in err
+
+
+def upload_in_thread(capsys: pytest.CaptureFixture[str], path: str) -> tuple[int, str, str]:
+    """``b2gs upload PATH`` with a missing port, given 60 s (a FIFO once hung it forever)."""
+    result: list[tuple[int, str, str]] = []
+    worker = threading.Thread(
+        target=lambda: result.append(run(capsys, "upload", path, "--port", "/dev/does-not-exist")),
+        daemon=True,
+    )
+    worker.start()
+    worker.join(60)
+    assert result, f"b2gs upload {path} did not return"
+    return result[0]
+
+
+def test_upload_refuses_what_is_not_a_table_it_could_send_before_opening_the_port(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fifo = tmp_path / "pipe.b2r"
+    os.mkfifo(fifo)
+    sparse = tmp_path / "huge.b2r"
+    with sparse.open("wb") as f:
+        f.truncate(100 * 1024 * 1024)  # 100 MB, no blocks: "read whole" would take them all
+    big = tmp_path / "big.b2r"  # a valid table, 4 KiB larger than the store
+    big.write_bytes(reference((REF_STORE_BYTES + 4096) // 24))
+    assert b2r.decode(big.read_bytes()).n_samples > 2000
+    cases = [
+        (str(fifo), "is a FIFO, not a regular file"),
+        ("/dev/zero", "is a character device, not a regular file"),
+        (str(tmp_path), "is a directory, not a regular file"),
+        (str(sparse), "is 104857600 bytes, larger than the flight computer's reference store"),
+        (str(big), f"larger than the flight computer's reference store ({REF_STORE_BYTES} bytes)"),
+    ]
+    for path, message in cases:
+        code, out, err = upload_in_thread(capsys, path)
+        assert code == 1 and out == "" and err.count("\n") == 1, err
+        assert message in err and "does-not-exist" not in err  # refused before the port
+
+
+def test_a_table_larger_than_the_store_is_refused_by_the_library_too() -> None:
+    data = reference((REF_STORE_BYTES + 4096) // 24)
+    with pytest.raises(b2r.ReferenceFormatError, match="larger than the flight computer's"):
+        validate_reference(data)
+    # (FlightComputer.upload_reference validates before its first frame: no link needed)
+    with pytest.raises(b2r.ReferenceFormatError, match="reference store"):
+        FlightComputer(None).upload_reference(data)  # type: ignore[arg-type]
+
+
+@pytest.mark.slow
+def test_upload_of_a_non_utf8_name_to_a_strict_stdout_reports_success(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    name = os.fsdecode(b"launch-\xff.b2r")  # a Latin-1 name on a UTF-8 system
+    ref = tmp_path / name
+    ref.write_bytes(reference(50))
+    strict = io.TextIOWrapper(io.BytesIO(), encoding="utf-8", errors="strict")
+    with Relay() as relay, B2fc(relay.fc.slave_path, tmp_path / "flash") as fc:
+        with monkeypatch.context() as m:
+            m.setattr(sys, "stdout", strict)
+            code = main(["upload", str(ref), "--port", relay.ground.slave_path, "--timeout", "15"])
+        assert code == 0, capsys.readouterr().err
+        assert (fc.flash / "ref" / "active.b2r").read_bytes() == ref.read_bytes()
+    strict.flush()
+    out = strict.buffer.getvalue().decode()  # type: ignore[attr-defined]
+    assert "uploaded " in out and "launch-\\xff.b2r" in out and "active (confirmed" in out
 
 
 def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str]) -> None:

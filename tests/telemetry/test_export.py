@@ -63,19 +63,13 @@ def test_csv_directory_has_one_table_per_message_in_si(log: Path, tmp_path: Path
     assert status[0]["text"] == "armed"
 
 
-def test_csv_zip_and_replacing_an_old_export(log: Path, tmp_path: Path) -> None:
+def test_csv_zip(log: Path, tmp_path: Path) -> None:
     out = tmp_path / "x.zip"
     assert main(["export", str(log), "--format", "csv", "--out", str(out)]) == 0
     with zipfile.ZipFile(out) as z:
         text = z.read("B2_FC_STATUS.csv").decode()
     (row,) = csv.DictReader(io.StringIO(text))
     assert row["state"] == "5" and row["ref_id"] == "42"
-    target = tmp_path / "again"
-    target.mkdir()
-    (target / "stale.csv").write_text("old")
-    assert main(["export", str(log), "--format", "csv", "--out", str(target)]) == 0
-    assert not (target / "stale.csv").exists() and (target / "B2_CONTROL.csv").exists()
-    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
 def test_parquet_and_mat(log: Path, tmp_path: Path) -> None:
@@ -101,7 +95,7 @@ def test_truncated_last_record_is_skipped(
     log.write_bytes(data[:-5])  # cut inside the last record (B2_FC_STATUS)
     out = tmp_path / "t.mat"
     assert main(["export", str(log), "--format", "mat", "--out", str(out)]) == 0
-    assert "skipped a truncated last record" in capsys.readouterr().out
+    assert "skipped a truncated last record" in capsys.readouterr().err
     assert "B2_FC_STATUS" not in scipy.io.loadmat(out)
 
 
@@ -111,7 +105,7 @@ def test_missing_log_fails_and_writes_nothing(
     out = tmp_path / "out"
     assert main(["export", str(tmp_path / "nope.tlog"), "--format", "csv", "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "nope.tlog does not exist" in err
+    assert err.count("\n") == 1 and "log " in err and "nope.tlog does not exist" in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -25,14 +25,14 @@ def export_target(log: Path, fmt: str, out_dir: Path) -> Path:
 
 
 def export(log: Path, fmt: str, out_dir: Path) -> Path:
-    """Write ``log`` as ``fmt`` (csv, parquet, mat) beside it; ValueError for other formats."""
+    """Write ``log`` as ``fmt`` (csv, parquet, mat) beside it, replacing this log's earlier
+    export (InputError for a log with nothing to export)."""
     target = export_target(log, fmt, out_dir)
-    tables, _report = tlog_export.export(log, fmt, target)
-    if not tables:
-        raise ValueError(f"{log.name} holds no decodable MAVLink messages")
+    tlog_export.export(log, fmt, target, force=True)
     return target
 
 
 def plot(log: Path, out_dir: Path) -> Path:
-    """Pitch and altitude of the recorded flight against its reference, as a PNG."""
-    return plots.plot_flights([log], out_dir / f"{log.stem}.png")
+    """Pitch and altitude of the recorded flight against its reference, as a PNG (replacing
+    this log's earlier plot)."""
+    return plots.plot_flights([log], out_dir / f"{log.stem}.png", force=True)
