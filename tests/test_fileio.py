@@ -8,8 +8,16 @@ from pathlib import Path
 
 import pytest
 
-from groundstation.errors import OutputError
-from groundstation.fileio import atomic_directory, atomic_path, check_output, write_atomic
+from groundstation.errors import InputError, OutputError
+from groundstation.fileio import (
+    atomic_directory,
+    atomic_path,
+    check_output,
+    check_output_directory,
+    read_input,
+    shown,
+    write_atomic,
+)
 
 
 @pytest.fixture
@@ -68,3 +76,56 @@ def test_check_output_refuses_existing_inputs_and_missing_directories(tmp_path: 
     with pytest.raises(OutputError, match="does not exist"):
         check_output(tmp_path / "nope" / "x.csv", force=False)
     assert check_output(tmp_path / "new.csv", force=False) == tmp_path / "new.csv"
+
+
+def test_read_input_refuses_what_is_not_a_regular_file_before_reading(tmp_path: Path) -> None:
+    src = tmp_path / "t.b2r"
+    src.write_bytes(b"12345")
+    assert read_input(src, what="table", max_bytes=5) == b"12345"
+    with pytest.raises(InputError, match=r"table .*t\.b2r is 5 bytes, larger than the store \(4"):
+        read_input(src, what="table", max_bytes=4, limit="the store")
+    fifo = tmp_path / "p"
+    os.mkfifo(fifo)  # no writer: an open without O_NONBLOCK, or a read, would hang here
+    with pytest.raises(InputError, match="is a FIFO, not a regular file"):
+        read_input(fifo)
+    with pytest.raises(InputError, match="is a directory"):
+        read_input(tmp_path)
+    with pytest.raises(InputError, match="is a character device"):
+        read_input("/dev/zero", max_bytes=10)
+    with pytest.raises(InputError, match="does not exist"):
+        read_input(tmp_path / "missing")
+
+
+def test_shown_prints_names_that_are_not_utf8() -> None:
+    name = os.fsdecode(b"fl\xffght.tlog")
+    assert shown(name) == "fl\\xffght.tlog"
+    assert shown(name).encode("utf-8")  # strict UTF-8 takes it
+
+
+def test_check_output_directory_replaces_only_its_own_earlier_output(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def ours(p: Path) -> bool:
+        return p.suffix == ".csv"
+
+    out = tmp_path / "export"
+    assert check_output_directory(out, force=False, ours=ours) == out
+    out.mkdir()
+    (out / "A.csv").write_text("1")
+    with pytest.raises(OutputError, match="exists; pass --force"):
+        check_output_directory(out, force=False, ours=ours)
+    assert check_output_directory(out, force=True, ours=ours) == out
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match=r"holds notes\.txt, which this command did not write"):
+        check_output_directory(out, force=True, ours=ours)
+    log = out / "sub" / "flight.tlog"
+    with pytest.raises(OutputError, match="holds the input"):
+        check_output_directory(out, force=True, ours=lambda p: True, inputs=[log])
+    with pytest.raises(OutputError, match="not a directory"):
+        check_output_directory(out / "A.csv", force=True, ours=ours)
+    monkeypatch.chdir(out)
+    for here in (".", "sub/.."):
+        with pytest.raises(OutputError, match="current directory"):
+            check_output_directory(here, force=True, ours=lambda p: True)
+    with pytest.raises(OutputError, match="does not exist"):
+        check_output_directory(tmp_path / "no" / "x", force=False, ours=ours)
