@@ -15,8 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from groundstation.cli import main
+from groundstation.cli import flight, main
 from groundstation.cli.main import build_parser
+from groundstation.errors import InputError
 from tests.telemetry.synth import make_log
 
 NO_PORT = ["--port", "/dev/b2-no-such-port"]
@@ -143,3 +144,31 @@ def test_usage_errors_are_one_line_and_exit_2(
     assert exc.value.code == 2
     assert err.count("\n") == 1 and err.startswith("b2gs") and ": error: " in err, err
     assert err.endswith(" --help')\n")  # the sub-command's parser, or b2gs's for extra args
+
+
+def _failing(exc: BaseException) -> Callable[[argparse.Namespace], int]:
+    def func(_args: argparse.Namespace) -> int:
+        raise exc
+
+    return func
+
+
+def test_the_handler_turns_only_the_projects_errors_into_the_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def disarm_raising(exc: BaseException) -> None:
+        monkeypatch.setattr(flight, "_arm", _failing(exc))  # what `b2gs disarm` runs
+
+    disarm_raising(InputError("first line\n  second line\n"))
+    assert main(["disarm", *NO_PORT]) == 1
+    assert capsys.readouterr().err == "b2gs disarm: error: first line; second line\n"
+    # anything else is a bug: it keeps its traceback (no catch-all, OSError included)
+    bugs = [
+        OSError(5, "Input/output error"),
+        KeyError("x"),
+        UnicodeEncodeError("utf-8", "x", 0, 1, ""),
+    ]
+    for bug in bugs:
+        disarm_raising(bug)
+        with pytest.raises(type(bug)):
+            main(["disarm", *NO_PORT])

@@ -72,8 +72,9 @@ def _change(fc: FlightComputer, keys: KeyFile, new: bytes, current: bytes | None
     """Give the flight computer ``new`` (it holds ``current`` now) through the pending
     file; ``keys.path`` keeps the key the flight computer holds whatever happens."""
     keys.stage(new)
+    fc.sign_with(current)
     try:
-        fc.setup_signing(new, current=current)
+        fc.setup_signing(new)
     except LinkError as exc:
         found = _answering(fc, _held(keys))
         if found is None:

@@ -245,23 +245,17 @@ class FlightComputer:
             return False
         return True
 
-    def setup_signing(
-        self,
-        key: bytes,
-        *,
-        current: bytes | None = None,
-        attempts: int = 3,
-        timeout: float = 2.0,
-    ) -> None:
+    def setup_signing(self, key: bytes, *, attempts: int = 3, timeout: float = 2.0) -> None:
         """Give the flight computer ``key`` and sign everything with it from now on.
 
-        ``current`` is the key the flight computer holds now (``None``: it has none): the
-        SETUP_SIGNING goes signed with it, as a flight computer that signs requires (a key
-        rotation). SETUP_SIGNING has no ACK: success is a signed round trip with the new key
-        (:meth:`answers_signed`). After ``attempts`` without one, LinkError; the connection
-        then signs with ``current`` again (the flight computer may hold either key: a lost
-        answer and a refusal look the same).
+        The SETUP_SIGNING goes as the connection signs now: unsigned to a flight computer
+        without a key, signed with its key to change it (one that signs drops anything
+        else). SETUP_SIGNING has no ACK: success is a signed round trip with the new key
+        (:meth:`answers_signed`). After ``attempts`` without one, LinkError, and the
+        connection signs as before (the flight computer may hold either key: a lost answer
+        and a refusal look the same).
         """
+        current = self.conn.codec.signing_key
         for _ in range(attempts):
             self.sign_with(current)
             msg = setup_signing_message(key, self.conn.clock.time_us(), target=self._target())

@@ -227,6 +227,11 @@ class MavCodec:
         return bool(self.mav.signing.sign_outgoing)
 
     @property
+    def signing_key(self) -> bytes | None:
+        """The key this end signs and verifies with (None: unsigned)."""
+        return bytes(self.mav.signing.secret_key) if self.signing_enabled else None
+
+    @property
     def signing_timestamp(self) -> int:
         return int(self.mav.signing.timestamp)
 
