@@ -12,10 +12,8 @@ from groundstation.fileio import shown
 from groundstation.tui.config import DEFAULT_BAUD, TuiConfig
 
 
-def _directory(path: str | None, what: str, *, must_exist: bool) -> Path | None:
+def _directory(path: str, what: str, *, must_exist: bool) -> Path:
     """``path`` resolved; InputError before the app starts if it cannot be that directory."""
-    if path is None:
-        return None
     p = Path(path).expanduser().resolve()
     if p.exists() and not p.is_dir():
         raise InputError(f"{what} {shown(path)} is a file, not a directory")
@@ -25,16 +23,15 @@ def _directory(path: str | None, what: str, *, must_exist: bool) -> Path | None:
 
 
 def config_from_args(args: argparse.Namespace) -> TuiConfig:
-    plans = _directory(args.plans, "plans directory", must_exist=True)
-    logs = _directory(args.logs, "logs directory", must_exist=False)
-    assert plans is not None and logs is not None
     return TuiConfig(
         port=args.port,
         baud=args.baud,
         hil=args.hil,
-        plan_dir=plans,
-        log_dir=logs,
-        flash_dir=_directory(args.flash, "flash directory", must_exist=False),
+        plan_dir=_directory(args.plans, "plans directory", must_exist=True),
+        log_dir=_directory(args.logs, "logs directory", must_exist=False),
+        flash_dir=None
+        if args.flash is None
+        else _directory(args.flash, "flash directory", must_exist=False),
         record_on_connect=args.record,
     )
 

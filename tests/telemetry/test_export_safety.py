@@ -16,6 +16,7 @@ import pytest
 from pymavlink import mavutil
 
 from groundstation.cli import main
+from groundstation.telemetry.tlog import TlogWriter
 from protocols import b2r, dialect
 from tests.telemetry.synth import make_log
 
@@ -223,12 +224,19 @@ def test_an_empty_or_undecodable_log_is_an_error_and_writes_nothing(
     code, _, err = export(capsys, garbled, "mat", tmp_path / "g.mat")
     assert code == 1 and err.count("\n") == 1
     assert "none of its 35 records decodes" in err
+    signing_only = tmp_path / "key.tlog"  # a log holding nothing that is ever exported
+    m = dialect.load()
+    mav = m.MAVLink(None, srcSystem=255, srcComponent=190)
+    with TlogWriter(signing_only) as rec:
+        rec.record(bytes(m.MAVLink_setup_signing_message(1, 1, [7] * 32, 1).pack(mav)), 3, 1)
+    code, _, err = export(capsys, signing_only, "csv", tmp_path / "k")
+    assert code == 1 and "only messages that are never exported (SETUP_SIGNING)" in err
     png = tmp_path / "photo.tlog"
     png.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(64))
     code, _, err = export(capsys, png, "csv", tmp_path / "p")
     assert code == 1 and err.count("\n") == 1 and "photo.tlog: byte 8" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        ["flight.tlog", "empty.tlog", "garbled.tlog", "photo.tlog"]
+        ["flight.tlog", "empty.tlog", "garbled.tlog", "key.tlog", "photo.tlog"]
     )
 
 
