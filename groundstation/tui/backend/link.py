@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from groundstation.errors import B2Error, CommandRefused, LinkError
+from groundstation.fileio import read_input
 from groundstation.link.client import STAGED_PATH, FlightComputer, validate_reference
 from groundstation.link.connection import Connection
 from groundstation.link.events import Event as LinkEventT
@@ -57,6 +58,7 @@ from groundstation.tui.model import (
 from groundstation.tui.model import LinkState as LinkStateName
 from protocols import b2r
 from protocols.ftp import file_crc32
+from protocols.wire import REF_STORE_BYTES
 
 if TYPE_CHECKING:
     from groundstation.tui.backend.hil import HilSession
@@ -255,7 +257,8 @@ class LinkBackend(Backend):
 
     # ------------------------------------------------------------------ upload
     def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
-        data = path.read_bytes()
+        data = read_input(path, what="reference", max_bytes=REF_STORE_BYTES,
+                          limit="the flight computer's reference store")  # fmt: skip
         validate_reference(data, str(path))
         fc = self._require()
         local_crc = file_crc32(data)
