@@ -100,3 +100,65 @@ def moving_average(x: np.ndarray, n: int) -> np.ndarray:
         return np.array([x.mean()]) if x.size else x
     c = np.cumsum(np.concatenate(([0.0], x)))
     return (c[n:] - c[:-n]) / n
+
+
+@dataclass(frozen=True)
+class LateralTracking:
+    """How a banked turn was flown: roll against the plan, and where the heading ended.
+
+    Yaw is the true body yaw (the plant's, 0 at the launch heading, not wrapped) against the
+    plan's; ``final`` is at the end of the followed window (the reference's end, or the
+    landing when earlier)."""
+
+    rms_roll_deg: float
+    rms_roll_avg_deg: float  # wingbeat-averaged
+    max_abs_roll_deg: float  # the largest bank flown in the window
+    rms_yaw_deg: float
+    final_yaw_deg: float
+    final_yaw_ref_deg: float
+
+    @property
+    def final_yaw_error_deg(self) -> float:
+        return self.final_yaw_deg - self.final_yaw_ref_deg
+
+    @classmethod
+    def empty(cls) -> LateralTracking:
+        nan = math.nan
+        return cls(nan, nan, nan, nan, nan, nan)
+
+
+def lateral_tracking(
+    ref: Reference,
+    t: np.ndarray,
+    roll: np.ndarray,
+    yaw: np.ndarray,
+    *,
+    t_trigger: float | None,
+    t_end: float | None = None,
+    flap_period_s: float = 0.1,
+) -> LateralTracking:
+    """Roll and yaw errors of a lateral reference over the followed window (as
+    :func:`tracking`); NaNs when it was never started."""
+    if t_trigger is None or ref.roll is None or ref.yaw is None:
+        return LateralTracking.empty()
+    stop = t_trigger + ref.duration_s
+    if t_end is not None:
+        stop = min(stop, t_end)
+    sel = (t >= t_trigger) & (t <= stop)
+    if not sel.any():
+        return LateralTracking.empty()
+    t_rel = t[sel] - t_trigger
+    r_ref = np.interp(t_rel, ref.t, ref.roll)
+    y_ref = np.interp(t_rel, ref.t, ref.yaw)
+    er = np.degrees(roll[sel] - r_ref)
+    ey = np.degrees(yaw[sel] - y_ref)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else flap_period_s
+    n = max(1, round(flap_period_s / dt))
+    return LateralTracking(
+        rms_roll_deg=rms(er),
+        rms_roll_avg_deg=rms(moving_average(er, n)),
+        max_abs_roll_deg=float(np.degrees(np.max(np.abs(roll[sel])))),
+        rms_yaw_deg=rms(ey),
+        final_yaw_deg=float(np.degrees(yaw[sel][-1])),
+        final_yaw_ref_deg=float(np.degrees(y_ref[-1])),
+    )

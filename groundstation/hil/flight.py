@@ -32,13 +32,14 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.errors import HilError
-from groundstation.hil.analysis import Tracking, tracking
+from groundstation.hil.analysis import LateralTracking, Tracking, lateral_tracking, tracking
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
-from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed
+from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed, perturbed_roll
 from groundstation.hil.lockstep import LockstepDriver, TickRecord
 from groundstation.hil.model import PlantModel, planning_model
 from groundstation.hil.plant import Plant
+from groundstation.hil.plant3d import Plant3D, planning_model_3d
 from groundstation.hil.port import FdPort
 from groundstation.hil.reference import Reference
 from groundstation.hil.sensors import SensorModel, SensorParams
@@ -46,7 +47,7 @@ from groundstation.hil.vehicle import HAND_HEIGHT_M, Vehicle
 from groundstation.link import commands
 from groundstation.link.client import STAGED_PATH
 from groundstation.link.ftp import FtpUpload
-from groundstation.link.params import ParamReadAll
+from groundstation.link.params import ParamReadAll, ParamWrite
 from groundstation.telemetry.tlog import TlogWriter
 from protocols.hil import TELEMETRY_BAUD
 
@@ -69,6 +70,11 @@ class FlightConfig:
     reply_timeout_s: float = 2.0
     b2fc: tuple[str, ...] | None = None
     integrator: str = "auto"
+    #: added to a lateral reference's launch bank (its first roll sample), deg
+    roll_offset_deg: float = 0.0
+    #: parameters set on the flight computer before the upload (PARAM_SET, confirmed by the
+    #: echo), as (name, value) pairs in the parameter's wire units, e.g. (("LAT_KP_ROLL", 0),)
+    fc_params: tuple[tuple[str, int], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -106,6 +112,11 @@ class FlightResult:
     alt: np.ndarray
     tail: np.ndarray
     throttle: np.ndarray
+    # lateral, per tick (zeros on the longitudinal plant): true roll and yaw (rad), p_y (m)
+    roll: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    yaw: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    py: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lateral: LateralTracking | None = None
 
     @property
     def realtime_factor(self) -> float:
@@ -119,6 +130,7 @@ class FlightResult:
 
 
 _PLANTS: dict[tuple[str, str], Plant] = {}
+_PLANTS_3D: dict[str, Plant3D] = {}
 
 
 def shared_plant(model: PlantModel | None = None, integrator: str = "auto") -> Plant:
@@ -130,10 +142,25 @@ def shared_plant(model: PlantModel | None = None, integrator: str = "auto") -> P
     return _PLANTS[key]
 
 
-def _setup_steps(ref: Reference) -> list[tuple[str, object]]:
+def shared_plant_3d(integrator: str = "auto") -> Plant3D:
+    """The 3D plant (the planner's 12-DoF model, default parameters), one per process."""
+    if integrator not in _PLANTS_3D:
+        _PLANTS_3D[integrator] = Plant3D(planning_model_3d(), integrator=integrator)
+    return _PLANTS_3D[integrator]
+
+
+def plant_for(ref: Reference, integrator: str = "auto") -> Plant | Plant3D:
+    """The plant a reference is flown on: the 3D one for a lateral reference (the banked
+    turn), the longitudinal one for a launch (its flights and figures as they were)."""
+    return shared_plant_3d(integrator) if ref.lateral else shared_plant(integrator=integrator)
+
+
+def _setup_steps(ref: Reference, cfg: FlightConfig) -> list[tuple[str, object]]:
+    sets = [(f"param {name}", ParamWrite(name, value)) for name, value in cfg.fc_params]
     return [
         ("heartbeat", WaitHeartbeat(timeout_s=10.0)),
         ("params", ParamReadAll()),
+        *sets,
         ("upload", FtpUpload(ref.data, STAGED_PATH, baud=TELEMETRY_BAUD)),
         ("activate", commands.activate_reference(ref.identity)),
         ("arm", commands.arm(True)),
@@ -143,15 +170,20 @@ def _setup_steps(ref: Reference) -> list[tuple[str, object]]:
 class _Flight:
     """The mutable state of one flight while it runs (see :func:`fly`)."""
 
-    def __init__(self, ref: Reference, cfg: FlightConfig, plant: Plant) -> None:
+    def __init__(self, ref: Reference, cfg: FlightConfig, plant: Plant | Plant3D) -> None:
         self.ref, self.cfg = ref, cfg
         rng = np.random.default_rng(cfg.seed)
-        nominal = HandLaunch(ref.launch_angle_rad, cfg.speed_ms, cfg.throw_duration_s, cfg.delay_s)
-        self.launch = perturbed(nominal, cfg.spread, rng)
-        self.sensors = SensorModel(
-            cfg.sensors, rng, gravity=plant.model.gravity, release_height_m=cfg.hand_height_m
+        roll = ref.launch_roll_rad + math.radians(cfg.roll_offset_deg)
+        nominal = HandLaunch(
+            ref.launch_angle_rad, cfg.speed_ms, cfg.throw_duration_s, cfg.delay_s, roll
         )
-        plant.set_state(np.zeros(plant.x.size))
+        self.launch = perturbed(nominal, cfg.spread, rng)
+        if plant.lateral:  # from a child stream: rng's own draws stay those of a launch
+            self.launch = perturbed_roll(self.launch, cfg.spread, rng.spawn(1)[0])
+        self.sensors = SensorModel(
+            cfg.sensors, rng, gravity=plant.gravity, release_height_m=cfg.hand_height_m
+        )
+        plant.set_state(plant.rest_state())
         self.vehicle = Vehicle(plant, self.launch, hand_height_m=cfg.hand_height_m)
         self.armed_at: float | None = None
         self.trigger_s: float | None = None
@@ -200,7 +232,7 @@ def fly(
     tick (the terminal UI's live view, tests that interfere with a flight).
     """
     cfg = cfg or FlightConfig()
-    plant = plant or shared_plant(integrator=cfg.integrator)
+    plant = plant or plant_for(ref, cfg.integrator)
     fl = _Flight(ref, cfg, plant)
     total0 = time.perf_counter()
     with ExitStack() as stack:
@@ -216,7 +248,7 @@ def fly(
         hil = stack.enter_context(FdPort(fc.hil_path))
         tel = stack.enter_context(FdPort(fc.telemetry_path))
         link = SyncLink(tel, recorder=recorder)
-        session = GroundSession(link, _setup_steps(ref))  # type: ignore[arg-type]
+        session = GroundSession(link, _setup_steps(ref, cfg))  # type: ignore[arg-type]
         session.on_done = fl.on_step_done
         driver = LockstepDriver(
             hil, fl.vehicle, fl.sensors, after_tick=session.on_tick,
@@ -248,7 +280,7 @@ def _result(  # noqa: PLR0917
     session: GroundSession,
     outcome: str,
     times: tuple[float, float],
-    plant: Plant,
+    plant: Plant | Plant3D,
     log_path: str | Path | None,
 ) -> FlightResult:
     recs = driver.records
@@ -259,6 +291,15 @@ def _result(  # noqa: PLR0917
     # altitude as the flight computer zeroes it: above the hand before the throw
     alt = pz - fl.launch.start_position[1]
     thr = np.array([r.act.throttle for r in recs])
+    roll = np.array([x.roll for x in tr])
+    yaw = np.array([x.yaw for x in tr])
+    flap_period_s = 2 * math.pi / fl.vehicle.plant.omega_nominal
+    lateral = None
+    if fl.ref.lateral:
+        lateral = lateral_tracking(
+            fl.ref, t, roll, yaw, t_trigger=fl.trigger_s, t_end=fl.vehicle.landed_at,
+            flap_period_s=flap_period_s,
+        )  # fmt: skip
     dt = driver.tick_us / 1e6
     status = session.observer.status
     v = fl.vehicle
@@ -279,7 +320,7 @@ def _result(  # noqa: PLR0917
             alt,
             t_trigger=fl.trigger_s,
             t_end=v.landed_at,
-            flap_period_s=2 * math.pi / v.plant.model.omega_nominal,
+            flap_period_s=flap_period_s,
         ),
         servo_end_stop_s=dt * sum(1 for r in recs if r.act.saturated),
         servo_rate_limit_s=dt * sum(r.servo_rate_sat for r in recs),
@@ -301,6 +342,10 @@ def _result(  # noqa: PLR0917
         alt=alt,
         tail=np.array([x.tail for x in tr]),
         throttle=thr,
+        roll=roll,
+        yaw=yaw,
+        py=np.array([x.py for x in tr]),
+        lateral=lateral,
     )
 
 
@@ -328,6 +373,16 @@ def summary(res: FlightResult) -> str:
         lines.append(
             f"altitude error: RMS {tk.rms_alt_m:.3f} m, max {tk.max_alt_m:.3f} m "
             f"(wingbeat-averaged RMS {tk.rms_alt_avg_m:.3f} m)"
+        )
+    lat = res.lateral
+    if lat is not None and res.trigger_s is not None:
+        lines.append(
+            f"roll error: RMS {lat.rms_roll_deg:.2f} deg (wingbeat-averaged "
+            f"{lat.rms_roll_avg_deg:.2f}); largest bank {lat.max_abs_roll_deg:.1f} deg"
+        )
+        lines.append(
+            f"yaw: final {lat.final_yaw_deg:.1f} deg (planned {lat.final_yaw_ref_deg:.1f}, "
+            f"error {lat.final_yaw_error_deg:+.1f} deg); RMS error {lat.rms_yaw_deg:.2f} deg"
         )
     lines += [
         f"servo saturation: {res.servo_end_stop_s:.2f} s at an end stop, "

@@ -35,6 +35,8 @@ class HandLaunch:
     speed_ms: float = PAPER_SPEED_MS
     duration_s: float = 0.10
     delay_s: float = 0.30
+    #: the bank held in the hand and at release (the turn's initial roll; 3D plant only)
+    roll_rad: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.duration_s > 0:
@@ -45,6 +47,8 @@ class HandLaunch:
             raise ValueError(f"hold delay must be >= 0 s, got {self.delay_s}")
         if not -math.pi / 2 < self.angle_rad < math.pi / 2:
             raise ValueError(f"launch angle {math.degrees(self.angle_rad):.1f} deg out of range")
+        if not -math.pi / 2 < self.roll_rad < math.pi / 2:
+            raise ValueError(f"launch roll {math.degrees(self.roll_rad):.1f} deg out of range")
 
     @property
     def accel_ms2(self) -> float:
@@ -93,15 +97,18 @@ class LaunchSpread:
     angle_sd_deg: float = 2.0
     duration_sd_s: float = 0.01
     delay_sd_s: float = 0.05
+    #: the bank at release (assumed as the launch angle's); drawn only for the 3D plant
+    roll_sd_deg: float = 2.0
 
     def __post_init__(self) -> None:
-        for name in ("speed_sd_ms", "angle_sd_deg", "duration_sd_s", "delay_sd_s"):
+        for name in ("speed_sd_ms", "angle_sd_deg", "duration_sd_s", "delay_sd_s",
+                     "roll_sd_deg"):  # fmt: skip
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
     @classmethod
     def none(cls) -> LaunchSpread:
-        return cls(0.0, 0.0, 0.0, 0.0)
+        return cls(0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def perturbed(nominal: HandLaunch, spread: LaunchSpread, rng: np.random.Generator) -> HandLaunch:
@@ -114,3 +121,11 @@ def perturbed(nominal: HandLaunch, spread: LaunchSpread, rng: np.random.Generato
         duration_s=max(0.02, nominal.duration_s + spread.duration_sd_s * d_dur),
         delay_s=max(0.0, nominal.delay_s + spread.delay_sd_s * d_delay),
     )
+
+
+def perturbed_roll(nominal: HandLaunch, spread: LaunchSpread, rng: np.random.Generator
+                   ) -> HandLaunch:  # fmt: skip
+    """The launch bank drawn around ``nominal.roll_rad`` (one draw, from the lateral
+    generator: a longitudinal flight's draws are those of :func:`perturbed` alone)."""
+    (d_roll,) = rng.standard_normal(1)
+    return replace(nominal, roll_rad=nominal.roll_rad + math.radians(spread.roll_sd_deg) * d_roll)

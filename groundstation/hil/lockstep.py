@@ -32,7 +32,7 @@ from groundstation.hil.sensors import SensorModel, SensorSample
 from groundstation.hil.vehicle import Vehicle
 from groundstation.link.codec import MavCodec
 from groundstation.link.messages import HilActuatorControls
-from protocols.hil import SERVO_US_PER_RAD, TICK_US
+from protocols.hil import SERVO_US_PER_RAD, TICK_US, fold_length_m
 
 PLANT_SYSID = 1
 PLANT_COMPID = 26  # docs/architecture.md: the plant simulator's fixed component id
@@ -49,11 +49,17 @@ class Actuators:
     right: float
     throttle: float  # 0..1
     mode: int
+    fold_right: float = 1.0  # normalized fold servos, -1..1 (1: wing open)
+    fold_left: float = 1.0
 
     @classmethod
     def from_message(cls, m: HilActuatorControls) -> Actuators:
-        c = m.controls
-        return cls(m.time_usec, float(c[0]), float(c[1]), float(c[2]), int(m.mode))
+        return cls.from_controls(m.time_usec, m.controls, int(m.mode))
+
+    @classmethod
+    def from_controls(cls, time_usec: int, c: tuple[float, ...], mode: int) -> Actuators:
+        return cls(time_usec, float(c[0]), float(c[1]), float(c[2]), mode, float(c[3]),
+                   float(c[4]))  # fmt: skip
 
     @property
     def armed(self) -> bool:
@@ -66,6 +72,14 @@ class Actuators:
     @property
     def right_rad(self) -> float:
         return max(-1.0, min(1.0, self.right)) * _RAD_PER_NORM
+
+    @property
+    def folds_m(self) -> tuple[float, float]:
+        """(right, left) wing-length commands in m (``protocols.hil`` fold geometry)."""
+        return (
+            fold_length_m(max(-1.0, min(1.0, self.fold_right))),
+            fold_length_m(max(-1.0, min(1.0, self.fold_left))),
+        )
 
     @property
     def saturated(self) -> bool:
@@ -160,9 +174,7 @@ class LockstepDriver:
             if split is not None:
                 answers, used = split
                 self._partial = buf[used:]
-                return [
-                    Actuators(t, float(c[0]), float(c[1]), float(c[2]), m) for t, c, m, _ in answers
-                ]
+                return [Actuators.from_controls(t, c, m) for t, c, m, _ in answers]
             self._via_codec = True
             data, self._partial = buf, b""
         return [
@@ -218,7 +230,9 @@ class LockstepDriver:
             raise HilError(f"HIL link closed: the flight computer exited ({exc})") from exc
         act = self._await_reply(t_us)
         self.last_act = act
-        sat = self.vehicle.advance(act.left_rad, act.right_rad, act.throttle, self.tick_us / 1e6)
+        sat = self.vehicle.advance(
+            act.left_rad, act.right_rad, act.throttle, self.tick_us / 1e6, act.folds_m
+        )
         rec = TickRecord(t_us, sample, act, sat.servo_rate_sat)
         self.records.append(rec)
         self.time_us = t_us + self.tick_us

@@ -48,6 +48,26 @@ IDX_PITCH, IDX_PX, IDX_PZ, IDX_QD, IDX_VX, IDX_VZ = range(6)
 IDX_THL, IDX_THDL, IDX_THR, IDX_THDR, IDX_PHI, IDX_OMEGA, IDX_OMEGAD = range(6, 13)
 
 
+@dataclass(frozen=True)
+class BodyLayout:
+    """Where a plant keeps the body's state in ``x`` (the vehicle, the hand and the sensors
+    read it through this). The lateral entries are None for the longitudinal plant."""
+
+    pitch: int
+    pitch_rate: int
+    px: int
+    pz: int
+    vx: int
+    vz: int
+    omega: int
+    roll: int | None = None
+    yaw: int | None = None
+    py: int | None = None
+    vy: int | None = None
+    roll_rate: int | None = None
+    yaw_rate: int | None = None
+
+
 def _wing_angle(  # noqa: PLR0917
     s: Sinusoid,
     alpha: ca.SX,
@@ -199,7 +219,8 @@ def compile_tick(tick: ca.Function, mode: str = "auto") -> tuple[ca.Function, st
 
 @dataclass(frozen=True)
 class Truth:
-    """What the vehicle really does at one instant (planner frame, SI)."""
+    """What the vehicle really does at one instant (planner frame, SI). The lateral fields
+    are 0 for the longitudinal plant (no lateral motion, wings at full span)."""
 
     t_s: float
     pitch: float
@@ -217,6 +238,16 @@ class Truth:
     held: bool
     #: fraction of the last tick either servo was rate limited
     servo_rate_sat: float = 0.0
+    roll: float = 0.0
+    yaw: float = 0.0
+    roll_rate: float = 0.0  # Euler angle rates (the model's coordinates), rad/s
+    yaw_rate: float = 0.0
+    py: float = 0.0
+    vy: float = 0.0
+    ay_mean: float = 0.0
+    tail_rot: float = 0.0
+    fold_r: float = 0.0  # wing lengths, m (0: not modelled)
+    fold_l: float = 0.0
 
 
 class Plant:
@@ -224,7 +255,15 @@ class Plant:
 
     Evaluation goes through ``Function.buffer()`` (memoryviews on preallocated numpy arrays),
     which skips the per-call argument conversion of ``Function.__call__`` (about 30 us).
+    The longitudinal model has no fold actuators and no lateral motion: ``lateral`` is
+    False, and ``step`` takes no fold commands (the 3D plant, ``plant3d.Plant3D``, does).
     """
+
+    lateral = False
+    layout = BodyLayout(
+        pitch=IDX_PITCH, pitch_rate=IDX_QD, px=IDX_PX, pz=IDX_PZ, vx=IDX_VX, vz=IDX_VZ,
+        omega=IDX_OMEGA,
+    )  # fmt: skip
 
     def __init__(
         self,
@@ -277,6 +316,17 @@ class Plant:
 
     def set_state(self, x: np.ndarray) -> None:
         self.x[:] = x
+
+    def rest_state(self) -> np.ndarray:
+        return np.zeros(NX)
+
+    @property
+    def gravity(self) -> float:
+        return self.model.gravity
+
+    @property
+    def omega_nominal(self) -> float:
+        return self.model.omega_nominal
 
     @property
     def tail(self) -> tuple[float, float]:

@@ -4,6 +4,10 @@ The file is checked exactly as the ground station checks it before an upload
 (:func:`groundstation.link.client.validate_reference`: format, CRC, required channels), so a
 bad file is refused before any process is started. The launch angle of the hand throw is the
 reference's first pitch sample (the planner's ``q_y0``, eq. 9 of the paper).
+
+A reference with ``roll`` and ``yaw`` channels is *lateral* (the banked turn): it is flown on
+the 3D plant, the hand holds its first roll sample, and its fold and tail-rotation channels
+are kept for the analysis (absent ones read as wings open and no rotation).
 """
 
 from __future__ import annotations
@@ -29,6 +33,20 @@ class Reference:
     alt: np.ndarray  # m above the launch point
     tail: np.ndarray  # rad
     throttle: np.ndarray  # 0..1
+    roll: np.ndarray | None = None  # rad; the lateral channels (None: a launch)
+    yaw: np.ndarray | None = None
+    tail_rot: np.ndarray | None = None
+    fold_r: np.ndarray | None = None  # m
+    fold_l: np.ndarray | None = None
+    py: np.ndarray | None = None  # m, the plan's lateral position when it has one
+
+    @property
+    def lateral(self) -> bool:
+        return self.roll is not None and self.yaw is not None
+
+    @property
+    def launch_roll_rad(self) -> float:
+        return float(self.roll[0]) if self.roll is not None else 0.0
 
     @property
     def duration_s(self) -> float:
@@ -55,6 +73,10 @@ def from_bytes(data: bytes, source: str = "reference") -> Reference:
             f"{source}: first pitch sample {angle:.1f} deg is not a hand-launch angle "
             "(expected within +-80 deg)"
         )
+
+    def opt(name: str) -> np.ndarray | None:
+        return np.array(table.column(name)) if name in names else None
+
     return Reference(
         path=source,
         data=data,
@@ -64,6 +86,11 @@ def from_bytes(data: bytes, source: str = "reference") -> Reference:
         alt=np.array(table.column("alt")),
         tail=np.array(table.column("tail")),
         throttle=np.array(table.column("throttle")),
+        roll=opt("roll"),
+        yaw=opt("yaw"),
+        tail_rot=opt("tail_rot"),
+        fold_r=opt("fold_r"),
+        fold_l=opt("fold_l"),
     )
 
 
