@@ -46,8 +46,13 @@ from firmware_emulator.services.ftp_server import FtpServer
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
-from firmware_emulator.services.telemetry import B2_CONTROL, TelemetryScheduler
-from firmware_emulator.services.telemetry_msgs import build_stream, control_fields, status_fields
+from firmware_emulator.services.telemetry import B2_CONTROL, B2_LATERAL, TelemetryScheduler
+from firmware_emulator.services.telemetry_msgs import (
+    build_stream,
+    control_fields,
+    lateral_fields,
+    status_fields,
+)
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
 
 SUBSTEP_US = 1000
@@ -352,13 +357,19 @@ class Firmware:
             self._disarm,
             self._clear,
             True,
+            s.roll if s else 0,
+            s.roll_rate if s else 0,
+            s.yaw if s else 0,
+            s.yaw_rate if s else 0,
         )
         self._arm = self._disarm = self._clear = False
         self.core_state, out = self.core_step(
             self.core_cfg, self.core_state, inp, self.refstore.active
         )
         self.last_out = out
-        self.pwm.write_ccr(out.ccr_left, out.ccr_right, out.ccr_throttle)
+        self.pwm.write_ccr(
+            out.ccr_left, out.ccr_right, out.ccr_throttle, out.ccr_fold_r, out.ccr_fold_l
+        )
         self.ticks += 1
         if out.reason:
             sev = SEV_ERROR if out.state == 6 else SEV_INFO
@@ -442,6 +453,10 @@ class Firmware:
         if msgid == B2_CONTROL:
             if self.last_out is not None:
                 self._send(Out("B2_CONTROL", control_fields(self, self.last_out), False))
+            return
+        if msgid == B2_LATERAL:
+            if self.last_out is not None:
+                self._send(Out("B2_LATERAL", lateral_fields(self, self.last_out), False))
             return
         self._send(build_stream(self, msgid))
 

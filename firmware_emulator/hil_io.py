@@ -10,11 +10,13 @@ Conversion happens once, here, through the control core's driver
 (``firmware_emulator.core.driver``): pitch from the quaternion as the VN-100 reports its EKF
 attitude (:func:`~firmware_emulator.core.vn100_pitch`, ``asin(2(wy - zx))`` clamped), then
 ``(int32_t)(x * 65536.0f)`` of pitch, ``ygyro``, ``xacc`` and ``(int32_t)(p * 1048576.0f)``
-of ``abs_pressure`` in hPa (:func:`~firmware_emulator.core.convert_sensors`). Roll and yaw
-are computed in float only for the ATTITUDE telemetry message; they never reach the core.
+of ``abs_pressure`` in hPa (:func:`~firmware_emulator.core.convert_sensors`); roll and yaw
+from the same quaternion (``atan2``, as the VN-100 reports them) and ``xgyro``, ``zgyro``
+the same way, for the bank loop (and, as floats, for ATTITUDE).
 
-Out: HIL_ACTUATOR_CONTROLS with ``controls[0..2]`` computed from the TIM3 compare registers
-(servo ``(pulse - 1500) / 500``, ESC ``(pulse - 1000) / 1000``), the pair's ``time_usec``,
+Out: HIL_ACTUATOR_CONTROLS with ``controls[0..4]`` computed from the compare registers
+(TIM3: hindlimb servos ``(pulse - 1500) / 500``, ESC ``(pulse - 1000) / 1000``; TIM4: the
+fold servos, right then left, ``(pulse - 1500) / 500``), the pair's ``time_usec``,
 ``mode`` = HIL_ENABLED (+ SAFETY_ARMED when armed), ``flags`` = 1 in lockstep.
 """
 
@@ -89,7 +91,7 @@ class HilInput:
         p_hpa = s["abs_pressure"]
         return HilSample(
             t,
-            convert_sensors(pitch, s["ygyro"], s["xacc"], p_hpa),
+            convert_sensors(pitch, s["ygyro"], s["xacc"], p_hpa, roll, s["xgyro"], yaw, s["zgyro"]),
             roll,
             pitch,
             yaw,
@@ -102,14 +104,21 @@ class HilInput:
 
 
 def actuator_fields(
-    time_usec: int, pulses: tuple[int, int, int], armed: bool, lockstep: bool
+    time_usec: int, pulses: tuple[int, int, int, int, int], armed: bool, lockstep: bool
 ) -> dict[str, Any]:
-    """HIL_ACTUATOR_CONTROLS fields from the pins' pulse widths (TIM3 CCR1..3)."""
-    left, right, thr = pulses
+    """HIL_ACTUATOR_CONTROLS fields from the pins' pulse widths (TIM3 CCR1..3, TIM4
+    CCR1..2)."""
+    left, right, thr, fold_r, fold_l = pulses
     mode = MAV_MODE_FLAG_HIL_ENABLED | (MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
     return {
         "time_usec": time_usec,
-        "controls": (servo_normalized(left), servo_normalized(right), throttle_normalized(thr)),
+        "controls": (
+            servo_normalized(left),
+            servo_normalized(right),
+            throttle_normalized(thr),
+            servo_normalized(fold_r),
+            servo_normalized(fold_l),
+        ),
         "mode": mode,
         "flags": HIL_ACTUATOR_LOCKSTEP_FLAG if lockstep else 0,
     }

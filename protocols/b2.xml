@@ -25,7 +25,7 @@
       <entry value="3" name="B2_FC_STATE_ARMED"><description>Armed, waiting for the hand-launch acceleration trigger.</description></entry>
       <entry value="4" name="B2_FC_STATE_FLYING"><description>Triggered: following the time-parameterized reference with the PD loop.</description></entry>
       <entry value="5" name="B2_FC_STATE_DONE"><description>End of the reference reached; throttle cut.</description></entry>
-      <entry value="6" name="B2_FC_STATE_ABORT"><description>Aborted (pitch limit, disarm in flight, sensor timeout); throttle cut.</description></entry>
+      <entry value="6" name="B2_FC_STATE_ABORT"><description>Aborted (pitch or roll limit, disarm in flight, sensor timeout); throttle cut.</description></entry>
     </enum>
     <enum name="B2_FAULT" bitmask="true">
       <description>Latched fault flags of the B2 flight computer.</description>
@@ -35,6 +35,7 @@
       <entry value="8" name="B2_FAULT_TX_DROP"><description>Telemetry frames were dropped by the bounded TX queue.</description></entry>
       <entry value="16" name="B2_FAULT_DISARMED_IN_FLIGHT"><description>Disarm commanded while flying.</description></entry>
       <entry value="32" name="B2_FAULT_FLASH"><description>Flash contents failed validation at boot.</description></entry>
+      <entry value="64" name="B2_FAULT_ROLL_LIMIT"><description>Measured roll exceeded the abort limit.</description></entry>
     </enum>
     <enum name="MAV_CMD">
       <entry value="45300" name="MAV_CMD_B2_ACTIVATE_REFERENCE" hasLocation="false" isDestination="false">
@@ -92,6 +93,25 @@
       <field type="uint16_t" name="throttle" units="us">Flapping motor ESC pulse width (1000 off, 2000 full).</field>
       <field type="uint8_t" name="state" enum="B2_FC_STATE">State machine state.</field>
       <field type="uint8_t" name="saturated">1 when the tail command was saturated at a servo limit this tick.</field>
+    </message>
+    <message id="52502" name="B2_LATERAL">
+      <description>The bank loop's telemetry (banked turn) in the firmware's raw fixed point, at 10 Hz (the 100 Hz B2_CONTROL has no room for it within the telemetry link's budget). Angles and rates Q16.16 (value / 65536 in rad, rad/s), wing lengths Q16.16 m, servo pulses in microseconds. Roll is positive right wing down, yaw positive nose right.</description>
+      <field type="uint32_t" name="time_boot_ms" units="ms">Board time of the tick.</field>
+      <field type="int32_t" name="roll_meas">Measured roll, Q16.16 rad.</field>
+      <field type="int32_t" name="roll_ref">Reference roll, Q16.16 rad (0 without a lateral reference).</field>
+      <field type="int32_t" name="yaw_meas">Measured yaw, Q16.16 rad, -pi..pi.</field>
+      <field type="int32_t" name="yaw_rel">Heading since the launch trigger (the reference's yaw 0), Q16.16 rad; 0 while the bank loop is not running.</field>
+      <field type="int32_t" name="yaw_ref">Reference yaw, Q16.16 rad.</field>
+      <field type="int32_t" name="roll_err">Roll error (reference plus the heading correction, minus measured), Q16.16 rad.</field>
+      <field type="int32_t" name="yaw_err">Heading error (reference - heading since the trigger), Q16.16 rad.</field>
+      <field type="int32_t" name="bank_cmd">Bank demand of the roll PD (tail rotation and fold differential per their gains), Q16.16.</field>
+      <field type="int32_t" name="roll_rate">Measured body roll rate (gyro x), Q16.16 rad/s.</field>
+      <field type="int32_t" name="fold_r_cmd">Commanded right wing length, Q16.16 m.</field>
+      <field type="int32_t" name="fold_l_cmd">Commanded left wing length, Q16.16 m.</field>
+      <field type="uint16_t" name="servo_fold_r" units="us">Right wing fold servo pulse width.</field>
+      <field type="uint16_t" name="servo_fold_l" units="us">Left wing fold servo pulse width.</field>
+      <field type="uint8_t" name="state" enum="B2_FC_STATE">State machine state.</field>
+      <field type="uint8_t" name="active">1 when the bank loop ran this tick (FLYING a lateral reference with LAT_ENABLE 1).</field>
     </message>
   </messages>
 </mavlink>

@@ -46,6 +46,7 @@ class Fault(enum.IntFlag):
     TX_DROP = 8
     DISARMED_IN_FLIGHT = 16
     FLASH = 32
+    ROLL_LIMIT = 64
 
     @classmethod
     def describe(cls, bits: int) -> str:

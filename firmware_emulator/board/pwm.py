@@ -8,6 +8,7 @@ timer  PSC   tick    ARR    period  channels
 =====  ====  ======  =====  ======  =======================================================
 TIM3   89    1 us    19999  20 ms   CH1 left hindlimb servo, CH2 right hindlimb servo,
                                     CH3 flapping-motor ESC (all 50 Hz)
+TIM4   89    1 us    19999  20 ms   CH1 right wing fold servo, CH2 left wing fold servo
 =====  ====  ======  =====  ======  =======================================================
 
 With a 1 MHz counter one CCR count is one microsecond of pulse, so the firmware writes pulse
@@ -57,21 +58,28 @@ class PwmTimer:
 
 
 class PwmOutputs:
-    """B2's three PWM outputs: two hindlimb servos and the flapping-motor ESC."""
+    """B2's five PWM outputs: two hindlimb servos, the flapping-motor ESC (TIM3) and the two
+    wing fold servos (TIM4, another APB1 timer with the same configuration)."""
 
-    __slots__ = ("tim3",)
+    __slots__ = ("tim3", "tim4")
 
     def __init__(self) -> None:
         self.tim3 = PwmTimer("TIM3", APB1_TIMER_HZ, psc=TIM3_PSC, arr=TIM3_ARR)
+        self.tim4 = PwmTimer("TIM4", APB1_TIMER_HZ, psc=TIM3_PSC, arr=TIM3_ARR)
 
-    def write_ccr(self, ccr_left: int, ccr_right: int, ccr_throttle: int) -> None:
-        """The core's compare values into TIM3 CCR1..3 (1 us per count)."""
+    def write_ccr(
+        self, ccr_left: int, ccr_right: int, ccr_throttle: int, ccr_fold_r: int, ccr_fold_l: int
+    ) -> None:
+        """The core's compare values into TIM3 CCR1..3 and TIM4 CCR1..2 (1 us per count)."""
         ccr = self.tim3.ccr
         ccr[0] = ccr_left
         ccr[1] = ccr_right
         ccr[2] = ccr_throttle
+        ccr4 = self.tim4.ccr
+        ccr4[0] = ccr_fold_r
+        ccr4[1] = ccr_fold_l
 
-    def pulses(self) -> tuple[int, int, int]:
-        """(left, right, throttle) pulse widths in us as the pins carry them."""
-        t = self.tim3
-        return t.pulse_us(1), t.pulse_us(2), t.pulse_us(3)
+    def pulses(self) -> tuple[int, int, int, int, int]:
+        """(left, right, throttle, fold right, fold left) pulse widths in us on the pins."""
+        t, f = self.tim3, self.tim4
+        return t.pulse_us(1), t.pulse_us(2), t.pulse_us(3), f.pulse_us(1), f.pulse_us(2)

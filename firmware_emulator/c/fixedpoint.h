@@ -78,6 +78,15 @@ B2_INLINE int32_t b2_clamp(int32_t x, int32_t lo, int32_t hi) { return x < lo ? 
 B2_INLINE int64_t b2_clamp64(int64_t x, int64_t lo, int64_t hi) { return x < lo ? lo : x > hi ? hi : x; }
 B2_INLINE int32_t b2_iabs_sat(int32_t x) { return x == INT32_MIN ? INT32_MAX : (x >= 0 ? x : -x); }
 
+/* A Q16.16 angle reduced to [-pi, pi]: x % 2pi, then one turn off when beyond pi. */
+#define B2_PI_Q16 205887
+#define B2_TWO_PI_Q16 411775
+B2_INLINE int32_t b2_wrap_pi_q16(int32_t x)
+{
+    int32_t r = b2_mod_trunc(x, B2_TWO_PI_Q16);
+    return r > B2_PI_Q16 ? r - B2_TWO_PI_Q16 : r < -B2_PI_Q16 ? r + B2_TWO_PI_Q16 : r;
+}
+
 /* SMULL: exact 64-bit product. */
 B2_INLINE int64_t b2_smull(int32_t a, int32_t b) { return (int64_t)a * b; }
 /* SMMUL: floor(a*b / 2^32). */

@@ -15,6 +15,7 @@ from firmware_emulator.core.baro import BaroConfig, BaroState, altitude_from_pre
 from firmware_emulator.core.controller import (
     B2_FAULT_DISARMED_IN_FLIGHT,
     B2_FAULT_PITCH_LIMIT,
+    B2_FAULT_ROLL_LIMIT,
     B2_FAULT_SENSOR_TIMEOUT,
     CoreConfig,
     CoreState,
@@ -26,6 +27,7 @@ from firmware_emulator.core.controller import (
     core_step,
 )
 from firmware_emulator.core.driver import SensorSample, convert_sensors, vn100_pitch
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig
 from firmware_emulator.core.prearm import PREARM_TEXT, PrearmFailure
 from firmware_emulator.core.reference import RefView, ref_view
@@ -47,6 +49,7 @@ from firmware_emulator.core.trigger import TriggerConfig
 __all__ = [
     "B2_FAULT_DISARMED_IN_FLIGHT",
     "B2_FAULT_PITCH_LIMIT",
+    "B2_FAULT_ROLL_LIMIT",
     "B2_FAULT_SENSOR_TIMEOUT",
     "PREARM_TEXT",
     "REASON_TEXT",
@@ -60,6 +63,7 @@ __all__ = [
     "CoreConfig",
     "CoreState",
     "FcState",
+    "LateralConfig",
     "PdConfig",
     "PrearmFailure",
     "Reason",

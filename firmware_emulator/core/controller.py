@@ -23,6 +23,14 @@ Order inside one tick:
 
 Reference finished: the index reaches ``n_samples`` (each sample was used for one sample
 period); that tick is already DONE.
+
+Lateral (the banked turn, ``lateral.py``): roll, its rate, yaw and its rate are held like
+pitch. The launch trigger's tick stores the heading (``yaw_zero``). In FLYING with a lateral
+reference and ``LAT_ENABLE`` the bank loop sets the tail rotation (into the PD's mix) and
+the folds; otherwise the reference's tail rotation and folds are fed forward (a launch: no
+folds, wings open). ARMED pre-positions the folds at the first sample; every other state
+holds the wings open. ``|roll| > roll_abort_limit`` (when not 0) aborts in FLYING as the
+pitch limit does.
 """
 
 from __future__ import annotations
@@ -37,6 +45,13 @@ from firmware_emulator.core.baro import (
     baro_step,
 )
 from firmware_emulator.core.fixedpoint import iabs_sat, qsub, u32
+from firmware_emulator.core.lateral import (
+    LateralConfig,
+    LateralInputs,
+    feedforward,
+    lateral_check,
+    lateral_step,
+)
 from firmware_emulator.core.pd import (
     MixOutputs,
     PdConfig,
@@ -49,15 +64,24 @@ from firmware_emulator.core.pd import (
 )
 from firmware_emulator.core.prearm import prearm_checks
 from firmware_emulator.core.reference import RefView
-from firmware_emulator.core.servo import THROTTLE_FULL_US, THROTTLE_OFF_US, throttle_to_pulse_us
+from firmware_emulator.core.servo import (
+    FOLD_OPEN_Q16,
+    THROTTLE_FULL_US,
+    THROTTLE_OFF_US,
+    fold_to_pulse_us,
+    pulse_to_ccr,
+    throttle_to_pulse_us,
+)
 from firmware_emulator.core.state_machine import COND_BIT, FcState, Reason, next_state_mask
 from firmware_emulator.core.trigger import TriggerConfig, TriggerState, trigger_init, trigger_step
 
 B2_FAULT_PITCH_LIMIT = 1
 B2_FAULT_SENSOR_TIMEOUT = 2
 B2_FAULT_DISARMED_IN_FLIGHT = 16
+B2_FAULT_ROLL_LIMIT = 64
 _FAULT_OF_REASON = {
     Reason.PITCH_LIMIT: B2_FAULT_PITCH_LIMIT,
+    Reason.ROLL_LIMIT: B2_FAULT_ROLL_LIMIT,
     Reason.SENSOR_TIMEOUT: B2_FAULT_SENSOR_TIMEOUT,
     Reason.DISARMED_IN_FLIGHT: B2_FAULT_DISARMED_IN_FLIGHT,
 }
@@ -74,6 +98,8 @@ class CoreConfig:
     prearm_pitch_window: int = 0  # Q16.16 rad around the launch pitch; 0 = check off
     throttle_max_us: int = THROTTLE_FULL_US
     tick_us: int = 10_000
+    lateral: LateralConfig = field(default_factory=LateralConfig)
+    roll_abort_limit: int = 68629  # Q16.16 rad, |roll| above this in FLYING aborts; 0 = off
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,6 +117,11 @@ class CoreState:
     pd: PdState = field(default_factory=PdState)
     faults: int = 0  # latched B2_FAULT bits owned by the core
     trigger_time_us: int = 0  # board time of the launch trigger (0 before)
+    roll: int = 0  # held VN-100 roll, Q16.16 rad (right wing down positive)
+    roll_rate: int = 0  # held gyro x (body roll rate), Q16.16 rad/s
+    yaw: int = 0  # held VN-100 yaw, Q16.16 rad in [-pi, pi] (nose right positive)
+    yaw_rate: int = 0  # held gyro z, Q16.16 rad/s
+    yaw_zero: int = 0  # the yaw at the launch trigger: the plan's heading 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,6 +136,10 @@ class TickInputs:
     disarm_request: bool = False
     clear_request: bool = False
     boot_done: bool = True
+    roll: int = 0  # Q16.16 rad (VN-100 roll, FRD)
+    roll_rate: int = 0  # Q16.16 rad/s (xgyro)
+    yaw: int = 0  # Q16.16 rad (VN-100 yaw)
+    yaw_rate: int = 0  # Q16.16 rad/s (zgyro)
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,6 +171,21 @@ class TickOutputs:
     trigger_time_ms: int  # uint32, for B2_FC_STATUS
     climb_meas: int  # Q16.16 m/s (FLYING only, else 0)
     baro_zeroed: bool
+    roll_meas: int = 0  # lateral telemetry (B2_LATERAL) from here on; Q16.16 rad
+    roll_ref: int = 0
+    yaw_meas: int = 0  # as measured
+    yaw_rel: int = 0  # heading since the launch trigger (FLYING with a lateral reference)
+    yaw_ref: int = 0
+    roll_err: int = 0  # (roll_ref + heading correction) - roll
+    yaw_err: int = 0
+    bank_cmd: int = 0  # the bank demand
+    fold_r_cmd: int = 0  # commanded wing lengths, Q16.16 m
+    fold_l_cmd: int = 0
+    servo_fold_r_us: int = 0
+    servo_fold_l_us: int = 0
+    ccr_fold_r: int = 0  # TIM4 CH1
+    ccr_fold_l: int = 0  # TIM4 CH2
+    lateral_active: bool = False  # the bank loop ran this tick
 
 
 def core_init(cfg: CoreConfig) -> CoreState:
@@ -148,6 +198,9 @@ def core_init(cfg: CoreConfig) -> CoreState:
         raise ValueError(f"pitch_abort_limit must be positive, got {cfg.pitch_abort_limit}")
     if not THROTTLE_OFF_US <= cfg.throttle_max_us <= THROTTLE_FULL_US:
         raise ValueError(f"throttle_max_us {cfg.throttle_max_us} outside 1000..2000")
+    if cfg.roll_abort_limit < 0:
+        raise ValueError(f"roll_abort_limit must be >= 0 (0: off), got {cfg.roll_abort_limit}")
+    lateral_check(cfg.lateral)
     return CoreState(
         baro=baro_init(cfg.baro), trigger=trigger_init(cfg.trigger), pd=pd_init(cfg.pd)
     )
@@ -173,6 +226,7 @@ def _replace_baro(st: CoreState, baro: BaroState) -> CoreState:
     return CoreState(
         st.fc_state, st.ticks, st.flight_ticks, st.stale_ticks, st.have_sensors, st.pitch,
         st.pitch_rate, st.acc_x, baro, st.trigger, st.pd, st.faults, st.trigger_time_us,
+        st.roll, st.roll_rate, st.yaw, st.yaw_rate, st.yaw_zero,
     )  # fmt: skip
 
 
@@ -186,6 +240,7 @@ _B_FIN = COND_BIT["reference_finished"]
 _B_PITCH = COND_BIT["pitch_limit"]
 _B_TIMEOUT = COND_BIT["sensor_timeout"]
 _B_CLEAR = COND_BIT["clear_requested"]
+_B_ROLL = COND_BIT["roll_limit"]
 _ARMED = int(FcState.ARMED)
 _FLYING = int(FcState.FLYING)
 _RL = int(FcState.REFERENCE_LOADED)
@@ -208,11 +263,13 @@ def core_step(
     baro = st.baro
     if fresh:
         pitch, pitch_rate, acc_x = inp.pitch, inp.pitch_rate, inp.acc_x
+        roll, roll_rate, yaw, yaw_rate = inp.roll, inp.roll_rate, inp.yaw, inp.yaw_rate
         baro, _ = baro_step(cfg.baro, baro, inp.pressure)
         stale = 0
         have = True
     else:
         pitch, pitch_rate, acc_x = st.pitch, st.pitch_rate, st.acc_x
+        roll, roll_rate, yaw, yaw_rate = st.roll, st.roll_rate, st.yaw, st.yaw_rate
         stale = st.stale_ticks + 1 if st.stale_ticks < _STALE_CAP else _STALE_CAP
         have = st.have_sensors
     alt = baro.alt
@@ -237,6 +294,8 @@ def core_step(
         mask |= _B_TIMEOUT
     if iabs_sat(pitch) > cfg.pitch_abort_limit:
         mask |= _B_PITCH
+    if cfg.roll_abort_limit > 0 and iabs_sat(roll) > cfg.roll_abort_limit:
+        mask |= _B_ROLL
     if (
         state == _FLYING
         and ref is not None
@@ -259,6 +318,9 @@ def core_step(
                     pitch=pitch,
                     launch_pitch=ref.pitch[0] if ref is not None else 0,
                     pitch_window=cfg.prearm_pitch_window,
+                    reference_lateral=ref is not None and ref.lateral,
+                    lateral_enabled=cfg.lateral.enable != 0,
+                    roll_limit=cfg.roll_abort_limit,
                 )
             )
             if not failures:
@@ -270,6 +332,7 @@ def core_step(
     flight_ticks = st.flight_ticks
     trigger_time_us = st.trigger_time_us
     pd_state = st.pd
+    yaw_zero = st.yaw_zero
     if reason:
         if new == _ARMED:
             baro = baro_start_zeroing(cfg.baro, baro)
@@ -280,12 +343,16 @@ def core_step(
             trigger_time_us = trig.fire_time_us
             flight_ticks = 0
             pd_state = pd_reset(cfg.pd, alt)
+            yaw_zero = yaw
         elif reason == Reason.CLEARED:
             faults = 0
         faults |= _FAULT_OF_REASON.get(reason, 0)
 
     pitch_ref = alt_ref = pitch_err = alt_err = climb = 0
     t_ref_ms = index = 0
+    roll_ref = yaw_ref = yaw_rel = roll_err = yaw_err = bank = 0
+    retract_r = retract_l = 0
+    active = False
     throttle = THROTTLE_OFF_US
     if new == _FLYING and ref is not None:
         k = flight_ticks
@@ -295,6 +362,21 @@ def core_step(
         t_ref_ms = (k * cfg.tick_us) // 1000
         pitch_ref = ref.pitch[index]
         alt_ref = ref.alt[index]
+        rot_ref = ref.tail_rot[index]
+        rr = ref.retract_r[index] if ref.retract_r else 0
+        rl = ref.retract_l[index] if ref.retract_l else 0
+        if ref.lateral:
+            roll_ref, yaw_ref = ref.roll[index], ref.yaw[index]
+        if ref.lateral and cfg.lateral.enable:
+            lat = lateral_step(
+                cfg.lateral,
+                LateralInputs(roll_ref, yaw_ref, rot_ref, rr, rl, roll, roll_rate, yaw, yaw_zero),
+            )
+            rot_ref, retract_r, retract_l = lat.tail_rot, lat.retract_r, lat.retract_l
+            yaw_rel, roll_err, yaw_err, bank = lat.yaw_rel, lat.roll_err, lat.yaw_err, lat.bank
+            active = True
+        else:
+            retract_r, retract_l = feedforward(cfg.lateral, rr, rl)
         pd_state, pdo = pd_step(
             cfg.pd,
             pd_state,
@@ -307,7 +389,7 @@ def core_step(
                 alt,
                 ref.pitch_rate[index],
                 ref.climb[index],
-                ref.tail_rot[index],
+                rot_ref,
             ),
         )
         m = pdo.mix
@@ -320,12 +402,20 @@ def core_step(
         pitch_err = qsub(pitch_ref, pitch)
         alt_err = qsub(alt_ref, alt)
         m = mix(cfg.pd, ref.tail[0], ref.tail_rot[0])
+        retract_r, retract_l = feedforward(
+            cfg.lateral,
+            ref.retract_r[0] if ref.retract_r else 0,
+            ref.retract_l[0] if ref.retract_l else 0,
+        )
+        if ref.lateral:
+            roll_ref, yaw_ref = ref.roll[0], ref.yaw[0]
     else:
         m = _neutral(cfg.pd)
 
+    fold_r_us, fold_l_us = fold_to_pulse_us(retract_r), fold_to_pulse_us(retract_l)
     new_st = CoreState(
         new, st.ticks + 1, flight_ticks, stale, have, pitch, pitch_rate, acc_x,
-        baro, trig, pd_state, faults, trigger_time_us,
+        baro, trig, pd_state, faults, trigger_time_us, roll, roll_rate, yaw, yaw_rate, yaw_zero,
     )  # fmt: skip
     out = TickOutputs(
         new, state, int(reason), faults, failures, new in (_ARMED, _FLYING),
@@ -333,5 +423,8 @@ def core_step(
         t_ref_ms, index, pitch, pitch_ref, alt, alt_ref, pitch_err, alt_err,
         m.tail_cmd, m.tail_rot_cmd, 1 if m.saturated else 0,
         trigger_time_us, u32(trigger_time_us // 1000), climb, baro.zeroed,
+        roll, roll_ref, yaw, yaw_rel, yaw_ref, roll_err, yaw_err, bank,
+        qsub(FOLD_OPEN_Q16, retract_r), qsub(FOLD_OPEN_Q16, retract_l),
+        fold_r_us, fold_l_us, pulse_to_ccr(fold_r_us), pulse_to_ccr(fold_l_us), active,
     )  # fmt: skip
     return new_st, out

@@ -13,6 +13,10 @@ pitch          HIL_STATE_QUATERNION         rad         Q16.16
 pitch_rate     HIL_SENSOR.ygyro             rad/s       Q16.16
 acc_x          HIL_SENSOR.xacc              m/s^2       Q16.16
 pressure       HIL_SENSOR.abs_pressure      hPa         Q12.20
+roll           HIL_STATE_QUATERNION         rad         Q16.16
+roll_rate      HIL_SENSOR.xgyro             rad/s       Q16.16
+yaw            HIL_STATE_QUATERNION         rad         Q16.16 (+-pi)
+yaw_rate       HIL_SENSOR.zgyro             rad/s       Q16.16
 =============  ===========================  ==========  ===================
 
 Pitch from the attitude quaternion (w, x, y, z; FRD body to NED) is what the VN-100
@@ -41,6 +45,10 @@ class SensorSample:
     pitch_rate: int = 0
     acc_x: int = 0
     pressure: int = 0
+    roll: int = 0
+    roll_rate: int = 0
+    yaw: int = 0
+    yaw_rate: int = 0
 
 
 def vn100_pitch(quaternion: Sequence[float]) -> float:
@@ -50,11 +58,18 @@ def vn100_pitch(quaternion: Sequence[float]) -> float:
     return math.asin(max(-1.0, min(1.0, s)))
 
 
-def convert_sensors(
-    pitch_rad: float, ygyro: float, xacc: float, abs_pressure_hpa: float
+def convert_sensors(  # noqa: PLR0917
+    pitch_rad: float,
+    ygyro: float,
+    xacc: float,
+    abs_pressure_hpa: float,
+    roll_rad: float = 0.0,
+    xgyro: float = 0.0,
+    yaw_rad: float = 0.0,
+    zgyro: float = 0.0,
 ) -> SensorSample:
     """Convert one HIL sample at the driver edge (C semantics, see module doc)."""
-    vals = (pitch_rad, ygyro, xacc, abs_pressure_hpa)
+    vals = (pitch_rad, ygyro, xacc, abs_pressure_hpa, roll_rad, xgyro, yaw_rad, zgyro)
     if not all(math.isfinite(v) for v in vals):
         return SensorSample(False)
     return SensorSample(
@@ -63,4 +78,8 @@ def convert_sensors(
         f32_to_q(ygyro, Q16),
         f32_to_q(xacc, Q16),
         f32_to_q(abs_pressure_hpa, PRESSURE_FRAC_BITS),
+        f32_to_q(roll_rad, Q16),
+        f32_to_q(xgyro, Q16),
+        f32_to_q(yaw_rad, Q16),
+        f32_to_q(zgyro, Q16),
     )

@@ -171,6 +171,22 @@ def iabs_sat(x: int) -> int:
     return INT32_MAX if x == INT32_MIN else (x if x >= 0 else -x)
 
 
+#: pi and 2 pi in Q16.16 radians (round(pi * 2**16), round(2 pi * 2**16))
+PI_Q16 = 205_887
+TWO_PI_Q16 = 411_775
+
+
+def wrap_pi_q16(x: int) -> int:
+    """A Q16.16 angle reduced to [-pi, pi]: ``r = x % 2pi`` (C ``%``, SDIV + MLS), then one
+    turn added or taken away when ``r`` is beyond pi. Exact for every int32 (|r| < 2pi)."""
+    r = mod_trunc(x, TWO_PI_Q16)
+    if r > PI_Q16:
+        return r - TWO_PI_Q16
+    if r < -PI_Q16:
+        return r + TWO_PI_Q16
+    return r
+
+
 def smull(a: int, b: int) -> int:
     """``SMULL``: the exact 64-bit signed product of two int32 (never overflows)."""
     return a * b

@@ -16,6 +16,8 @@ class PrearmFailure(IntEnum):
     ACCEL_ABOVE_TRIGGER = 4
     PITCH_OUTSIDE_LAUNCH_WINDOW = 5
     NOT_READY = 6
+    LATERAL_OFF = 7
+    NO_ROLL_LIMIT = 8
 
 
 #: One-line texts for STATUSTEXT (each under 50 characters).
@@ -26,6 +28,8 @@ PREARM_TEXT: dict[PrearmFailure, str] = {
     PrearmFailure.ACCEL_ABOVE_TRIGGER: "PreArm: x-accel already above trigger",
     PrearmFailure.PITCH_OUTSIDE_LAUNCH_WINDOW: "PreArm: pitch far from launch pitch",
     PrearmFailure.NOT_READY: "PreArm: not in REFERENCE_LOADED",
+    PrearmFailure.LATERAL_OFF: "PreArm: turn reference but LAT_ENABLE is 0",
+    PrearmFailure.NO_ROLL_LIMIT: "PreArm: turn reference but ROLL_ABORT is 0",
 }
 
 
@@ -40,12 +44,17 @@ def prearm_checks(
     pitch: int,
     launch_pitch: int,
     pitch_window: int,
+    reference_lateral: bool = False,
+    lateral_enabled: bool = True,
+    roll_limit: int = 1,
 ) -> tuple[PrearmFailure, ...]:
     """All failed checks, in enum order (empty tuple: arming allowed).
 
     ``acc_x``, ``trigger_threshold`` are Q16.16 m/s^2; ``pitch``, ``launch_pitch`` (the
     reference's first pitch sample) and ``pitch_window`` Q16.16 rad; a window of 0 turns
-    the launch-pitch check off.
+    the launch-pitch check off. A lateral reference (the banked turn) needs the bank loop
+    enabled and a roll abort limit (``roll_limit`` > 0): the flight computer never leaves the
+    hand with a turn it would not bank, or could not stop.
     """
     out: list[PrearmFailure] = []
     if not reference_valid:
@@ -65,4 +74,8 @@ def prearm_checks(
         out.append(PrearmFailure.PITCH_OUTSIDE_LAUNCH_WINDOW)
     if not in_reference_loaded:
         out.append(PrearmFailure.NOT_READY)
+    if reference_valid and reference_lateral and not lateral_enabled:
+        out.append(PrearmFailure.LATERAL_OFF)
+    if reference_valid and reference_lateral and roll_limit <= 0:
+        out.append(PrearmFailure.NO_ROLL_LIMIT)
     return tuple(out)

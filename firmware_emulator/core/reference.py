@@ -6,6 +6,10 @@ requantized to Q16.16 at load time (ASR / saturating LSL). Optional channels the
 (``pitch_rate``, ``climb``, ``tail_rot``) are columns of zeros, which makes the D terms
 ``-Kd * measured_rate`` and the tail rotation 0.
 
+A *lateral* reference (the banked turn) has ``roll`` and ``yaw``; its fold channels
+(``fold_r``, ``fold_l``: planned wing lengths, m) are stored as *retraction*, ``FOLD_OPEN -
+length`` (QSUB, at load time), so an absent fold channel is a column of zeros: the wing open.
+
 Indexing uses integer time only: sample ``(ticks * tick_us) // sample_period_us`` where
 ``ticks`` counts control ticks since the launch trigger; past the end the last sample is held
 and the reference is *finished* once that index reaches ``n_samples``.
@@ -15,7 +19,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from firmware_emulator.core.fixedpoint import requantize
+from firmware_emulator.core.fixedpoint import qsub, requantize
+from firmware_emulator.core.servo import FOLD_OPEN_Q16
 from protocols.b2r import REQUIRED_CHANNELS, ReferenceTable
 from protocols.errors import ReferenceFormatError
 
@@ -39,6 +44,16 @@ class RefView:
     has_pitch_rate: bool = False
     has_climb: bool = False
     has_tail_rot: bool = False
+    roll: tuple[int, ...] = ()  # lateral channels: () when the table lacks them
+    yaw: tuple[int, ...] = ()
+    retract_r: tuple[int, ...] = ()  # Q16.16 m short of the open wing
+    retract_l: tuple[int, ...] = ()
+    lateral: bool = False  # roll and yaw present: the bank loop flies it
+
+    def lateral_column(self, name: str) -> tuple[int, ...]:
+        """A lateral channel, zeros when absent (never empty)."""
+        col: tuple[int, ...] = getattr(self, name)
+        return col if col else (0,) * self.n_samples
 
 
 def ref_view(table: ReferenceTable) -> RefView:
@@ -64,6 +79,10 @@ def ref_view(table: ReferenceTable) -> RefView:
         fb = table.channels[i].fmt.frac_bits
         return tuple(requantize(row[i], fb, Q) for row in table.raw)
 
+    def retraction(name: str) -> tuple[int, ...]:
+        return tuple(qsub(FOLD_OPEN_Q16, v) for v in col(name)) if name in names else ()
+
+    lateral = "roll" in names and "yaw" in names
     return RefView(
         ref_id=table.identity,
         sample_period_us=table.sample_period_us,
@@ -78,6 +97,11 @@ def ref_view(table: ReferenceTable) -> RefView:
         has_pitch_rate="pitch_rate" in names,
         has_climb="climb" in names,
         has_tail_rot="tail_rot" in names,
+        roll=col("roll") if lateral else (),
+        yaw=col("yaw") if lateral else (),
+        retract_r=retraction("fold_r"),
+        retract_l=retraction("fold_l"),
+        lateral=lateral,
     )
 
 

@@ -54,3 +54,19 @@ def throttle_to_pulse_us(throttle: int, max_us: int) -> int:
 def pulse_to_ccr(pulse_us: int) -> int:
     """TIM3 compare value for a pulse width: 1 tick = 1 us, clamped to the 20 ms frame."""
     return clamp(pulse_us, 0, TIM3_ARR + 1)
+
+
+#: Fold servos (TIM4 CH1 right wing, CH2 left wing; same 50 Hz frame as TIM3). A fold
+#: servo holds its wing fully open at FOLD_OPEN_US and FOLD_US_PER_M microseconds shorter per
+#: metre of retraction (protocols.hil, fold geometry): pulse = FOLD_OPEN_US -
+#: SMMULR(retraction, FOLD_US_PER_M_Q16), retraction in Q16.16 m.
+FOLD_OPEN_US = 2000
+#: round(protocols.hil.FOLD_US_PER_M * 2**16) = round(1000 / 0.088 * 65536)
+FOLD_US_PER_M_Q16 = 744_727_273
+#: round(protocols.hil.FOLD_OPEN_M * 2**16): the open wing's length, Q16.16 m
+FOLD_OPEN_Q16 = 14_418
+
+
+def fold_to_pulse_us(retraction: int) -> int:
+    """Q16.16 m of wing retraction (0 = open) to a fold-servo pulse in [1000, 2000] us."""
+    return clamp(FOLD_OPEN_US - smmulr(retraction, FOLD_US_PER_M_Q16), SERVO_MIN_US, FOLD_OPEN_US)

@@ -42,6 +42,7 @@ class Reason(IntEnum):
     DISARMED_IN_FLIGHT = 10
     SENSOR_TIMEOUT = 11
     CLEARED = 12
+    ROLL_LIMIT = 13
 
 
 #: One-line texts for STATUSTEXT (each fits MAVLink's 50-character STATUSTEXT field).
@@ -59,6 +60,7 @@ REASON_TEXT: dict[Reason, str] = {
     Reason.DISARMED_IN_FLIGHT: "ABORT: disarmed in flight",
     Reason.SENSOR_TIMEOUT: "ABORT: sensor timeout",
     Reason.CLEARED: "faults cleared",
+    Reason.ROLL_LIMIT: "ABORT: roll beyond limit",
 }
 
 
@@ -76,6 +78,7 @@ class Conditions:
     pitch_limit: bool = False
     sensor_timeout: bool = False
     clear_requested: bool = False
+    roll_limit: bool = False  # last: the masks of the ten conditions before it keep their bits
 
     def mask(self) -> int:
         """The conditions as a bit mask (bit i = i-th field, in declaration order)."""
@@ -137,15 +140,22 @@ TRANSITIONS: tuple[Transition, ...] = (
     _row(S.FLYING, "reference_valid pitch_limit", "disarm_requested", S.ABORT, R.PITCH_LIMIT),
     _row(
         S.FLYING,
-        "reference_valid sensor_timeout",
+        "reference_valid roll_limit",
         "disarm_requested pitch_limit",
+        S.ABORT,
+        R.ROLL_LIMIT,
+    ),
+    _row(
+        S.FLYING,
+        "reference_valid sensor_timeout",
+        "disarm_requested pitch_limit roll_limit",
         S.ABORT,
         R.SENSOR_TIMEOUT,
     ),
     _row(
         S.FLYING,
         "reference_valid reference_finished",
-        "disarm_requested pitch_limit sensor_timeout",
+        "disarm_requested pitch_limit roll_limit sensor_timeout",
         S.DONE,
         R.REFERENCE_FINISHED,
     ),

@@ -22,7 +22,9 @@ from dataclasses import dataclass, replace
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.core import CoreConfig, FcState, core_init
 from firmware_emulator.core.baro import MAX_WINDOW, BaroConfig
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig
+from firmware_emulator.core.servo import FOLD_OPEN_Q16
 from firmware_emulator.core.trigger import TriggerConfig
 from firmware_emulator.mavlink import Frame
 from firmware_emulator.services import SEV_ERROR, SEV_WARNING, Out, statustext, statustexts
@@ -79,6 +81,20 @@ PARAMS: tuple[ParamDef, ...] = (
     _p("PITCH_ABORT", _D.pitch_abort_limit, (1, 205887), "Q16.16 rad", "abort above |pitch|"),
     _p("SENS_TO", _D.sensor_timeout_ticks, (1, 100), "ticks (10 ms)", "sensor timeout"),
     _p("ARM_PITCH_WIN", _D.prearm_pitch_window, (0, 102944), "Q16.16 rad", "pre-arm window, 0 off"),
+    replace(
+        _p("LAT_ENABLE", _D.lateral.enable, (0, 1), "-", "bank loop on; 0: longitudinal only"),
+        allowed=(0, 1),
+    ),
+    _p("LAT_KP_ROLL", _D.lateral.kp_roll, (0, 16 * _Q16), "Q16.16 1/rad", "bank per roll error"),
+    _p("LAT_KD_ROLL", _D.lateral.kd_roll, (0, 16 * _Q16), "Q16.16 s/rad", "bank per roll rate"),
+    _p("LAT_KP_YAW", _D.lateral.kp_yaw, (0, 16 * _Q16), "Q16.16 rad/rad", "extra bank per yaw err"),
+    _p("LAT_BANK_LIM", _D.lateral.bank_corr_max, (0, 102944), "Q16.16 rad", "heading bank limit"),
+    _p(
+        "LAT_ROT_K", _D.lateral.rot_gain, (-16 * _Q16, 16 * _Q16), "Q16.16 rad", "tail rot per bank"
+    ),
+    _p("LAT_FOLD_K", _D.lateral.fold_gain, (0, _Q16), "Q16.16 m", "fold differential per bank"),
+    _p("FOLD_MIN", _D.lateral.fold_min, (1, FOLD_OPEN_Q16), "Q16.16 m", "shortest wing commanded"),
+    _p("ROLL_ABORT", _D.roll_abort_limit, (0, 205887), "Q16.16 rad", "abort above |roll|, 0 off"),
 )
 INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}
 
@@ -136,6 +152,17 @@ def config_from(values: Mapping[str, int]) -> CoreConfig:
         sensor_timeout_ticks=v["SENS_TO"],
         prearm_pitch_window=v["ARM_PITCH_WIN"],
         throttle_max_us=v["THR_MAX"],
+        lateral=LateralConfig(
+            enable=v["LAT_ENABLE"],
+            kp_roll=v["LAT_KP_ROLL"],
+            kd_roll=v["LAT_KD_ROLL"],
+            kp_yaw=v["LAT_KP_YAW"],
+            bank_corr_max=v["LAT_BANK_LIM"],
+            rot_gain=v["LAT_ROT_K"],
+            fold_gain=v["LAT_FOLD_K"],
+            fold_min=v["FOLD_MIN"],
+        ),
+        roll_abort_limit=v["ROLL_ABORT"],
     )
 
 

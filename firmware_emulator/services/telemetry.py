@@ -8,6 +8,8 @@ B2_FC_STATUS       500 ms              also on every state change
 ATTITUDE           100 ms
 SCALED_PRESSURE    100 ms
 SERVO_OUTPUT_RAW   100 ms
+B2_LATERAL         100 ms              the bank loop (roll, heading, folds); 10 Hz because
+                                       B2_CONTROL cannot carry it at 100 Hz within the budget
 B2_CONTROL         every control tick  decimated to fit the baud budget
 =================  ==================  =========================================
 
@@ -41,6 +43,7 @@ SERVO_OUTPUT_RAW = 36
 AUTOPILOT_VERSION = 148
 B2_FC_STATUS = 52500
 B2_CONTROL = 52501
+B2_LATERAL = 52502
 
 #: Periodic streams: message id -> default interval (us).
 DEFAULT_INTERVALS: dict[int, int] = {
@@ -49,6 +52,7 @@ DEFAULT_INTERVALS: dict[int, int] = {
     ATTITUDE: 100_000,
     SCALED_PRESSURE: 100_000,
     SERVO_OUTPUT_RAW: 100_000,
+    B2_LATERAL: 100_000,
 }
 #: Messages REQUEST_MESSAGE can ask for once.
 REQUESTABLE = frozenset({*DEFAULT_INTERVALS, B2_CONTROL, AUTOPILOT_VERSION})

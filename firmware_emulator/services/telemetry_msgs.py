@@ -66,6 +66,29 @@ def control_fields(fw: Firmware, o: TickOutputs) -> dict[str, Any]:
     }
 
 
+def lateral_fields(fw: Firmware, o: TickOutputs) -> dict[str, Any]:
+    """B2_LATERAL from the last tick: the bank loop's Q16.16 values as the core holds them."""
+    st = fw.core_state
+    return {
+        "time_boot_ms": _boot_ms(fw),
+        "roll_meas": o.roll_meas,
+        "roll_ref": o.roll_ref,
+        "yaw_meas": o.yaw_meas,
+        "yaw_rel": o.yaw_rel,
+        "yaw_ref": o.yaw_ref,
+        "roll_err": o.roll_err,
+        "yaw_err": o.yaw_err,
+        "bank_cmd": o.bank_cmd,
+        "roll_rate": st.roll_rate,
+        "fold_r_cmd": o.fold_r_cmd,
+        "fold_l_cmd": o.fold_l_cmd,
+        "servo_fold_r": o.servo_fold_r_us,
+        "servo_fold_l": o.servo_fold_l_us,
+        "state": o.state,
+        "active": 1 if o.lateral_active else 0,
+    }
+
+
 def status_fields(fw: Firmware) -> dict[str, Any]:
     tp, hp = fw.telem_parser.counters, fw.hil_parser.counters
     st = fw.core_state
@@ -119,9 +142,10 @@ def build_stream(fw: Firmware, msgid: int) -> Out:
                 f["temperature"] = max(-32768, min(32767, int(s.temperature_c * 100)))
         return Out("SCALED_PRESSURE", f, priority=False)
     if msgid == SERVO_OUTPUT_RAW:
-        left, right, thr = fw.pwm.pulses()
+        left, right, thr, fold_r, fold_l = fw.pwm.pulses()
         f = {"time_usec": fw.clock.now_us & 0xFFFFFFFF}
         f.update(servo1_raw=left, servo2_raw=right, servo3_raw=thr)
+        f.update(servo4_raw=fold_r, servo5_raw=fold_l)
         return Out("SERVO_OUTPUT_RAW", f, priority=False)
     if msgid == AUTOPILOT_VERSION:
         f = {"capabilities": CAPABILITIES, "flight_sw_version": FLIGHT_SW_VERSION}

@@ -25,9 +25,10 @@ def test_ram_budget_fits_192_kib_and_holds_a_2000_x_6_reference() -> None:
 def test_pwm_ccr_is_pulse_width_in_us() -> None:
     pwm = PwmOutputs()
     assert pwm.tim3.period_us == 20_000  # 50 Hz frame
-    pwm.write_ccr(1100, 1900, 2000)
-    assert pwm.pulses() == (1100, 1900, 2000)
-    pwm.write_ccr(25_000, 0, 1000)  # CCR > ARR: high the whole period
+    assert pwm.tim4.period_us == 20_000  # the fold servos' timer, same frame
+    pwm.write_ccr(1100, 1900, 2000, 1400, 1700)
+    assert pwm.pulses() == (1100, 1900, 2000, 1400, 1700)
+    pwm.write_ccr(25_000, 0, 1000, 2000, 2000)  # CCR > ARR: high the whole period
     assert pwm.pulses()[0] == 20_000
 
 

@@ -119,12 +119,12 @@ def test_lockstep_time_is_the_plants_and_never_the_hosts(tmp_path: Path) -> None
 
 
 def _lockstep_run(tmp_path: Path, chunk: int, host_step_us: int) -> tuple[bytes, bytes]:
-    """20 pairs with parameter requests between them; the ground's bytes delivered in
+    """30 pairs with parameter requests between them; the ground's bytes delivered in
     ``chunk``-byte pieces over several steps while the host clock jumps by ``host_step_us``."""
     fw, host, g_tel, g_hil, mav = _setup(tmp_path, lockstep=True)
     req = MAV.MAVLink_param_request_list_message(1, 1).pack(mav)
     tel_out, hil_out = b"", b""
-    for k in range(1, 21):
+    for k in range(1, 31):  # the second list's last PARAM_VALUEs leave by tick 30
         data = req if k in (2, 9) else b""
         for i in range(0, len(data), chunk):
             g_tel.write(data[i : i + chunk])

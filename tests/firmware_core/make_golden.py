@@ -27,7 +27,14 @@ from firmware_emulator.core.baro import (
     baro_start_zeroing,
     baro_step,
 )
-from firmware_emulator.core.controller import CoreConfig, TickInputs, core_init, core_step
+from firmware_emulator.core.controller import (
+    CoreConfig,
+    TickInputs,
+    TickOutputs,
+    core_init,
+    core_step,
+)
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig, PdInputs, pd_reset, pd_step
 from firmware_emulator.core.reference import RefView
 from firmware_emulator.core.state_machine import FcState, next_state_mask
@@ -195,14 +202,23 @@ def replay_state_machine(data: dict[str, Any]) -> dict[str, Any]:
 # ---------------------------------------------------------------- whole core
 
 TICK_FIELDS = [f.name for f in dataclasses.fields(TickInputs)]
+OUTPUT_FIELDS = [f.name for f in dataclasses.fields(TickOutputs)]
+#: The whole-core flights recorded before the bank loop (core_nominal/abort/timeout.json):
+#: their tick rows hold the first ten TickInputs fields and their outputs the first 27
+#: TickOutputs fields. Replayed with the lateral inputs at 0 (what a launch has) those outputs
+#: are unchanged; files recorded since name their fields ("tick_fields", "output_fields").
+V1_TICK_FIELDS = TICK_FIELDS[:10]
+V1_OUTPUT_FIELDS = OUTPUT_FIELDS[:27]
 
 
 def _config_from_dict(d: dict[str, Any]) -> CoreConfig:
+    nested = ("pd", "trigger", "baro", "lateral")
     return CoreConfig(
         pd=PdConfig(**d["pd"]),
         trigger=TriggerConfig(**d["trigger"]),
         baro=BaroConfig(**d["baro"]),
-        **{k: v for k, v in d.items() if k not in ("pd", "trigger", "baro")},
+        lateral=LateralConfig(**d.get("lateral", {})),
+        **{k: v for k, v in d.items() if k not in nested},
     )
 
 
@@ -233,14 +249,17 @@ def replay_core(data: dict[str, Any]) -> dict[str, Any]:
     cfg = _config_from_dict(inp["config"])
     ref = _ref_from_dict(inp["ref"])
     st = core_init(cfg)
-    cols: dict[str, list[Any]] = {}
+    names = inp.get("tick_fields", V1_TICK_FIELDS)
+    keep = inp.get("output_fields", V1_OUTPUT_FIELDS)
+    cols: dict[str, list[Any]] = {k: [] for k in keep}
     for row in inp["ticks"]:
-        kwargs = dict(zip(TICK_FIELDS, row, strict=True))
+        kwargs = dict(zip(names, row, strict=True))
         for b in ("sensor_fresh", "arm_request", "disarm_request", "clear_request", "boot_done"):
             kwargs[b] = bool(kwargs[b])
         st, out = core_step(cfg, st, TickInputs(**kwargs), ref)
-        for k, v in dataclasses.asdict(out).items():
-            cols.setdefault(k, []).append(list(v) if isinstance(v, tuple) else int(v))
+        for k in keep:
+            v = getattr(out, k)
+            cols[k].append(list(v) if isinstance(v, tuple) else int(v))
     return cols
 
 

@@ -48,9 +48,10 @@ def _own_ids() -> tuple[set[int], set[int]]:
 
 def test_custom_ids_are_in_our_ranges() -> None:
     msgs, cmds = _own_ids()
-    assert msgs == {52500, 52501}
+    assert msgs == {52500, 52501, 52502}  # B2_FC_STATUS, B2_CONTROL, B2_LATERAL
     assert cmds and all(c in dialect.COMMAND_ID_RANGE for c in cmds)
     assert all(m in dialect.MESSAGE_ID_RANGE for m in msgs)
+    assert all(52500 <= m <= 52599 for m in msgs)  # the range the issue reserves
 
 
 def test_no_bundled_dialect_uses_our_ids() -> None:
@@ -65,6 +66,7 @@ def test_bindings_generated_for_mavlink2_with_our_messages() -> None:
     mav = dialect.load()
     assert mav.MAVLINK_MSG_ID_B2_CONTROL == 52501
     assert mav.MAVLINK_MSG_ID_B2_FC_STATUS == 52500
+    assert mav.MAVLINK_MSG_ID_B2_LATERAL == 52502
     assert mav.MAV_CMD_B2_ACTIVATE_REFERENCE == 45300
     assert mav.PROTOCOL_MARKER_V2 == 0xFD
     link = mav.MAVLink(None, srcSystem=1, srcComponent=1)
