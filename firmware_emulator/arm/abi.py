@@ -13,20 +13,22 @@ import struct
 
 from firmware_emulator.core.baro import MAX_WINDOW, BaroState
 from firmware_emulator.core.controller import CoreConfig, CoreState, TickInputs, TickOutputs
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig, PdState
 from firmware_emulator.core.prearm import PrearmFailure
 from firmware_emulator.core.trigger import TriggerState
 
 PD_CFG = struct.Struct("<15i")
-CORE_CFG = struct.Struct("<24i")
-REF = struct.Struct("<3I7I")
+CORE_CFG = struct.Struct("<33i")
+LATERAL_CFG = struct.Struct("<8i")
+REF = struct.Struct("<4I11I")
 _BARO = "qq7i???x64i"
 BARO_STATE = struct.Struct("<" + _BARO)
 TRIGGER_STATE = struct.Struct("<Qi?3x")
 PD_STATE = struct.Struct("<i?3x")
-CORE_STATE = struct.Struct("<QQQi?3x" + _BARO + "iIiiiiii?3x?3x")
-TICK_INPUTS = struct.Struct("<Q4i5?3x")
-TICK_OUTPUTS = struct.Struct("<QQ4iI6iI8iiIi??2x")
+CORE_STATE = struct.Struct("<QQQi?3x" + _BARO + "iIiiiiii?3x5i?3x4x")
+TICK_INPUTS = struct.Struct("<Q8i5?3x")
+TICK_OUTPUTS = struct.Struct("<QQ4iI6iI8iiIi14i???x")
 
 #: (name, struct) in the order of the C b2_abi_block and its b2_abi_layout table.
 ABI_BLOCK: tuple[tuple[str, int], ...] = (
@@ -60,11 +62,19 @@ def pd_cfg_words(c: PdConfig) -> tuple[int, ...]:
     )  # fmt: skip
 
 
+def lateral_cfg_words(c: LateralConfig) -> tuple[int, ...]:
+    return (
+        c.enable, c.kp_roll, c.kd_roll, c.kp_yaw, c.bank_corr_max, c.rot_gain, c.fold_gain,
+        c.fold_min,
+    )  # fmt: skip
+
+
 def pack_cfg(c: CoreConfig) -> bytes:
     return _pack(
         CORE_CFG, "core config", *pd_cfg_words(c.pd), c.trigger.threshold, c.trigger.count,
         c.baro.window, c.baro.zero_samples, c.pitch_abort_limit, c.sensor_timeout_ticks,
-        c.prearm_pitch_window, c.throttle_max_us, c.tick_us,
+        c.prearm_pitch_window, c.throttle_max_us, c.tick_us, *lateral_cfg_words(c.lateral),
+        c.roll_abort_limit,
     )  # fmt: skip
 
 
@@ -83,7 +93,8 @@ def pack_state(s: CoreState) -> bytes:
     return _pack(
         CORE_STATE, "core state", s.ticks, s.trigger_time_us, t.fire_time_us, t.above, t.fired,
         *_baro_values(s.baro), s.fc_state, s.flight_ticks, s.stale_ticks, s.pitch,
-        s.pitch_rate, s.acc_x, s.faults, p.alt_prev, p.primed, s.have_sensors,
+        s.pitch_rate, s.acc_x, s.faults, p.alt_prev, p.primed, s.roll, s.roll_rate, s.yaw,
+        s.yaw_rate, s.yaw_zero, s.have_sensors,
     )  # fmt: skip
 
 
@@ -100,16 +111,19 @@ def unpack_state(data: bytes, window: int) -> CoreState:
     v = CORE_STATE.unpack(data)
     ticks, trig_us, fire_us, above, fired = v[:5]
     baro = unpack_baro(v[5:81], window)
-    fc, flight, stale, pitch, rate, acc, faults, alt_prev, primed, have = v[81:]
+    fc, flight, stale, pitch, rate, acc, faults, alt_prev, primed = v[81:90]
+    roll, roll_rate, yaw, yaw_rate, yaw_zero, have = v[90:]
     return CoreState(
         fc, ticks, flight, stale, have, pitch, rate, acc, baro,
         TriggerState(above, fired, fire_us), PdState(alt_prev, primed), faults, trig_us,
+        roll, roll_rate, yaw, yaw_rate, yaw_zero,
     )  # fmt: skip
 
 
 def pack_inputs(i: TickInputs) -> bytes:
     return _pack(
         TICK_INPUTS, "tick inputs", i.time_us, i.pitch, i.pitch_rate, i.acc_x, i.pressure,
+        i.roll, i.roll_rate, i.yaw, i.yaw_rate,
         i.sensor_fresh, i.arm_request, i.disarm_request, i.clear_request, i.boot_done,
     )  # fmt: skip
 
@@ -119,11 +133,13 @@ def prearm_tuple(mask: int) -> tuple[int, ...]:
 
 
 def unpack_outputs(data: bytes) -> TickOutputs:
+    v = TICK_OUTPUTS.unpack(data)
     (t_ref_ms, trig_us, state, prev, reason, faults, prearm, left, right, thr, ccr_l, ccr_r,
-     ccr_t, index, pitch, pitch_ref, alt, alt_ref, e_p, e_a, tail, rot, sat, trig_ms, climb,
-     armed, zeroed) = TICK_OUTPUTS.unpack(data)  # fmt: skip
+     ccr_t, index, pitch, pitch_ref, alt, alt_ref, e_p, e_a, tail, rot, sat, trig_ms,
+     climb) = v[:25]  # fmt: skip
+    lateral, (armed, zeroed, active) = v[25:39], v[39:]
     return TickOutputs(
         state, prev, reason, faults, prearm_tuple(prearm), armed, left, right, thr, ccr_l,
         ccr_r, ccr_t, t_ref_ms, index, pitch, pitch_ref, alt, alt_ref, e_p, e_a, tail, rot,
-        sat, trig_us, trig_ms, climb, zeroed,
+        sat, trig_us, trig_ms, climb, zeroed, *lateral, active,
     )  # fmt: skip

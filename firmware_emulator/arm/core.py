@@ -50,7 +50,10 @@ SYSCLK_HZ = 180_000_000
 TICK_BUDGET_CYCLES = SYSCLK_HZ // 100  # 10 ms at 180 MHz
 TICK_INSTRUCTION_LIMIT = TICK_BUDGET_CYCLES
 
-_REF_COLUMNS = ("pitch", "alt", "tail", "throttle", "pitch_rate", "climb", "tail_rot")
+_REF_COLUMNS = (
+    "pitch", "alt", "tail", "throttle", "pitch_rate", "climb", "tail_rot",
+    "roll", "yaw", "retract_r", "retract_l",
+)  # fmt: skip
 
 
 class CoreMismatchError(AssertionError):
@@ -86,6 +89,9 @@ def pack_ref_columns(ref: RefView, base: int, capacity: int) -> tuple[bytes, byt
     ptrs = []
     for name in _REF_COLUMNS:
         col: Sequence[int] = getattr(ref, name)
+        if not col:  # a lateral channel the table lacks
+            ptrs.append(0)
+            continue
         if len(col) != n:
             raise AbiRangeError(f"reference column {name} has {len(col)} samples, not {n}")
         if not any(col):
@@ -101,7 +107,7 @@ def pack_ref_columns(ref: RefView, base: int, capacity: int) -> tuple[bytes, byt
             f"reference columns need {len(blob)} B; the emulated reference store holds {capacity} B"
         )
     try:
-        desc = REF.pack(ref.ref_id, ref.sample_period_us, n, *ptrs)
+        desc = REF.pack(ref.ref_id, ref.sample_period_us, n, int(ref.lateral), *ptrs)
     except struct.error as exc:
         raise AbiRangeError(f"reference header: {exc}") from None
     return desc, bytes(blob)

@@ -31,6 +31,11 @@ int32_t b2_angle_to_pulse_us(int32_t angle, int32_t direction, int32_t trim_us, 
                              int32_t max_us, bool *clamped);
 int32_t b2_throttle_to_pulse_us(int32_t throttle, int32_t max_us);
 int32_t b2_pulse_to_ccr(int32_t pulse_us);
+/* Fold servos (TIM4): open wing at 2000 us, FOLD_US_PER_M shorter per metre retracted. */
+#define B2_FOLD_OPEN_US 2000
+#define B2_FOLD_US_PER_M_Q16 744727273 /* round(1000 / 0.088 * 2^16); a test checks it */
+#define B2_FOLD_OPEN_Q16 14418         /* round(0.22 * 2^16): the open wing, Q16.16 m */
+int32_t b2_fold_to_pulse_us(int32_t retraction);
 
 /* ---- pd.py ------------------------------------------------------------------------- */
 typedef struct {
@@ -63,6 +68,26 @@ typedef struct {
 void b2_pd_reset(b2_pd_state *st, int32_t alt);
 void b2_mix(const b2_pd_cfg *cfg, int32_t tail, int32_t tail_rot, b2_mix_outputs *m);
 void b2_pd_step(const b2_pd_cfg *cfg, b2_pd_state *st, const b2_pd_inputs *in, b2_pd_outputs *out);
+
+/* ---- lateral.py ------------------------------------------------------------------------ */
+typedef struct {
+    int32_t enable, kp_roll, kd_roll, kp_yaw, bank_corr_max, rot_gain, fold_gain, fold_min;
+} b2_lateral_cfg;
+
+typedef struct {
+    int32_t roll_ref, yaw_ref, tail_rot_ref, retract_r_ref, retract_l_ref;
+    int32_t roll, roll_rate, yaw, yaw_zero;
+} b2_lateral_inputs;
+
+typedef struct {
+    int32_t yaw_rel, roll_err, yaw_err, bank, tail_rot, retract_r, retract_l;
+} b2_lateral_outputs;
+
+int32_t b2_fold_travel(const b2_lateral_cfg *cfg);
+void b2_lateral_step(const b2_lateral_cfg *cfg, const b2_lateral_inputs *in,
+                     b2_lateral_outputs *out);
+void b2_lateral_feedforward(const b2_lateral_cfg *cfg, int32_t retract_r_ref,
+                            int32_t retract_l_ref, int32_t *retract_r, int32_t *retract_l);
 
 /* ---- trigger.py -------------------------------------------------------------------- */
 typedef struct {
@@ -113,7 +138,8 @@ enum {
 enum {
     B2_R_NONE = 0, B2_R_BOOT_NO_REFERENCE, B2_R_BOOT_WITH_REFERENCE, B2_R_REFERENCE_ACTIVATED,
     B2_R_REFERENCE_LOST, B2_R_ARMED, B2_R_DISARMED, B2_R_TRIGGERED, B2_R_REFERENCE_FINISHED,
-    B2_R_PITCH_LIMIT, B2_R_DISARMED_IN_FLIGHT, B2_R_SENSOR_TIMEOUT, B2_R_CLEARED
+    B2_R_PITCH_LIMIT, B2_R_DISARMED_IN_FLIGHT, B2_R_SENSOR_TIMEOUT, B2_R_CLEARED,
+    B2_R_ROLL_LIMIT
 };
 /* Condition bits, in the order of the Conditions dataclass (COND_BIT). */
 #define B2_C_BOOT_DONE (1u << 0)
@@ -126,6 +152,7 @@ enum {
 #define B2_C_PITCH_LIMIT (1u << 7)
 #define B2_C_SENSOR_TIMEOUT (1u << 8)
 #define B2_C_CLEAR_REQUESTED (1u << 9)
+#define B2_C_ROLL_LIMIT (1u << 10)
 
 typedef struct {
     uint8_t src, dst, reason, _pad;
@@ -143,21 +170,27 @@ uint32_t b2_next_state(uint32_t state, uint32_t mask, uint32_t *reason);
 #define B2_PF_ACCEL_ABOVE_TRIGGER (1u << 3)
 #define B2_PF_PITCH_OUTSIDE_LAUNCH_WINDOW (1u << 4)
 #define B2_PF_NOT_READY (1u << 5)
+#define B2_PF_LATERAL_OFF (1u << 6)
+#define B2_PF_NO_ROLL_LIMIT (1u << 7)
 
 uint32_t b2_prearm_checks(bool in_reference_loaded, bool reference_valid, bool sensors_ok,
                           bool baro_in_range, int32_t acc_x, int32_t trigger_threshold,
-                          int32_t pitch, int32_t launch_pitch, int32_t pitch_window);
+                          int32_t pitch, int32_t launch_pitch, int32_t pitch_window,
+                          bool reference_lateral, bool lateral_enabled, int32_t roll_limit);
 
 /* ---- reference.py: columns in RAM, NULL = a column of zeros ------------------------ */
 typedef struct {
     uint32_t ref_id, sample_period_us, n_samples;
+    uint32_t lateral; /* roll and yaw planned: the bank loop flies it */
     const int32_t *pitch, *alt, *tail, *throttle, *pitch_rate, *climb, *tail_rot;
+    const int32_t *roll, *yaw, *retract_r, *retract_l; /* folds as retraction, Q16.16 m */
 } b2_ref;
 
 /* ---- controller.py ----------------------------------------------------------------- */
 #define B2_FAULT_PITCH_LIMIT 1
 #define B2_FAULT_SENSOR_TIMEOUT 2
 #define B2_FAULT_DISARMED_IN_FLIGHT 16
+#define B2_FAULT_ROLL_LIMIT 64
 
 typedef struct {
     b2_pd_cfg pd;
@@ -165,6 +198,8 @@ typedef struct {
     b2_baro_cfg baro;
     int32_t pitch_abort_limit, sensor_timeout_ticks, prearm_pitch_window;
     int32_t throttle_max_us, tick_us;
+    b2_lateral_cfg lateral;
+    int32_t roll_abort_limit;
 } b2_core_cfg;
 
 typedef struct {
@@ -178,12 +213,14 @@ typedef struct {
     int32_t pitch, pitch_rate, acc_x;
     int32_t faults;
     b2_pd_state pd;
+    int32_t roll, roll_rate, yaw, yaw_rate, yaw_zero;
     bool have_sensors;
 } b2_core_state;
 
 typedef struct {
     uint64_t time_us;
     int32_t pitch, pitch_rate, acc_x, pressure;
+    int32_t roll, roll_rate, yaw, yaw_rate;
     bool sensor_fresh, arm_request, disarm_request, clear_request, boot_done;
 } b2_tick_inputs;
 
@@ -198,7 +235,9 @@ typedef struct {
     int32_t saturated;
     uint32_t trigger_time_ms;
     int32_t climb_meas;
-    bool armed, baro_zeroed;
+    int32_t roll_meas, roll_ref, yaw_meas, yaw_rel, yaw_ref, roll_err, yaw_err, bank_cmd;
+    int32_t fold_r_cmd, fold_l_cmd, servo_fold_r_us, servo_fold_l_us, ccr_fold_r, ccr_fold_l;
+    bool armed, baro_zeroed, lateral_active;
 } b2_tick_outputs;
 
 void b2_core_init(b2_core_state *st);
@@ -211,14 +250,17 @@ _Static_assert(sizeof(b2_pd_state) == 8, "b2_pd_state layout");
 _Static_assert(sizeof(b2_trigger_state) == 16, "b2_trigger_state layout");
 _Static_assert(sizeof(b2_baro_state) == 304, "b2_baro_state layout");
 _Static_assert(offsetof(b2_baro_state, buf) == 48, "b2_baro_state.buf");
-_Static_assert(sizeof(b2_core_cfg) == 96, "b2_core_cfg layout");
-_Static_assert(sizeof(b2_core_state) == 376, "b2_core_state layout");
+_Static_assert(sizeof(b2_lateral_cfg) == 32, "b2_lateral_cfg layout");
+_Static_assert(sizeof(b2_lateral_inputs) == 36, "b2_lateral_inputs layout");
+_Static_assert(sizeof(b2_lateral_outputs) == 28, "b2_lateral_outputs layout");
+_Static_assert(sizeof(b2_core_cfg) == 132, "b2_core_cfg layout");
+_Static_assert(sizeof(b2_core_state) == 400, "b2_core_state layout");
 _Static_assert(offsetof(b2_core_state, baro) == 32, "b2_core_state.baro");
 _Static_assert(offsetof(b2_core_state, fc_state) == 336, "b2_core_state.fc_state");
-_Static_assert(offsetof(b2_core_state, have_sensors) == 372, "b2_core_state.have_sensors");
-_Static_assert(sizeof(b2_tick_inputs) == 32, "b2_tick_inputs layout");
-_Static_assert(sizeof(b2_tick_outputs) == 112, "b2_tick_outputs layout");
-_Static_assert(offsetof(b2_tick_outputs, armed) == 108, "b2_tick_outputs.armed");
-_Static_assert(sizeof(b2_ref) == 40, "b2_ref layout");
+_Static_assert(offsetof(b2_core_state, have_sensors) == 392, "b2_core_state.have_sensors");
+_Static_assert(sizeof(b2_tick_inputs) == 48, "b2_tick_inputs layout");
+_Static_assert(sizeof(b2_tick_outputs) == 168, "b2_tick_outputs layout");
+_Static_assert(offsetof(b2_tick_outputs, armed) == 164, "b2_tick_outputs.armed");
+_Static_assert(sizeof(b2_ref) == 60, "b2_ref layout");
 
 #endif /* B2_CORE_H */

@@ -3,6 +3,8 @@
  * PWM. Same order, same conditions, same entry actions as core_step; see its docstring.
  * Integer widths where the Python's ints are unbounded: time and tick counters are 64-bit
  * (ticks, time_us, trigger time, t_ref_ms), flight_ticks 32-bit (bounded by the reference).
+ * Lateral: the bank loop (lateral.c) in FLYING with a lateral reference and LAT_ENABLE; the
+ * heading is zeroed at the trigger; folds fed forward otherwise, open outside FLYING/ARMED.
  */
 #include "b2core.h"
 #include "fixedpoint.h"
@@ -23,6 +25,7 @@ void b2_core_init(b2_core_state *st)
     st->faults = 0;
     st->pd.alt_prev = 0;
     st->pd.primed = false;
+    st->roll = st->roll_rate = st->yaw = st->yaw_rate = st->yaw_zero = 0;
     st->have_sensors = false;
 }
 
@@ -35,6 +38,8 @@ static int32_t fault_of_reason(uint32_t reason)
         return B2_FAULT_SENSOR_TIMEOUT;
     case B2_R_DISARMED_IN_FLIGHT:
         return B2_FAULT_DISARMED_IN_FLIGHT;
+    case B2_R_ROLL_LIMIT:
+        return B2_FAULT_ROLL_LIMIT;
     default:
         return 0;
     }
@@ -51,6 +56,10 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
         st->pitch = in->pitch;
         st->pitch_rate = in->pitch_rate;
         st->acc_x = in->acc_x;
+        st->roll = in->roll;
+        st->roll_rate = in->roll_rate;
+        st->yaw = in->yaw;
+        st->yaw_rate = in->yaw_rate;
         b2_baro_step(&cfg->baro, &st->baro, in->pressure);
         st->stale_ticks = 0;
         st->have_sensors = true;
@@ -59,7 +68,7 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
     } else {
         st->stale_ticks = STALE_CAP;
     }
-    const int32_t pitch = st->pitch, acc_x = st->acc_x;
+    const int32_t pitch = st->pitch, acc_x = st->acc_x, roll = st->roll;
     const int32_t alt = st->baro.alt;
 
     /* 2. launch trigger, in ARMED once the baro zero is taken */
@@ -83,6 +92,8 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
         mask |= B2_C_SENSOR_TIMEOUT;
     if (b2_iabs_sat(pitch) > cfg->pitch_abort_limit)
         mask |= B2_C_PITCH_LIMIT;
+    if (cfg->roll_abort_limit > 0 && b2_iabs_sat(roll) > cfg->roll_abort_limit)
+        mask |= B2_C_ROLL_LIMIT;
     if (state == B2_FLYING && ref &&
         (uint64_t)st->flight_ticks * (uint32_t)cfg->tick_us / ref->sample_period_us >=
             ref->n_samples)
@@ -93,7 +104,9 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
         if (state != B2_ARMED && state != B2_FLYING) {
             failures = b2_prearm_checks(state == B2_REFERENCE_LOADED, ref != 0, sensors_ok,
                                         st->baro.in_range, acc_x, cfg->trigger.threshold, pitch,
-                                        ref ? COL(ref->pitch, 0) : 0, cfg->prearm_pitch_window);
+                                        ref ? COL(ref->pitch, 0) : 0, cfg->prearm_pitch_window,
+                                        ref && ref->lateral, cfg->lateral.enable != 0,
+                                        cfg->roll_abort_limit);
             if (!failures)
                 mask |= B2_C_PREARM_OK;
         }
@@ -111,6 +124,7 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
             st->trigger_time_us = st->trigger.fire_time_us;
             st->flight_ticks = 0;
             b2_pd_reset(&st->pd, alt);
+            st->yaw_zero = st->yaw;
         } else if (reason == B2_R_CLEARED) {
             st->faults = 0;
         }
@@ -121,6 +135,9 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
     int32_t pitch_ref = 0, alt_ref = 0, pitch_err = 0, alt_err = 0, climb = 0;
     uint64_t t_ref_ms = 0;
     uint32_t index = 0;
+    int32_t roll_ref = 0, yaw_ref = 0, yaw_rel = 0, roll_err = 0, yaw_err = 0, bank = 0;
+    int32_t retract_r = 0, retract_l = 0;
+    bool active = false;
     int32_t throttle = B2_THROTTLE_OFF_US;
     b2_mix_outputs m;
     if (next == B2_FLYING && ref) {
@@ -133,9 +150,32 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
         t_ref_ms = t_us / 1000u;
         pitch_ref = COL(ref->pitch, index);
         alt_ref = COL(ref->alt, index);
+        int32_t rot_ref = COL(ref->tail_rot, index);
+        const int32_t rr = COL(ref->retract_r, index), rl = COL(ref->retract_l, index);
+        if (ref->lateral) {
+            roll_ref = COL(ref->roll, index);
+            yaw_ref = COL(ref->yaw, index);
+        }
+        if (ref->lateral && cfg->lateral.enable) {
+            const b2_lateral_inputs lin = {
+                roll_ref, yaw_ref, rot_ref, rr, rl, roll, st->roll_rate, st->yaw, st->yaw_zero,
+            };
+            b2_lateral_outputs lat;
+            b2_lateral_step(&cfg->lateral, &lin, &lat);
+            rot_ref = lat.tail_rot;
+            retract_r = lat.retract_r;
+            retract_l = lat.retract_l;
+            yaw_rel = lat.yaw_rel;
+            roll_err = lat.roll_err;
+            yaw_err = lat.yaw_err;
+            bank = lat.bank;
+            active = true;
+        } else {
+            b2_lateral_feedforward(&cfg->lateral, rr, rl, &retract_r, &retract_l);
+        }
         const b2_pd_inputs pin = {
             pitch_ref, alt_ref, COL(ref->tail, index), pitch, st->pitch_rate, alt,
-            COL(ref->pitch_rate, index), COL(ref->climb, index), COL(ref->tail_rot, index),
+            COL(ref->pitch_rate, index), COL(ref->climb, index), rot_ref,
         };
         b2_pd_outputs pdo;
         b2_pd_step(&cfg->pd, &st->pd, &pin, &pdo);
@@ -151,6 +191,12 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
         pitch_err = b2_qsub(pitch_ref, pitch);
         alt_err = b2_qsub(alt_ref, alt);
         b2_mix(&cfg->pd, COL(ref->tail, 0), COL(ref->tail_rot, 0), &m);
+        b2_lateral_feedforward(&cfg->lateral, COL(ref->retract_r, 0), COL(ref->retract_l, 0),
+                               &retract_r, &retract_l);
+        if (ref->lateral) {
+            roll_ref = COL(ref->roll, 0);
+            yaw_ref = COL(ref->yaw, 0);
+        }
     } else {
         b2_mix(&cfg->pd, 0, 0, &m);
     }
@@ -185,4 +231,19 @@ void b2_core_step(const b2_core_cfg *cfg, b2_core_state *st, const b2_tick_input
     out->trigger_time_ms = (uint32_t)(st->trigger_time_us / 1000u);
     out->climb_meas = climb;
     out->baro_zeroed = st->baro.zeroed;
+    out->roll_meas = roll;
+    out->roll_ref = roll_ref;
+    out->yaw_meas = st->yaw;
+    out->yaw_rel = yaw_rel;
+    out->yaw_ref = yaw_ref;
+    out->roll_err = roll_err;
+    out->yaw_err = yaw_err;
+    out->bank_cmd = bank;
+    out->fold_r_cmd = b2_qsub(B2_FOLD_OPEN_Q16, retract_r);
+    out->fold_l_cmd = b2_qsub(B2_FOLD_OPEN_Q16, retract_l);
+    out->servo_fold_r_us = b2_fold_to_pulse_us(retract_r);
+    out->servo_fold_l_us = b2_fold_to_pulse_us(retract_l);
+    out->ccr_fold_r = b2_pulse_to_ccr(out->servo_fold_r_us);
+    out->ccr_fold_l = b2_pulse_to_ccr(out->servo_fold_l_us);
+    out->lateral_active = active;
 }

@@ -156,7 +156,7 @@ void b2_t_mix(uint32_t n, const int32_t *in, int32_t *out)
 }
 
 /* op 0: angle_to_pulse_us(a, dir, trim, min, max); 1: throttle_to_pulse_us(a, max=in[1]);
-   2: pulse_to_ccr(a). in: 5 words, out: (value, clamped). */
+   2: pulse_to_ccr(a); 3: fold_to_pulse_us(a). in: 5 words, out: (value, clamped). */
 void b2_t_servo(uint32_t op, uint32_t n, const int32_t *in, int32_t *out)
 {
     for (uint32_t k = 0; k < n; k++, in += 5, out += 2) {
@@ -166,6 +166,8 @@ void b2_t_servo(uint32_t op, uint32_t n, const int32_t *in, int32_t *out)
             v = b2_angle_to_pulse_us(in[0], in[1], in[2], in[3], in[4], &c);
         else if (op == 1)
             v = b2_throttle_to_pulse_us(in[0], in[1]);
+        else if (op == 3)
+            v = b2_fold_to_pulse_us(in[0]);
         else
             v = b2_pulse_to_ccr(in[0]);
         out[0] = v;
@@ -181,12 +183,35 @@ void b2_t_next_state(uint32_t n, const uint32_t *in, uint32_t *out)
 }
 
 /* in: (flags: bit0 in_reference_loaded, bit1 reference_valid, bit2 sensors_ok,
-   bit3 baro_in_range; acc_x, threshold, pitch, launch_pitch, window); out: failure mask. */
+   bit3 baro_in_range, bit4 reference_lateral, bit5 lateral_enabled; acc_x, threshold, pitch,
+   launch_pitch, window, roll_limit); out: failure mask. */
 void b2_t_prearm(uint32_t n, const int32_t *in, uint32_t *out)
 {
-    for (uint32_t k = 0; k < n; k++, in += 6)
+    for (uint32_t k = 0; k < n; k++, in += 7)
         out[k] = b2_prearm_checks(in[0] & 1, (in[0] >> 1) & 1, (in[0] >> 2) & 1,
-                                  (in[0] >> 3) & 1, in[1], in[2], in[3], in[4], in[5]);
+                                  (in[0] >> 3) & 1, in[1], in[2], in[3], in[4], in[5],
+                                  (in[0] >> 4) & 1, (in[0] >> 5) & 1, in[6]);
+}
+
+/* in: lateral cfg (8), lateral inputs (9) = 17 words; out: the 7 outputs. */
+void b2_t_lateral(uint32_t n, const int32_t *in, int32_t *out)
+{
+    for (uint32_t k = 0; k < n; k++, in += 17, out += 7) {
+        b2_lateral_cfg cfg;
+        b2_lateral_inputs lin;
+        b2_lateral_outputs o;
+        CPY(cfg, in);
+        CPY(lin, in + 8);
+        b2_lateral_step(&cfg, &lin, &o);
+        __builtin_memcpy(out, &o, sizeof o);
+    }
+}
+
+/* in: one angle per record; out: b2_wrap_pi_q16 of it. */
+void b2_t_wrap(uint32_t n, const int32_t *in, int32_t *out)
+{
+    for (uint32_t k = 0; k < n; k++)
+        out[k] = b2_wrap_pi_q16(in[k]);
 }
 
 typedef struct {
@@ -204,7 +229,7 @@ typedef struct {
     b2_core_state *states; /* state after each tick, or NULL */
 } b2_t_core_job;
 
-_Static_assert(sizeof(b2_t_core_rec) == 40, "b2_t_core_rec layout");
+_Static_assert(sizeof(b2_t_core_rec) == 56, "b2_t_core_rec layout");
 _Static_assert(sizeof(b2_t_core_job) == 28, "b2_t_core_job layout");
 
 /* A whole sequence of ticks: n calls of b2_core_step. */

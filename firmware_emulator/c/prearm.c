@@ -4,7 +4,8 @@
 
 uint32_t b2_prearm_checks(bool in_reference_loaded, bool reference_valid, bool sensors_ok,
                           bool baro_in_range, int32_t acc_x, int32_t trigger_threshold,
-                          int32_t pitch, int32_t launch_pitch, int32_t pitch_window)
+                          int32_t pitch, int32_t launch_pitch, int32_t pitch_window,
+                          bool reference_lateral, bool lateral_enabled, int32_t roll_limit)
 {
     uint32_t out = 0;
     if (!reference_valid)
@@ -20,5 +21,9 @@ uint32_t b2_prearm_checks(bool in_reference_loaded, bool reference_valid, bool s
         out |= B2_PF_PITCH_OUTSIDE_LAUNCH_WINDOW;
     if (!in_reference_loaded)
         out |= B2_PF_NOT_READY;
+    if (reference_valid && reference_lateral && !lateral_enabled)
+        out |= B2_PF_LATERAL_OFF;
+    if (reference_valid && reference_lateral && roll_limit <= 0)
+        out |= B2_PF_NO_ROLL_LIMIT;
     return out;
 }

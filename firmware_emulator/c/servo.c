@@ -1,4 +1,5 @@
-/* servo.py: hindlimb angle -> pulse width -> TIM3 compare value; throttle -> ESC pulse. */
+/* servo.py: hindlimb angle -> pulse width -> TIM3 compare value; throttle -> ESC pulse;
+   wing retraction -> fold servo pulse (TIM4). */
 #include "b2core.h"
 #include "fixedpoint.h"
 
@@ -21,3 +22,9 @@ int32_t b2_throttle_to_pulse_us(int32_t throttle, int32_t max_us)
 }
 
 int32_t b2_pulse_to_ccr(int32_t pulse_us) { return b2_clamp(pulse_us, 0, B2_TIM3_ARR + 1); }
+
+int32_t b2_fold_to_pulse_us(int32_t retraction)
+{
+    return b2_clamp(B2_FOLD_OPEN_US - b2_smmulr(retraction, B2_FOLD_US_PER_M_Q16),
+                    B2_SERVO_MIN_US, B2_FOLD_OPEN_US);
+}

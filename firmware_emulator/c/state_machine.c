@@ -1,7 +1,7 @@
 /*
  * state_machine.py: the transition table as data; b2_next_state is pure.
  * Rows in the Python TRANSITIONS order; the tests read this array out of the ELF and compare
- * it with the Python table row by row, and run all 7 x 1024 (state, conditions) pairs.
+ * it with the Python table row by row, and run all 7 x 2048 (state, conditions) pairs.
  */
 #include "b2core.h"
 
@@ -16,6 +16,7 @@
 #define PITCH B2_C_PITCH_LIMIT
 #define TIMEOUT B2_C_SENSOR_TIMEOUT
 #define CLEAR B2_C_CLEAR_REQUESTED
+#define ROLL B2_C_ROLL_LIMIT
 
 const b2_transition b2_transitions[] = {
     ROW(B2_BOOT, BOOT, REF, B2_IDLE, B2_R_BOOT_NO_REFERENCE),
@@ -30,8 +31,9 @@ const b2_transition b2_transitions[] = {
     ROW(B2_FLYING, DISARM, 0, B2_ABORT, B2_R_DISARMED_IN_FLIGHT),
     ROW(B2_FLYING, 0, DISARM | REF, B2_ABORT, B2_R_REFERENCE_LOST),
     ROW(B2_FLYING, REF | PITCH, DISARM, B2_ABORT, B2_R_PITCH_LIMIT),
-    ROW(B2_FLYING, REF | TIMEOUT, DISARM | PITCH, B2_ABORT, B2_R_SENSOR_TIMEOUT),
-    ROW(B2_FLYING, REF | FIN, DISARM | PITCH | TIMEOUT, B2_DONE, B2_R_REFERENCE_FINISHED),
+    ROW(B2_FLYING, REF | ROLL, DISARM | PITCH, B2_ABORT, B2_R_ROLL_LIMIT),
+    ROW(B2_FLYING, REF | TIMEOUT, DISARM | PITCH | ROLL, B2_ABORT, B2_R_SENSOR_TIMEOUT),
+    ROW(B2_FLYING, REF | FIN, DISARM | PITCH | ROLL | TIMEOUT, B2_DONE, B2_R_REFERENCE_FINISHED),
     ROW(B2_DONE, CLEAR, REF, B2_IDLE, B2_R_CLEARED),
     ROW(B2_DONE, CLEAR | REF, 0, B2_REFERENCE_LOADED, B2_R_CLEARED),
     ROW(B2_ABORT, CLEAR, REF, B2_IDLE, B2_R_CLEARED),

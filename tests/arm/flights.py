@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from firmware_emulator.core import CoreConfig, RefView, TickInputs, ref_view
 from firmware_emulator.core.baro import BaroConfig
 from firmware_emulator.core.fixedpoint import INT32_MAX, INT32_MIN, f32_to_q
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig
 from firmware_emulator.core.trigger import TriggerConfig
 from protocols import b2r
@@ -26,6 +27,21 @@ class Flight:
 
 def _edge(rng: random.Random) -> int:
     return rng.choice([INT32_MIN, INT32_MIN + 1, -1, 0, 1, INT32_MAX - 1, INT32_MAX])
+
+
+def random_lateral(rng: random.Random) -> LateralConfig:
+    if rng.random() < 0.4:
+        return LateralConfig(enable=rng.choice([1, 1, 0]))
+    return LateralConfig(
+        enable=rng.choice([1, 1, 0]),
+        kp_roll=rng.choice([65536, 0, rng.randint(0, 1 << 20), _edge(rng)]),
+        kd_roll=rng.choice([3277, 0, rng.randint(0, 1 << 18), _edge(rng)]),
+        kp_yaw=rng.choice([32768, 0, rng.randint(0, 1 << 20), _edge(rng)]),
+        bank_corr_max=rng.choice([22877, 0, 102944, INT32_MAX]),
+        rot_gain=rng.choice([0, 65536, -65536, rng.randint(-(1 << 20), 1 << 20), _edge(rng)]),
+        fold_gain=rng.choice([6554, 0, 65536, rng.randint(0, 1 << 16)]),
+        fold_min=rng.choice([8651, 1, 14418, rng.randint(1, 14418)]),
+    )
 
 
 def random_config(rng: random.Random) -> CoreConfig:
@@ -58,10 +74,12 @@ def random_config(rng: random.Random) -> CoreConfig:
         prearm_pitch_window=rng.choice([0, 0, 10000, 1]),
         throttle_max_us=rng.choice([2000, 1500, 1000]),
         tick_us=rng.choice([10_000, 10_000, 3_333, 20_000, 1]),
+        lateral=random_lateral(rng),
+        roll_abort_limit=rng.choice([68629, 68629, 0, 20000, INT32_MAX]),
     )
 
 
-def random_reference(rng: random.Random) -> RefView:
+def random_reference(rng: random.Random, *, lateral: bool = False) -> RefView:
     n = rng.choice([1, 2, 17, 120, rng.randint(1, 600)])
     period = rng.choice([10_000, 10_000, 5_000, 20_000, 7_777])
     cols: dict[str, list[float]] = {
@@ -77,18 +95,31 @@ def random_reference(rng: random.Random) -> RefView:
         cols["tail_rot"] = [rng.uniform(-0.5, 0.5) for _ in range(n)]
     if rng.random() < 0.3:
         cols["tail"] = [rng.choice([0.0, 30.0, -30.0, 1000.0]) for _ in range(n)]
+    if lateral or rng.random() < 0.5:  # a banked turn: roll, yaw (past +-pi too), folds
+        turn = rng.choice([math.pi / 2, -math.pi / 2, 4.0, -7.0])
+        cols["roll"] = [math.radians(20 + 20 * k / n) * (1 if turn > 0 else -1) for k in range(n)]
+        cols["yaw"] = [turn * k / n for k in range(n)]
+        if rng.random() < 0.7:
+            cols["fold_r"] = [rng.choice([0.22, 0.2, rng.uniform(0.1, 0.25)]) for _ in range(n)]
+            cols["fold_l"] = [rng.choice([0.22, 0.21, rng.uniform(0.1, 0.25)]) for _ in range(n)]
     return ref_view(b2r.from_columns(cols, period))
 
 
-def random_flight(seed: int, n_ticks: int) -> Flight:
+def random_flight(seed: int, n_ticks: int, *, turn: bool = False) -> Flight:
+    """``turn``: a banked turn's reference, flown with the bank loop on and a roll limit."""
     rng = random.Random(seed)
     cfg = random_config(rng)
-    ref = random_reference(rng)
+    ref = random_reference(rng, lateral=turn)
+    if turn:
+        lat = cfg.lateral
+        cfg = replace(cfg, lateral=replace(lat, enable=1), roll_abort_limit=68629,
+                      pitch_abort_limit=INT32_MAX)  # fmt: skip
     t = rng.choice([0, 1_000_000, 2**40, 2**64 - 1 - n_ticks * (cfg.tick_us + 501)])
     ticks, present = [], []
     stale_left = spike_left = launch_left = 0
     lost_left = rng.choice([0, 0, rng.randint(1, 30)])  # some boots without a reference
     alt = 0.0
+    yaw = rng.uniform(-math.pi, math.pi)
     for _ in range(n_ticks):
         t += cfg.tick_us + rng.choice([0, 0, 0, 1, -1, 500])
         if rng.random() < 0.01:
@@ -109,6 +140,12 @@ def random_flight(seed: int, n_ticks: int) -> Flight:
             sample[rng.randrange(4)] = _edge(rng)
         if rng.random() < 0.005:
             sample[3] = rng.choice([0, 250 << 20, 1300 << 20, 300 << 20, 1200 << 20])
+        yaw = (yaw + rng.gauss(0.01, 0.05) + math.pi) % (2 * math.pi) - math.pi
+        roll = math.radians(25) + rng.gauss(0, 0.1) + (1.4 if spike_left > 0 else 0.0)
+        lat = [f32_to_q(roll, 16), f32_to_q(rng.gauss(0, 1.0), 16), f32_to_q(yaw, 16),
+               f32_to_q(rng.gauss(0, 1.0), 16)]  # fmt: skip
+        if rng.random() < 0.01:
+            lat[rng.randrange(4)] = _edge(rng)
         ticks.append(
             TickInputs(
                 time_us=t,
@@ -121,6 +158,10 @@ def random_flight(seed: int, n_ticks: int) -> Flight:
                 disarm_request=rng.random() < 0.004,
                 clear_request=rng.random() < 0.02,
                 boot_done=rng.random() < 0.995,
+                roll=lat[0],
+                roll_rate=lat[1],
+                yaw=lat[2],
+                yaw_rate=lat[3],
             )
         )
         present.append(lost_left == 0)

@@ -21,7 +21,12 @@ from firmware_emulator.core.baro import (
 )
 from firmware_emulator.core.pd import PdConfig, PdInputs, PdState, mix, pd_step
 from firmware_emulator.core.prearm import prearm_checks
-from firmware_emulator.core.servo import angle_to_pulse_us, pulse_to_ccr, throttle_to_pulse_us
+from firmware_emulator.core.servo import (
+    angle_to_pulse_us,
+    fold_to_pulse_us,
+    pulse_to_ccr,
+    throttle_to_pulse_us,
+)
 from firmware_emulator.core.state_machine import next_state_mask
 from firmware_emulator.core.trigger import TriggerConfig, TriggerState, trigger_init, trigger_step
 from tests.arm.harness import CTX_BASE, Batch, edge_ints
@@ -250,13 +255,15 @@ def test_servo_mapping_100k_cases_each(batch: Batch) -> None:
                                                                strict=True)]  # fmt: skip
     got = batch.run("b2_t_servo", cases, 2, 2)[:, 0].tolist()
     assert got == [pulse_to_ccr(x) for x in a.tolist()]
+    got = batch.run("b2_t_servo", cases, 2, 3)[:, 0].tolist()
+    assert got == [fold_to_pulse_us(x) for x in a.tolist()]
 
 
 # ------------------------------------------------------------------ state machine, prearm
 
 
 def test_state_machine_every_state_and_16_bit_mask(batch: Batch) -> None:
-    """7 states x 65 536 masks (the 10 condition bits and 6 unused ones): 458 752 cases."""
+    """7 states x 65 536 masks (the 11 condition bits and 5 unused ones): 458 752 cases."""
     s, m = np.meshgrid(np.arange(7), np.arange(1 << 16), indexing="ij")
     cases = np.stack([s.ravel(), m.ravel()], 1)
     got = batch.run("b2_t_next_state", cases, 2, chunk=1 << 16)
@@ -270,15 +277,17 @@ def test_state_machine_every_state_and_16_bit_mask(batch: Batch) -> None:
 
 def test_prearm_100k_cases(batch: Batch) -> None:
     rng = np.random.default_rng(7)
-    flags = rng.integers(0, 16, N)
-    vals = np.stack([edge_ints(rng, N, extra=[983040]) for _ in range(5)], 1)
+    flags = rng.integers(0, 64, N)  # incl. a lateral reference and the bank loop's enable
+    vals = np.stack([edge_ints(rng, N, extra=[983040]) for _ in range(6)], 1)
     window = np.where(rng.random(N) < 0.3, 0, vals[:, 4])
-    cases = np.concatenate([flags[:, None], vals[:, :4], window[:, None]], 1)
+    roll_limit = np.where(rng.random(N) < 0.3, 0, vals[:, 5])
+    cases = np.concatenate([flags[:, None], vals[:, :4], window[:, None], roll_limit[:, None]], 1)
     got = batch.run("b2_t_prearm", cases, 1)[:, 0].tolist()
-    for k, (f, acc, thr, pitch, launch, win) in enumerate(cases.tolist()):
+    for k, (f, acc, thr, pitch, launch, win, roll_lim) in enumerate(cases.tolist()):
         fails = prearm_checks(
             in_reference_loaded=bool(f & 1), reference_valid=bool(f & 2),
             sensors_ok=bool(f & 4), baro_in_range=bool(f & 8), acc_x=acc,
             trigger_threshold=thr, pitch=pitch, launch_pitch=launch, pitch_window=win,
+            reference_lateral=bool(f & 16), lateral_enabled=bool(f & 32), roll_limit=roll_lim,
         )  # fmt: skip
         assert got[k] == sum(1 << (int(x) - 1) for x in fails), cases[k]

@@ -24,18 +24,21 @@ from firmware_emulator.arm.abi import (
 from firmware_emulator.arm.core import ArmCore, pack_ref_columns
 from firmware_emulator.arm.elf import ElfImage
 from firmware_emulator.arm.machine import ArmFaultError
-from firmware_emulator.core import CoreConfig, TickInputs, core_init, core_step
+from firmware_emulator.core import CoreConfig, Reason, TickInputs, core_init, core_step
 from firmware_emulator.core.baro import BaroConfig
 from tests.arm.flights import Flight, random_flight
 from tests.arm.harness import CTX_BASE, IN_BASE, OUT_BASE, Batch
 from tests.firmware_core.make_golden import (
     GOLDEN_DIR,
-    TICK_FIELDS,
+    V1_TICK_FIELDS,
     _config_from_dict,
     _ref_from_dict,
 )
 
-GOLDEN_FLIGHTS = ("core_nominal.json", "core_abort.json", "core_timeout.json")
+GOLDEN_FLIGHTS = (
+    "core_nominal.json", "core_abort.json", "core_timeout.json", "core_turn.json",
+    "core_roll_abort.json",
+)  # fmt: skip
 JOB, CFG, STATE, REFD = CTX_BASE, CTX_BASE + 64, CTX_BASE + 256, CTX_BASE + 1024
 CHUNK = 2000
 
@@ -44,7 +47,7 @@ def _golden_flight(name: str) -> Flight:
     d = json.loads((GOLDEN_DIR / name).read_text())["inputs"]
     ticks = []
     for row in d["ticks"]:
-        kw = dict(zip(TICK_FIELDS, row, strict=True))
+        kw = dict(zip(d.get("tick_fields", V1_TICK_FIELDS), row, strict=True))
         for b in ("sensor_fresh", "arm_request", "disarm_request", "clear_request", "boot_done"):
             kw[b] = bool(kw[b])
         ticks.append(TickInputs(**kw))
@@ -53,9 +56,9 @@ def _golden_flight(name: str) -> Flight:
     return Flight(_config_from_dict(d["config"]), ref, tuple(ticks), (True,) * len(ticks))
 
 
-def _run_batch(batch: Batch, fl: Flight) -> set[tuple[int, int]]:
+def _run_batch(batch: Batch, fl: Flight) -> tuple[set[tuple[int, int]], int]:
     """All ticks of a flight through b2_t_core_seq, compared tick by tick with core_step;
-    returns the (state, reason) pairs seen."""
+    returns the (state, reason) pairs seen and the ticks the bank loop ran."""
     m = batch.m
     store = m.image.addr("b2_ref_store")
     size = m.image.addr("b2_ref_store_end") - store
@@ -67,6 +70,7 @@ def _run_batch(batch: Batch, fl: Flight) -> set[tuple[int, int]]:
     batch.write(STATE, pack_state(st))
     window = fl.cfg.baro.window
     seen: set[tuple[int, int]] = set()
+    banked = 0
     for k0 in range(0, len(fl.ticks), CHUNK):
         part = fl.ticks[k0 : k0 + CHUNK]
         pres = fl.ref_present[k0 : k0 + CHUNK]
@@ -87,28 +91,34 @@ def _run_batch(batch: Batch, fl: Flight) -> set[tuple[int, int]]:
             where = f"tick {k0 + k} ({inp}, ref={'yes' if p else 'None'})"
             assert repr(c_out) == repr(out), where
             seen.add((out.state, out.reason))
+            banked += out.lateral_active
             if c_raw != pack_state(st) or k % 97 == 0:
                 assert repr(unpack_state(c_raw, window)) == repr(st), where
     assert len(fl.ticks) > 0
-    return seen
+    return seen, banked
 
 
 @pytest.mark.parametrize("name", GOLDEN_FLIGHTS)
 def test_golden_flights_batch(batch: Batch, name: str) -> None:
-    seen = _run_batch(batch, _golden_flight(name))
+    seen, banked = _run_batch(batch, _golden_flight(name))
     assert {s for s, _ in seen} >= {2, 3, 4}
+    assert (banked > 0) == (name in ("core_turn.json", "core_roll_abort.json"))
 
 
 def test_100k_ticks_of_random_flights(batch: Batch) -> None:
     seen: set[tuple[int, int]] = set()
-    total = 0
-    for seed in range(26):
-        fl = random_flight(seed, 4000)
-        seen |= _run_batch(batch, fl)
+    total = banked = 0
+    for seed in range(34):
+        fl = random_flight(seed, 4000, turn=seed >= 26)  # the last 8: banked turns
+        s, b = _run_batch(batch, fl)
+        seen |= s
+        banked += b
         total += len(fl.ticks)
     assert total >= 100_000
-    # every transition's reason was taken at least once, every state reached
-    assert {r for _, r in seen} == set(range(13)), sorted(seen)
+    # every transition's reason was taken at least once (the roll abort too), every state
+    # reached, and the bank loop ran on thousands of those ticks
+    assert {r for _, r in seen} == {int(r) for r in Reason}, sorted(seen)
+    assert banked > 2000
     assert {s for s, _ in seen} >= set(range(1, 7))
 
 
@@ -173,4 +183,4 @@ def test_runaway_call_is_an_arm_fault(arm_image: ElfImage) -> None:
 
 
 def test_abi_sizes_match_the_c_structs() -> None:
-    assert (CORE_STATE.size, TICK_INPUTS.size, TICK_OUTPUTS.size) == (376, 32, 112)
+    assert (CORE_STATE.size, TICK_INPUTS.size, TICK_OUTPUTS.size) == (400, 48, 168)

@@ -34,12 +34,12 @@ from firmware_emulator.core.controller import (
     core_init,
     core_step,
 )
-from firmware_emulator.core.lateral import LateralConfig
+from firmware_emulator.core.lateral import LateralConfig, LateralInputs, lateral_step
 from firmware_emulator.core.pd import PdConfig, PdInputs, pd_reset, pd_step
 from firmware_emulator.core.reference import RefView
 from firmware_emulator.core.state_machine import FcState, next_state_mask
 from firmware_emulator.core.trigger import TriggerConfig, trigger_init, trigger_step
-from tests.firmware_core.scenarios import Event, launch_table, sensor_ticks
+from tests.firmware_core.scenarios import Event, launch_table, sensor_ticks, turn_table, turn_ticks
 
 GOLDEN_DIR = Path(__file__).with_name("golden")
 I32 = (fp.INT32_MIN, fp.INT32_MAX)
@@ -263,6 +263,51 @@ def replay_core(data: dict[str, Any]) -> dict[str, Any]:
     return cols
 
 
+def _turn_inputs(kind: str) -> dict[str, Any]:
+    """A lateral flight (the bank loop runs), recorded with its field names."""
+    ev = Event(arm_at=5, launch_at=40, clear_at=110 if kind == "roll_abort" else None)
+    ticks = turn_ticks(200, ev, seed=43, roll_spike_at=80 if kind == "roll_abort" else None)
+    return {
+        "config": dataclasses.asdict(CoreConfig()),
+        "ref": dataclasses.asdict(turn_table()),
+        "tick_fields": TICK_FIELDS,
+        "output_fields": OUTPUT_FIELDS,
+        "ticks": [[int(getattr(t, f)) for f in TICK_FIELDS] for t in ticks],
+    }
+
+
+# ---------------------------------------------------------------- lateral block
+
+LATERAL_IN = [f.name for f in dataclasses.fields(LateralInputs)]
+
+
+def _lateral_inputs() -> dict[str, Any]:
+    rng = random.Random(17)
+    pi = fp.PI_Q16
+    rows = []
+    for _ in range(300):
+        rows.append(
+            [rng.randint(-pi // 2, pi // 2), rng.randint(-3 * pi, 3 * pi),
+             rng.randint(-20000, 20000), rng.randint(-1000, 7000), rng.randint(-1000, 7000),
+             rng.randint(-pi // 2, pi // 2), rng.randint(-300000, 300000), rng.randint(-pi, pi),
+             rng.randint(-pi, pi)]
+        )  # fmt: skip
+    rows += [[fp.INT32_MAX] * 9, [fp.INT32_MIN] * 9, [pi, -pi, 0, 0, 0, -pi, 0, pi, -pi]]
+    cfg = LateralConfig(rot_gain=-(1 << 15), kp_roll=3 << 16, kd_roll=1 << 14)
+    return {"config": dataclasses.asdict(cfg), "rows": rows}
+
+
+def replay_lateral(data: dict[str, Any]) -> dict[str, Any]:
+    cfg = LateralConfig(**data["inputs"]["config"])
+    names = ("yaw_rel", "roll_err", "yaw_err", "bank", "tail_rot", "retract_r", "retract_l")
+    out: dict[str, list[int]] = {k: [] for k in names}
+    for row in data["inputs"]["rows"]:
+        o = lateral_step(cfg, LateralInputs(**dict(zip(LATERAL_IN, row, strict=True))))
+        for k in names:
+            out[k].append(getattr(o, k))
+    return out
+
+
 # ---------------------------------------------------------------- files
 
 GOLDEN: dict[str, tuple[Callable[[], Any], Callable[[dict[str, Any]], Any]]] = {
@@ -277,6 +322,9 @@ GOLDEN: dict[str, tuple[Callable[[], Any], Callable[[dict[str, Any]], Any]]] = {
     "core_nominal.json": (lambda: _core_inputs("nominal"), replay_core),
     "core_abort.json": (lambda: _core_inputs("abort"), replay_core),
     "core_timeout.json": (lambda: _core_inputs("timeout"), replay_core),
+    "lateral.json": (_lateral_inputs, replay_lateral),
+    "core_turn.json": (lambda: _turn_inputs("nominal"), replay_core),
+    "core_roll_abort.json": (lambda: _turn_inputs("roll_abort"), replay_core),
 }
 
 
