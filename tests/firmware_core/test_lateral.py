@@ -46,15 +46,34 @@ def q(x: float) -> int:
 
 
 def inputs(**kw: int) -> LateralInputs:
-    base = {"roll_ref": 0, "yaw_ref": 0, "tail_rot_ref": 0, "retract_r_ref": 0,
-            "retract_l_ref": 0, "roll": 0, "roll_rate": 0, "yaw": 0, "yaw_zero": 0}  # fmt: skip
+    base = {
+        "roll_ref": 0,
+        "yaw_ref": 0,
+        "tail_rot_ref": 0,
+        "retract_r_ref": 0,
+        "retract_l_ref": 0,
+        "roll": 0,
+        "roll_rate": 0,
+        "yaw": 0,
+        "yaw_zero": 0,
+    }
     return LateralInputs(**{**base, **kw})
 
 
 def test_on_the_plan_the_loop_feeds_the_plan_forward() -> None:
     cfg = LateralConfig(rot_gain=q(0.5))
-    o = lateral_step(cfg, inputs(roll_ref=q(0.3), roll=q(0.3), yaw_ref=q(0.5), yaw=q(0.5),
-                                 tail_rot_ref=1234, retract_r_ref=500, retract_l_ref=0))  # fmt: skip
+    o = lateral_step(
+        cfg,
+        inputs(
+            roll_ref=q(0.3),
+            roll=q(0.3),
+            yaw_ref=q(0.5),
+            yaw=q(0.5),
+            tail_rot_ref=1234,
+            retract_r_ref=500,
+            retract_l_ref=0,
+        ),
+    )
     assert (o.roll_err, o.yaw_err, o.bank) == (0, 0, 0)
     assert (o.tail_rot, o.retract_r, o.retract_l) == (1234, 500, 0)
 
@@ -77,8 +96,9 @@ def test_a_bank_short_of_the_plan_retracts_the_right_wing() -> None:
 def test_the_heading_error_asks_for_bank_up_to_its_limit() -> None:
     cfg = LateralConfig(kp_roll=Q, kd_roll=0, kp_yaw=Q // 2, bank_corr_max=q(20 * DEG))
     # 20 deg behind the plan's heading: 10 deg more bank
-    o = lateral_step(cfg, inputs(roll_ref=q(30 * DEG), roll=q(30 * DEG), yaw_ref=q(60 * DEG),
-                                 yaw=q(40 * DEG)))  # fmt: skip
+    o = lateral_step(
+        cfg, inputs(roll_ref=q(30 * DEG), roll=q(30 * DEG), yaw_ref=q(60 * DEG), yaw=q(40 * DEG))
+    )
     assert o.yaw_err == q(60 * DEG) - q(40 * DEG)
     assert o.roll_err == pytest.approx(q(10 * DEG), abs=2)
     # 80 deg behind: clamped at 20 deg
@@ -115,8 +135,17 @@ def test_the_d_term_damps_the_measured_roll_rate() -> None:
 
 def test_gains_at_zero_leave_the_plan_open_loop() -> None:
     cfg = LateralConfig(kp_roll=0, kd_roll=0, kp_yaw=Q)
-    o = lateral_step(cfg, inputs(roll_ref=q(0.5), roll=q(-0.5), roll_rate=q(3), yaw_ref=q(1),
-                                 tail_rot_ref=700, retract_r_ref=300))  # fmt: skip
+    o = lateral_step(
+        cfg,
+        inputs(
+            roll_ref=q(0.5),
+            roll=q(-0.5),
+            roll_rate=q(3),
+            yaw_ref=q(1),
+            tail_rot_ref=700,
+            retract_r_ref=300,
+        ),
+    )
     assert (o.bank, o.tail_rot, o.retract_r, o.retract_l) == (0, 700, 300, 0)
 
 
@@ -130,14 +159,26 @@ def test_retraction_stays_within_the_fold_travel() -> None:
 def test_against_a_float_model_on_realistic_inputs() -> None:
     """The integer loop against the same law in float64: within a few LSB (floor products)."""
     rng = random.Random(11)
-    cfg = LateralConfig(kp_roll=q(1.3), kd_roll=q(0.07), kp_yaw=q(0.6),
-                        bank_corr_max=q(25 * DEG), rot_gain=q(-0.4), fold_gain=q(0.08))  # fmt: skip
+    cfg = LateralConfig(
+        kp_roll=q(1.3),
+        kd_roll=q(0.07),
+        kp_yaw=q(0.6),
+        bank_corr_max=q(25 * DEG),
+        rot_gain=q(-0.4),
+        fold_gain=q(0.08),
+    )
     for _ in range(3000):
-        v = {"roll_ref": rng.uniform(-1, 1), "yaw_ref": rng.uniform(-6, 6),
-             "tail_rot_ref": rng.uniform(-0.3, 0.3), "retract_r_ref": rng.uniform(0, 0.05),
-             "retract_l_ref": rng.uniform(0, 0.05), "roll": rng.uniform(-1, 1),
-             "roll_rate": rng.uniform(-5, 5), "yaw": rng.uniform(-3.1, 3.1),
-             "yaw_zero": rng.uniform(-3.1, 3.1)}  # fmt: skip
+        v = {
+            "roll_ref": rng.uniform(-1, 1),
+            "yaw_ref": rng.uniform(-6, 6),
+            "tail_rot_ref": rng.uniform(-0.3, 0.3),
+            "retract_r_ref": rng.uniform(0, 0.05),
+            "retract_l_ref": rng.uniform(0, 0.05),
+            "roll": rng.uniform(-1, 1),
+            "roll_rate": rng.uniform(-5, 5),
+            "yaw": rng.uniform(-3.1, 3.1),
+            "yaw_zero": rng.uniform(-3.1, 3.1),
+        }
         o = lateral_step(cfg, LateralInputs(**{k: q(x) for k, x in v.items()}))
 
         def wrap(a: float) -> float:
@@ -150,11 +191,13 @@ def test_against_a_float_model_on_realistic_inputs() -> None:
         bank = 1.3 * e_roll - 0.07 * v["roll_rate"]
         travel = 0.22 - 0.132
         exp = {
-            "yaw_err": e_yaw, "roll_err": e_roll, "bank": bank,
+            "yaw_err": e_yaw,
+            "roll_err": e_roll,
+            "bank": bank,
             "tail_rot": v["tail_rot_ref"] - 0.4 * bank,
             "retract_r": max(0.0, min(travel, v["retract_r_ref"] + 0.08 * bank)),
             "retract_l": max(0.0, min(travel, v["retract_l_ref"] - 0.08 * bank)),
-        }  # fmt: skip
+        }
         if abs(abs(e_yaw) - math.pi) < 1e-3:
             continue  # on the wrap's seam either side is right
         for name, x in exp.items():
