@@ -50,6 +50,7 @@ from groundstation.link.ftp import FtpUpload
 from groundstation.link.params import ParamReadAll, ParamWrite
 from groundstation.telemetry.tlog import TlogWriter
 from protocols.hil import TELEMETRY_BAUD
+from protocols.wire import Fault
 
 FC_STATE_NAMES = {0: "BOOT", 1: "IDLE", 2: "REFERENCE_LOADED", 3: "ARMED", 4: "FLYING",
                   5: "DONE", 6: "ABORT"}  # fmt: skip
@@ -94,6 +95,7 @@ class FlightResult:
     telemetry_frames: int
     telemetry_lost: int  # FC frames missing from the sequence numbers
     fc_tx_dropped: int  # frames the FC's TX queue dropped (B2_FC_STATUS)
+    fc_faults: int  # the flight computer's latched B2_FAULT bits (B2_FC_STATUS.faults)
     throttle_max: float
     sim_s: float
     wall_s: float  # the lockstep loop: both processes, pty links, tlog recording
@@ -327,6 +329,7 @@ def _result(  # noqa: PLR0917
         telemetry_frames=session.link.codec.stats.frames,
         telemetry_lost=session.link.lost_frames(),
         fc_tx_dropped=status.tx_dropped if status else 0,
+        fc_faults=status.faults if status else 0,
         throttle_max=float(thr.max()) if thr.size else 0.0,
         sim_s=float(t[-1] + dt) if t.size else 0.0,
         wall_s=times[0],
@@ -356,7 +359,8 @@ def summary(res: FlightResult) -> str:
     lines = [
         f"launch: {res.launch.speed_ms:.2f} m/s at {deg(res.launch.angle_rad):.1f} deg "
         f"(throw {res.launch.duration_s * 1e3:.0f} ms), seed {res.seed}",
-        f"outcome: {res.outcome}; flight computer state {res.fc_state}",
+        f"outcome: {res.outcome}; flight computer state {res.fc_state}"
+        + (f" (faults {Fault.describe(res.fc_faults)})" if res.fc_faults else ""),
     ]
     if res.trigger_s is None:
         lines.append("trigger: never fired (throttle never on)")
