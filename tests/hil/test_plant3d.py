@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from groundstation.hil import plant3d as P
+from groundstation.hil import plant3d as p3
 from groundstation.hil.flight import shared_plant, shared_plant_3d
 from groundstation.hil.launch_profile import HandLaunch
 from groundstation.hil.plant import Plant
@@ -21,11 +21,11 @@ G = B2Params().environment.gravity_ms2
 
 
 @pytest.fixture(scope="module")
-def noaero3d() -> P.Plant3D:
-    return P.Plant3D(P.planning_model_3d(aero=False))
+def noaero3d() -> p3.Plant3D:
+    return p3.Plant3D(p3.planning_model_3d(aero=False))
 
 
-def _fly(plant: Plant | P.Plant3D, ticks: int, commands: list[tuple[float, float]]) -> np.ndarray:
+def _fly(plant: Plant | p3.Plant3D, ticks: int, commands: list[tuple[float, float]]) -> np.ndarray:
     """A hand launch at 20 deg then the given hindlimb commands at full throttle; rows of
     (pitch, p_x, p_z, v_x, v_z) after each tick."""
     plant.set_state(plant.rest_state())
@@ -54,18 +54,18 @@ def test_at_rest_laterally_it_flies_the_longitudinal_plants_launch() -> None:
     assert np.ptp(a[:, 0]) > math.radians(10)  # and it did fly: the pitch moved
 
 
-def test_the_robot_com_is_ballistic_while_everything_moves(noaero3d: P.Plant3D) -> None:
+def test_the_robot_com_is_ballistic_while_everything_moves(noaero3d: p3.Plant3D) -> None:
     """No aerodynamics, the wings flapping, both hindlimbs and both folds moving, banked and
     yawing: the whole robot's CoM moves under gravity alone, which checks the actuated
     coordinates' positions, rates and accelerations against each other and the 3D model."""
     m3 = build_model3d(B2Params(), aerodynamics=False)
-    coords = P.coordinates_function(noaero3d.model)
+    coords = p3.coordinates_function(noaero3d.model)
     p = noaero3d.parameters.vector()
     x = noaero3d.rest_state()
-    x[P.IDX_ROLL], x[P.IDX_PITCH] = 0.3, 0.2
-    x[P.IDX_ROLLD], x[P.IDX_YAWD] = 1.0, -2.0
-    x[P.IDX_VX], x[P.IDX_VZ], x[P.IDX_VY] = 8.0, 2.0, 0.5
-    x[P.IDX_OMEGA] = noaero3d.omega_nominal
+    x[p3.IDX_ROLL], x[p3.IDX_PITCH] = 0.3, 0.2
+    x[p3.IDX_ROLLD], x[p3.IDX_YAWD] = 1.0, -2.0
+    x[p3.IDX_VX], x[p3.IDX_VZ], x[p3.IDX_VY] = 8.0, 2.0, 0.5
+    x[p3.IDX_OMEGA] = noaero3d.omega_nominal
     noaero3d.set_state(x)
 
     def com(u: list[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -80,7 +80,7 @@ def test_the_robot_com_is_ballistic_while_everything_moves(noaero3d: P.Plant3D) 
         u = [0.3 * math.sin(k / 5), 0.2 * math.cos(k / 7), 1.0, 0.2 + 0.02 * math.sin(k / 3),
              0.16 + 0.03 * math.cos(k / 4)]  # fmt: skip
         noaero3d.step(u[0], u[1], u[2], 0.01, False, (u[3], u[4]))
-        spin.append(noaero3d.x[P.IDX_ROLL])
+        spin.append(noaero3d.x[p3.IDX_ROLL])
     c1, v1 = com(u)
     t = 0.3
     expect = c0 + v0 * t + np.array([0.0, 0.0, -0.5 * G * t * t])
@@ -99,17 +99,17 @@ def test_the_planned_turn_flies_open_loop_as_planned() -> None:
     pl = shared_plant_3d()
     x = pl.rest_state()
     th = ref.launch_angle_rad
-    x[P.IDX_ROLL], x[P.IDX_PITCH] = ref.launch_roll_rad, th
-    x[P.IDX_VX], x[P.IDX_VZ] = 9 * math.cos(th), 9 * math.sin(th)
-    x[P.IDX_OMEGA] = pl.omega_nominal
+    x[p3.IDX_ROLL], x[p3.IDX_PITCH] = ref.launch_roll_rad, th
+    x[p3.IDX_VX], x[p3.IDX_VZ] = 9 * math.cos(th), 9 * math.sin(th)
+    x[p3.IDX_OMEGA] = pl.omega_nominal
     pl.set_state(x)
     assert ref.roll is not None and ref.yaw is not None and ref.tail_rot is not None
     assert ref.fold_r is not None and ref.fold_l is not None
     for k in range(50):
-        assert pl.x[P.IDX_ROLL] == pytest.approx(ref.roll[k], abs=math.radians(1.0))
-        assert pl.x[P.IDX_YAW] == pytest.approx(ref.yaw[k], abs=math.radians(1.0))
-        assert pl.x[P.IDX_PITCH] == pytest.approx(ref.pitch[k], abs=math.radians(2.0))
-        assert pl.x[P.IDX_PZ] == pytest.approx(ref.alt[k], abs=0.03)
+        assert pl.x[p3.IDX_ROLL] == pytest.approx(ref.roll[k], abs=math.radians(1.0))
+        assert pl.x[p3.IDX_YAW] == pytest.approx(ref.yaw[k], abs=math.radians(1.0))
+        assert pl.x[p3.IDX_PITCH] == pytest.approx(ref.pitch[k], abs=math.radians(2.0))
+        assert pl.x[p3.IDX_PZ] == pytest.approx(ref.alt[k], abs=0.03)
         t, r = ref.tail[k], ref.tail_rot[k]
         pl.step(t + r, t - r, 1.0, 0.01, False, (ref.fold_r[k], ref.fold_l[k]))
 
@@ -127,20 +127,20 @@ def test_parameters_are_inputs_not_constants() -> None:
     for payload in (0.0, 0.02):
         pl.set_parameters(replace(nominal, payload_kg=payload))
         x = pl.rest_state()
-        x[P.IDX_VX], x[P.IDX_OMEGA] = 8.0, pl.omega_nominal
+        x[p3.IDX_VX], x[p3.IDX_OMEGA] = 8.0, pl.omega_nominal
         pl.set_state(x)
         for _ in range(30):
             pl.step(0.0, 0.0, 1.0, 0.01, False)
-        out.append(pl.x[P.IDX_PZ])
+        out.append(pl.x[p3.IDX_PZ])
     pl.set_parameters(nominal)
     assert pl.tick_fn is fn
     assert out[1] < out[0] - 0.01  # 20 g more: lower after 0.3 s
     with pytest.raises(ValueError, match="servo_tau_pos_s"):
-        P.PlantParameters(servo_tau_pos_s=0.0)
+        p3.PlantParameters(servo_tau_pos_s=0.0)
 
 
 def test_a_fold_command_outside_the_travel_stops_at_the_mechanical_end() -> None:
-    pl = P.Plant3D(P.planning_model_3d(aero=False), integrator="vm")
+    pl = p3.Plant3D(p3.planning_model_3d(aero=False), integrator="vm")
     pl.set_state(pl.rest_state())
     for _ in range(60):
         pl.step(0.0, 0.0, 0.0, 0.01, True, (0.0, 0.5))
@@ -150,9 +150,9 @@ def test_a_fold_command_outside_the_travel_stops_at_the_mechanical_end() -> None
 
 
 def test_divergence_is_an_error_not_nan() -> None:
-    pl = P.Plant3D(P.planning_model_3d(aero=False), integrator="vm")
+    pl = p3.Plant3D(p3.planning_model_3d(aero=False), integrator="vm")
     x = pl.rest_state()
-    x[P.IDX_ROLL] = float("nan")
+    x[p3.IDX_ROLL] = float("nan")
     pl.set_state(x)
     with pytest.raises(FloatingPointError, match="diverged"):
         pl.step(0.0, 0.0, 0.0, 0.01, False)
