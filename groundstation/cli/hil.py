@@ -9,7 +9,12 @@ pitch and altitude).
 ``b2gs demo [--out DIR]`` plans the default launch (cached after the first time), flies it,
 and writes into ``DIR`` (``./b2gs-demo``): the plan ``launch.b2r``, the ``flight.tlog``, its
 CSV export ``tlog-csv/`` (one table per message), ``flight.csv`` (plant truth against the
-reference) and the Fig. 6-style ``fig6.png``.
+reference) and the Fig. 6-style ``fig6.png``. ``b2gs demo --turn`` does the same for the
+banked turn (``turn.b2r``, flown on the 3D plant with the bank loop) and draws Fig. 5 flown
+against planned, ``fig5.png`` (3D path and its xy projection, roll and yaw against time).
+
+A reference with roll and yaw channels (a turn) is flown on the 3D plant; ``--plot`` and the
+Monte Carlo figure are then Fig. 5 instead of Fig. 6.
 """
 
 from __future__ import annotations
@@ -66,6 +71,17 @@ def _fly_one(ref: Reference, cfg: FlightConfig, log: Path | None) -> FlightResul
     return res
 
 
+def _figure(ref: Reference, flights: list[FlightResult], path: Path | str, title: str) -> Path:
+    """Fig. 5 for a turn, Fig. 6 for a launch."""
+    if ref.lateral:
+        from groundstation.hil.turn_plots import figure5  # noqa: PLC0415
+
+        return figure5(ref, flights, path, title=title)
+    from groundstation.hil.plots import figure6  # noqa: PLC0415
+
+    return figure6(ref, flights, path, title=title)
+
+
 def _run_hil(args: argparse.Namespace) -> int:
     ref = _reference(args)
     cfg = _config(args)
@@ -73,16 +89,18 @@ def _run_hil(args: argparse.Namespace) -> int:
     if args.runs == 1:
         res = _fly_one(ref, cfg, Path(args.log) if args.log else None)
         if args.plot:
-            from groundstation.hil.plots import figure6  # noqa: PLC0415
-
-            print(f"plot: {figure6(ref, [res], args.plot)}")
+            print(f"plot: {_figure(ref, [res], args.plot, _default_title(ref, 1))}")
         return 0
     return _monte_carlo(args, ref, cfg, out)
 
 
+def _default_title(ref: Reference, n: int) -> str:
+    what = "banked turn" if ref.lateral else "launch"
+    return f"Planned vs HIL-flown {what}" if n == 1 else f"{n} HIL {what}s"
+
+
 def _monte_carlo(args: argparse.Namespace, ref: Reference, cfg: FlightConfig, out: Path) -> int:
     from groundstation.hil import montecarlo  # noqa: PLC0415
-    from groundstation.hil.plots import figure6  # noqa: PLC0415
 
     log_dir = out / "tlogs" if args.log_all else None
     if log_dir is not None:
@@ -97,6 +115,8 @@ def _monte_carlo(args: argparse.Namespace, ref: Reference, cfg: FlightConfig, ou
             f"pitch RMS {tk.rms_pitch_deg:.1f} deg (avg {tk.rms_pitch_avg_deg:.1f}), "
             f"alt RMS {tk.rms_alt_m:.3f} m"
         )  # fmt: skip
+        if r.lateral is not None and r.trigger_s is not None:
+            trig += f", final yaw error {r.lateral.final_yaw_error_deg:+.1f} deg"
         print(f"  seed {r.seed}: {r.outcome}, {trig}, {r.realtime_factor:.1f}x real time")
 
     print(f"flying {args.runs} launches (seeds {cfg.seed}..{cfg.seed + args.runs - 1}) ...")
@@ -110,8 +130,12 @@ def _monte_carlo(args: argparse.Namespace, ref: Reference, cfg: FlightConfig, ou
             f"{len(flown)}/{args.runs} flights triggered: pitch RMS error "
             f"{min(rp):.2f}..{max(rp):.2f} deg, altitude RMS error {min(ra):.3f}..{max(ra):.3f} m"
         )
-    plot = Path(args.plot) if args.plot else out / "fig6.png"
-    print(f"plot: {figure6(ref, camp.flights, plot, title=f'{len(flown)} HIL launches')}")
+        ye = [f.lateral.final_yaw_error_deg for f in flown if f.lateral is not None]
+        if ye:
+            print(f"final yaw error {min(ye):+.1f}..{max(ye):+.1f} deg (the plan's heading)")
+    name = "fig5.png" if ref.lateral else "fig6.png"
+    plot = Path(args.plot) if args.plot else out / name
+    print(f"plot: {_figure(ref, list(camp.flights), plot, _default_title(ref, len(flown)))}")
     if camp.failed:
         raise HilError(f"{len(camp.failed)} of {args.runs} flights failed (see above)")
     return 0
@@ -119,21 +143,27 @@ def _monte_carlo(args: argparse.Namespace, ref: Reference, cfg: FlightConfig, ou
 
 def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.hil.export import write_flight_csv  # noqa: PLC0415
-    from groundstation.hil.plots import figure6  # noqa: PLC0415
     from groundstation.telemetry.export import export  # noqa: PLC0415
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        ref = _reference(args)
-    except HilError as exc:
-        if args.ref or "no launch planner" not in str(exc):
-            raise
-        ref = _fallback_reference()
-    ref_path = out / "launch.b2r"
+    if args.turn:
+        ref = _turn_reference(args)
+    else:
+        try:
+            ref = _reference(args)
+        except HilError as exc:
+            if args.ref or "no launch planner" not in str(exc):
+                raise
+            ref = _fallback_reference()
+    ref_path = out / ("turn.b2r" if ref.lateral else "launch.b2r")
     ref_path.write_bytes(ref.data)
+    extra = ""
+    if ref.lateral and ref.yaw is not None:
+        extra = (f", bank {math.degrees(ref.launch_roll_rad):.0f} deg, yaw to "
+                 f"{math.degrees(ref.yaw[-1]):.0f} deg")  # fmt: skip
     print(f"plan: {ref_path} ({ref.duration_s:.2f} s, launch angle "
-          f"{math.degrees(ref.launch_angle_rad):.1f} deg)")  # fmt: skip
+          f"{math.degrees(ref.launch_angle_rad):.1f} deg{extra})")  # fmt: skip
     log = out / "flight.tlog"
     if log.exists():
         log.unlink()  # a demo run replaces the previous one
@@ -142,8 +172,20 @@ def _run_demo(args: argparse.Namespace) -> int:
     tables, _ = export(log, "csv", out / "tlog-csv")
     print(f"csv: {out / 'tlog-csv'} (the .tlog, one CSV per message: {len(tables)} tables)")
     print(f"csv: {write_flight_csv(res, ref, out / 'flight.csv')} (plant truth vs reference)")
-    print(f"plot: {figure6(ref, [res], out / 'fig6.png', title='Planned vs HIL-flown launch')}")
+    fig = out / ("fig5.png" if ref.lateral else "fig6.png")
+    print(f"plot: {_figure(ref, [res], fig, _default_title(ref, 1))}")
     return 0
+
+
+def _turn_reference(args: argparse.Namespace) -> Reference:
+    if args.ref:
+        ref = load(args.ref)
+        if not ref.lateral:
+            raise HilError(f"{args.ref} has no roll and yaw channels: it is not a turn")
+        return ref
+    from groundstation.hil.turn_source import flyable_turn  # noqa: PLC0415
+
+    return flyable_turn(log=lambda m: print(m, file=sys.stderr))
 
 
 def _fallback_reference() -> Reference:
@@ -197,4 +239,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     d = sub.add_parser("demo", help="plan the default launch, fly it in HIL, export and plot")
     _common(d)
     d.add_argument("--out", default="b2gs-demo", help="output directory (./b2gs-demo)")
+    d.add_argument(
+        "--turn",
+        action="store_true",
+        help="the banked turn instead: plan it (once, cached), fly it on the 3D plant, "
+        "draw Fig. 5 flown against planned",
+    )
     d.set_defaults(func=_run_demo)

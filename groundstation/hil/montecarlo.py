@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from groundstation.errors import B2Error, HilError
-from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.hil.flight import FlightConfig, FlightResult, fly, plant_for
 from groundstation.hil.reference import Reference, from_bytes
 from protocols.errors import ProtocolError
 
@@ -51,7 +51,7 @@ def run_one(
     """One flight in a worker (top level, so it pickles)."""
     try:
         ref = from_bytes(ref_data)
-        return fly(ref, cfg, log_path=log_path, plant=shared_plant(integrator=cfg.integrator))
+        return fly(ref, cfg, log_path=log_path, plant=plant_for(ref, cfg.integrator))
     except (B2Error, ProtocolError, OSError) as exc:
         return FailedFlight(cfg.seed, str(exc))
 
@@ -96,7 +96,7 @@ def campaign(
     """Fly ``runs`` flights with seeds ``cfg.seed + i`` on ``ex``; results in seed order."""
     if runs < 1:
         raise HilError(f"runs must be >= 1, got {runs}")
-    shared_plant(integrator=cfg.integrator)  # compile once here: workers load the cached .so
+    plant_for(ref, cfg.integrator)  # compile once here: workers load the cached .so
     futures = []
     for i in range(runs):
         log = None if log_dir is None else str(Path(log_dir) / f"flight-{cfg.seed + i:04d}.tlog")

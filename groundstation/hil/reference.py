@@ -38,7 +38,9 @@ class Reference:
     tail_rot: np.ndarray | None = None
     fold_r: np.ndarray | None = None  # m
     fold_l: np.ndarray | None = None
-    py: np.ndarray | None = None  # m, the plan's lateral position when it has one
+    #: m, the plan's CoM path when the table carries it (ground only: not read on board)
+    px: np.ndarray | None = None
+    py: np.ndarray | None = None
 
     @property
     def lateral(self) -> bool:
@@ -91,6 +93,8 @@ def from_bytes(data: bytes, source: str = "reference") -> Reference:
         tail_rot=opt("tail_rot"),
         fold_r=opt("fold_r"),
         fold_l=opt("fold_l"),
+        px=opt("px"),
+        py=opt("py"),
     )
 
 

@@ -10,7 +10,8 @@ wingbeat's +-12 deg ripple and a tracking margin) and the altitude kept within
 :data:`ALTITUDE_BAND_M` of the release point (a level-ish turn, as a flight arena allows).
 About 15 s with a warm derivative cache. The result is cached as
 ``<b2gs cache>/plans/flyable-turn-<key>.b2r``, the key hashing the parameters, these
-constraints and the planner's source.
+constraints and the planner's source. Beside the flight computer's channels the table
+carries the planned CoM path (``px``, ``py``: ignored on board) for Fig. 5.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import hashlib
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from groundstation.fileio import write_atomic
 from groundstation.hil.reference import Reference, from_bytes
 from protocols import b2r
@@ -26,6 +29,7 @@ from protocols.dialect import cache_dir
 
 PITCH_MAX_DEG = 40.0
 ALTITUDE_BAND_M = (-1.0, 1.5)
+_FORMAT = 2  # bump when the table's content changes (2: with px, py)
 _SOURCES = ("turn.py", "turn_export.py", "model3d.py", "pfl3d.py", "kinematics3d.py",
             "implicit.py", "params.py", "b2_params.toml")  # fmt: skip
 
@@ -35,7 +39,7 @@ def _key() -> str:
     from groundstation.planning.params import default_toml  # noqa: PLC0415
 
     h = hashlib.sha256(default_toml().encode())
-    h.update(repr((PITCH_MAX_DEG, ALTITUDE_BAND_M)).encode())
+    h.update(repr((PITCH_MAX_DEG, ALTITUDE_BAND_M, _FORMAT)).encode())
     root = Path(str(planning.__file__)).parent
     for name in _SOURCES:
         h.update((root / name).read_bytes())
@@ -74,7 +78,12 @@ def plan_flyable_turn() -> bytes:
     if not result.success:
         raise PlanInfeasible(turn._infeasible("the flyable minimum-effort turn", result))
     plan = turn.TurnPlan(result, feas, ocp, params, yaw, roll0)
-    return b2r.encode(reference_table(sample_columns(plan)))
+    cols = sample_columns(plan)
+    # the CoM path too, for Fig. 5 (channels the flight computer carries and ignores)
+    x = np.atleast_2d(result.state(result.t0 + cols["time"]))
+    cols["px"] = x[:, STATE_NAMES.index("p_x")]
+    cols["py"] = x[:, STATE_NAMES.index("p_y")]
+    return b2r.encode(reference_table(cols))
 
 
 def flyable_turn(*, log: Callable[[str], None] = print) -> Reference:
