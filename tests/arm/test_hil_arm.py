@@ -76,3 +76,16 @@ def test_arm_core_flight_gives_the_same_tlog_as_the_python_core(
     py_bytes = (tmp_path / "python.tlog").read_bytes()
     assert len(py_bytes) > 10_000
     assert (tmp_path / "arm.tlog").read_bytes() == py_bytes
+
+
+def test_a_banked_turn_checked_tick_by_tick_against_the_python_core(tmp_path: Path) -> None:
+    """The turn on the 3D plant with the bank loop, ``--core arm-checked``: every tick of the
+    flight (the lateral block, the folds, the heading zeroed at the trigger) bit-identical."""
+    from tests.hil.turn_ref import turn_reference  # noqa: PLC0415
+
+    res, stdout = _fly(turn_reference(), "arm-checked", tmp_path / "turn.tlog")
+    assert res.fc_state == "DONE" and res.lateral is not None
+    assert abs(res.lateral.final_yaw_error_deg) < 15.0
+    ticks, max_insn, _median, checked = (int(g) for g in _summary(stdout).groups())
+    assert checked == ticks > 300
+    assert max_insn < 1_800_000 // 100
