@@ -67,6 +67,17 @@ B2_CONTROL_Q: dict[str, QFormat] = {
 }
 
 
+#: Fixed-point fields of B2_LATERAL (b2.xml): angles and rates Q16.16 rad, rad/s; wing
+#: lengths Q16.16 m; the bank demand Q16.16 (dimensionless).
+B2_LATERAL_Q: dict[str, QFormat] = {
+    name: Q16_16
+    for name in (
+        "roll_meas", "roll_ref", "yaw_meas", "yaw_rel", "yaw_ref", "roll_err", "yaw_err",
+        "bank_cmd", "roll_rate", "fold_r_cmd", "fold_l_cmd",
+    )
+}  # fmt: skip
+
+
 def to_q(value: float, fmt: QFormat = Q16_16) -> int:
     """SI float to raw Q, rounding half away from zero; raises ValueError when not representable."""
     if not math.isfinite(value):

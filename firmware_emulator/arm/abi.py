@@ -10,6 +10,7 @@ instead of being silently wrapped.
 from __future__ import annotations
 
 import struct
+from dataclasses import fields
 
 from firmware_emulator.core.baro import MAX_WINDOW, BaroState
 from firmware_emulator.core.controller import CoreConfig, CoreState, TickInputs, TickOutputs
@@ -41,6 +42,8 @@ ABI_BLOCK: tuple[tuple[str, int], ...] = (
 )
 
 _PREARM_BITS = tuple(int(f) for f in PrearmFailure)  # enum order = bit order (code - 1)
+#: TickOutputs' lateral int32 fields, in the C struct's order (roll_meas .. ccr_fold_l)
+_LATERAL_OUT = tuple(f.name for f in fields(TickOutputs))[27:41]
 
 
 class AbiRangeError(ValueError):
@@ -137,9 +140,10 @@ def unpack_outputs(data: bytes) -> TickOutputs:
     (t_ref_ms, trig_us, state, prev, reason, faults, prearm, left, right, thr, ccr_l, ccr_r,
      ccr_t, index, pitch, pitch_ref, alt, alt_ref, e_p, e_a, tail, rot, sat, trig_ms,
      climb) = v[:25]  # fmt: skip
-    lateral, (armed, zeroed, active) = v[25:39], v[39:]
+    armed, zeroed, active = v[39:]
     return TickOutputs(
         state, prev, reason, faults, prearm_tuple(prearm), armed, left, right, thr, ccr_l,
         ccr_r, ccr_t, t_ref_ms, index, pitch, pitch_ref, alt, alt_ref, e_p, e_a, tail, rot,
-        sat, trig_us, trig_ms, climb, zeroed, *lateral, active,
+        sat, trig_us, trig_ms, climb, zeroed, **dict(zip(_LATERAL_OUT, v[25:39], strict=True)),
+        lateral_active=active,
     )  # fmt: skip

@@ -36,17 +36,18 @@ def write_flight_csv(res: FlightResult, ref: Reference, path: str | Path) -> Pat
     t_ref = res.t - res.trigger_s if res.trigger_s is not None else np.full(res.t.size, np.nan)
     inside = (t_ref >= 0) & (t_ref <= ref.duration_s)
     p_ref, a_ref = reference_at(ref, np.where(inside, t_ref, 0.0))
-    lateral = ref.roll is not None and ref.yaw is not None
-    if lateral:
+    lat_ref = None
+    if ref.roll is not None and ref.yaw is not None:
         t_in = np.where(inside, t_ref, 0.0)
-        r_ref, y_ref = np.interp(t_in, ref.t, ref.roll), np.interp(t_in, ref.t, ref.yaw)
+        lat_ref = (np.interp(t_in, ref.t, ref.roll), np.interp(t_in, ref.t, ref.yaw))
     with out.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(COLUMNS + (LATERAL_COLUMNS if lateral else ()))
+        w.writerow(COLUMNS + (LATERAL_COLUMNS if lat_ref is not None else ()))
         for i in range(res.t.size):
             ok = bool(inside[i])
             more = []
-            if lateral:
+            if lat_ref is not None:
+                r_ref, y_ref = lat_ref
                 more = [
                     f"{math.degrees(res.roll[i]):.4f}", f"{math.degrees(res.yaw[i]):.4f}",
                     f"{res.py[i]:.5f}",

@@ -224,7 +224,7 @@ def fly(
     cfg: FlightConfig | None = None,
     *,
     log_path: str | Path | None = None,
-    plant: Plant | None = None,
+    plant: Plant | Plant3D | None = None,
     on_started: Callable[[FcProcess], None] | None = None,
     on_tick: Callable[[TickRecord], None] | None = None,
 ) -> FlightResult:

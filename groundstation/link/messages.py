@@ -17,7 +17,7 @@ import struct
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
-from protocols.scales import B2_CONTROL_Q, from_q
+from protocols.scales import B2_CONTROL_Q, B2_LATERAL_Q, from_q
 
 MAV_PARAM_TYPE_INT32 = 6
 MAV_PARAM_TYPE_REAL32 = 9
@@ -326,6 +326,64 @@ class B2Control(Message):
 
 
 @dataclass(frozen=True, slots=True)
+class B2LateralSI:
+    """B2_LATERAL in SI units: seconds, rad, rad/s, m; pulses stay in microseconds."""
+
+    time_boot_s: float
+    roll_meas: float
+    roll_ref: float
+    yaw_meas: float
+    yaw_rel: float
+    yaw_ref: float
+    roll_err: float
+    yaw_err: float
+    bank_cmd: float
+    roll_rate: float
+    fold_r_cmd: float
+    fold_l_cmd: float
+    servo_fold_r: int
+    servo_fold_l: int
+    state: int
+    active: bool
+
+
+@dataclass(frozen=True, slots=True)
+class B2Lateral(Message):
+    """B2_LATERAL as sent (the bank loop, 10 Hz): Q16.16 raw integers
+    (``protocols.scales.B2_LATERAL_Q``)."""
+
+    NAME: ClassVar[str] = "B2_LATERAL"
+    time_boot_ms: int
+    roll_meas: int
+    roll_ref: int
+    yaw_meas: int
+    yaw_rel: int
+    yaw_ref: int
+    roll_err: int
+    yaw_err: int
+    bank_cmd: int
+    roll_rate: int
+    fold_r_cmd: int
+    fold_l_cmd: int
+    servo_fold_r: int
+    servo_fold_l: int
+    state: int
+    active: int
+
+    @property
+    def si(self) -> B2LateralSI:
+        q = {name: from_q(getattr(self, name), fmt) for name, fmt in B2_LATERAL_Q.items()}
+        return B2LateralSI(
+            time_boot_s=self.time_boot_ms / 1000.0,
+            servo_fold_r=self.servo_fold_r,
+            servo_fold_l=self.servo_fold_l,
+            state=self.state,
+            active=bool(self.active),
+            **q,
+        )
+
+
+@dataclass(frozen=True, slots=True)
 class OtherMessage(Message):
     """A message of the dialect that has no dataclass of its own (fields by name)."""
 
@@ -356,6 +414,7 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     HilActuatorControls,
     B2FcStatus,
     B2Control,
+    B2Lateral,
 )
 BY_NAME: dict[str, type[Message]] = {t.NAME: t for t in MESSAGE_TYPES}
 _BYTES_FIELDS = {"payload", "secret_key"}

@@ -17,6 +17,8 @@ from groundstation.hil.flight import FlightConfig, FlightResult, fly, summary
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.reference import Reference
 from groundstation.hil.sensors import SensorModel, SensorSample
+from groundstation.link.codec import MavCodec
+from groundstation.link.messages import B2Lateral
 from groundstation.telemetry.tlog import read_records
 from protocols import dialect
 from protocols.wire import Fault
@@ -78,6 +80,19 @@ def test_the_turns_telemetry_reaches_a_stock_parser(seeded: FlightResult) -> Non
         assert math.degrees(m.roll_meas / 65536 - truth) == pytest.approx(0, abs=3.0)
         assert 1000 <= m.servo_fold_r <= 2000 and 1000 <= m.servo_fold_l <= 2000
     assert max(m.yaw_rel / 65536 for m in active) > math.radians(60)
+    # and through the ground station's own codec: frozen dataclasses in SI units
+    codec = MavCodec()
+    ours = [
+        f.message
+        for rec in read_records(seeded.tlog)
+        if rec.link == 0
+        for f in codec.feed(rec.raw)
+        if isinstance(f.message, B2Lateral)
+    ]
+    assert len(ours) == len(lateral)
+    si = [m.si for m in ours if m.active]
+    assert si[-1].yaw_rel == pytest.approx(active[-1].yaw_rel / 65536)
+    assert all(0.13 <= s.fold_r_cmd <= 0.2201 for s in si)
 
 
 def test_same_seed_same_turn_log(seeded: FlightResult, ref: Reference, tmp_path: Path) -> None:
