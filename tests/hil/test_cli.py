@@ -15,6 +15,7 @@ from groundstation.hil.flight import FlightConfig, fly, shared_plant
 from groundstation.hil.lockstep import TickRecord
 from groundstation.hil.reference import from_bytes
 from groundstation.telemetry.tlog import read_records
+from tests.hil.turn_ref import turn_reference
 
 pytestmark = pytest.mark.slow
 
@@ -108,3 +109,35 @@ def test_interrupted_flight_leaves_no_flight_computer(ref_file: Path) -> None:
     assert pid is not None
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
+
+
+def test_demo_turn_flies_the_turn_and_draws_figure_5(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    turn_reference()  # planned (or read from the cache) outside the timed command
+    out_dir = tmp_path / "demo"
+    assert main(["demo", "--turn", "--out", str(out_dir)]) == 0
+    out = capsys.readouterr().out
+    for name in ("turn.b2r", "flight.tlog", "flight.csv", "fig5.png", "tlog-csv"):
+        assert (out_dir / name).exists() and str(out_dir / name) in out
+    assert "yaw: final" in out and "flight computer state DONE" in out
+    assert (out_dir / "tlog-csv" / "B2_LATERAL.csv").stat().st_size > 500
+    rows = [r for r in csv.DictReader((out_dir / "flight.csv").open()) if r["yaw_ref_deg"]]
+    assert len(rows) > 150
+    # the flown heading follows the planned one through the turn (15 deg at the end, at most)
+    assert abs(float(rows[-1]["yaw_deg"]) - float(rows[-1]["yaw_ref_deg"])) < 15.0
+    assert (out_dir / "fig5.png").stat().st_size > 30_000
+
+
+def test_monte_carlo_of_a_turn_draws_its_band(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    ref = tmp_path / "turn.b2r"
+    ref.write_bytes(turn_reference().data)
+    code = main(["hil", "--ref", str(ref), "--runs", "2", "--workers", "2", "--out",
+                 str(tmp_path)])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "2/2 flights triggered" in captured.out
+    assert "final yaw error" in captured.out
+    assert (tmp_path / "fig5.png").stat().st_size > 30_000
