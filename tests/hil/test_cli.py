@@ -141,3 +141,11 @@ def test_monte_carlo_of_a_turn_draws_its_band(
     assert "2/2 flights triggered" in captured.out
     assert "final yaw error" in captured.out
     assert (tmp_path / "fig5.png").stat().st_size > 30_000
+
+
+def test_demo_turn_refuses_a_launch_reference(
+    ref_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["demo", "--turn", "--ref", str(ref_file), "--out", str(tmp_path)]) == 1
+    assert "not a turn" in capsys.readouterr().err
+    assert not (tmp_path / "flight.tlog").exists()
