@@ -102,22 +102,38 @@ def test_same_seed_same_turn_log(seeded: FlightResult, ref: Reference, tmp_path:
     np.testing.assert_array_equal(again.roll, seeded.roll)
 
 
-@pytest.mark.parametrize("offset_deg", [5.0, -5.0])
-def test_a_bank_off_by_5_deg_is_flown_back_by_the_loop(ref: Reference, offset_deg: float) -> None:
-    """Launched with the bank 5 deg off the plan's: with the bank loop the turn still ends on
-    its heading; with the loop's gains at zero (the plan's tail rotation and folds fed
-    forward alone) the heading ends measurably further off: the loop does the work."""
-    cfg = replace(NOMINAL, roll_offset_deg=offset_deg)
-    on = fly(ref, cfg)
-    off = fly(ref, replace(cfg, fc_params=LOOP_OFF))
-    assert on.lateral is not None and off.lateral is not None
-    e_on, e_off = on.lateral.final_yaw_error_deg, off.lateral.final_yaw_error_deg
-    report = f"yaw error {e_on:+.1f} deg with the loop, {e_off:+.1f} deg without"
-    print(f"roll offset {offset_deg:+g} deg: {report}")
-    assert on.fc_state == "DONE", summary(on)
-    assert abs(e_on) < 15.0, report
-    assert abs(e_off) > abs(e_on) + 5.0, report
-    assert on.lateral.rms_roll_avg_deg < off.lateral.rms_roll_avg_deg, report
+def test_a_bank_off_by_5_deg_is_flown_back_by_the_loop(ref: Reference) -> None:
+    """Launched with the bank 5 deg off the plan's either way: with the bank loop the turn
+    still ends on its heading and the launch bank hardly matters; with the loop's gains at
+    zero (the plan's tail rotation and folds fed forward alone) the heading ends measurably
+    further off, and where it ends depends on the launch bank: the loop does the work.
+
+    Measured over seeds 0-5 (+5 deg) and 0-3 (-5 deg): with the loop +4.5..+8.2 and
+    +4.8..+7.6 deg (the ~+8 deg is the trigger's lead on the release at the turn's final yaw
+    rate, docs/turn.md); without +9.1..+17.5 and -26.9..-31.6 deg. The +5 deg case is the
+    close one (margin 1.5 deg at worst), so the strong check is the spread over both."""
+    errors: dict[tuple[float, bool], float] = {}
+    roll_rms: dict[tuple[float, bool], float] = {}
+    for offset in (5.0, -5.0):
+        cfg = replace(NOMINAL, roll_offset_deg=offset)
+        for loop in (True, False):
+            res = fly(ref, cfg if loop else replace(cfg, fc_params=LOOP_OFF))
+            assert res.lateral is not None and res.fc_state == "DONE", summary(res)
+            errors[offset, loop] = res.lateral.final_yaw_error_deg
+            roll_rms[offset, loop] = res.lateral.rms_roll_avg_deg
+    report = ", ".join(
+        f"{o:+g} deg: yaw error {errors[o, True]:+.1f} deg with the loop, "
+        f"{errors[o, False]:+.1f} deg without"
+        for o in (5.0, -5.0)
+    )
+    print(f"bank offsets: {report}")
+    for offset in (5.0, -5.0):
+        assert abs(errors[offset, True]) < 15.0, report
+        assert abs(errors[offset, False]) > abs(errors[offset, True]) + 1.0, report
+        assert roll_rms[offset, True] < roll_rms[offset, False], report
+    spread_on = abs(errors[5.0, True] - errors[-5.0, True])
+    spread_off = abs(errors[5.0, False] - errors[-5.0, False])
+    assert spread_on < 0.25 * spread_off, report  # measured: 0.3-1.1 deg against 40-42 deg
 
 
 @pytest.mark.parametrize(
