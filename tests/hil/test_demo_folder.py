@@ -12,16 +12,18 @@ from groundstation.cli.hil import DEMO_OUTPUTS
 
 pytestmark = pytest.mark.slow
 
+LAUNCH_DEMO = {"launch.b2r", "flight.tlog", "tlog-csv", "flight.csv", "fig6.png"}
+
 
 def test_a_second_demo_replaces_the_first_and_a_foreign_folder_is_kept(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "demo"
     assert main(["demo", "--nominal", "--out", str(out)]) == 0
-    assert {p.name for p in out.iterdir()} == DEMO_OUTPUTS
+    assert {p.name for p in out.iterdir()} == LAUNCH_DEMO and LAUNCH_DEMO <= DEMO_OUTPUTS
     first = (out / "flight.tlog").stat().st_ino
     assert main(["demo", "--nominal", "--out", str(out)]) == 0, capsys.readouterr().err
-    assert {p.name for p in out.iterdir()} == DEMO_OUTPUTS
+    assert {p.name for p in out.iterdir()} == LAUNCH_DEMO
     assert (out / "flight.tlog").stat().st_ino != first  # a new flight, not appended
     assert [p.name for p in tmp_path.iterdir()] == ["demo"]  # no temporaries left beside it
     capsys.readouterr()
