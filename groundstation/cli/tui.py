@@ -9,7 +9,7 @@ from types import FrameType
 
 from groundstation.errors import InputError
 from groundstation.fileio import shown
-from groundstation.tui.config import DEFAULT_BAUD, TuiConfig
+from groundstation.tui.config import DEFAULT_BAUD, TuiConfig, default_recent_ports_file
 
 
 def _directory(path: str, what: str, *, must_exist: bool) -> Path:
@@ -33,6 +33,7 @@ def config_from_args(args: argparse.Namespace) -> TuiConfig:
         if args.flash is None
         else _directory(args.flash, "flash directory", must_exist=False),
         record_on_connect=args.record,
+        recent_ports_file=default_recent_ports_file(),
     )
 
 

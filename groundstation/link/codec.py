@@ -65,6 +65,8 @@ class CodecStats:
     unknown_id: int = 0
     dropped_bytes: int = 0
     sent: int = 0
+    rx_bytes: int = 0  # every byte fed, framed or not
+    tx_bytes: int = 0  # every byte of every frame encoded
 
 
 @dataclass
@@ -87,6 +89,7 @@ class MavCodec:
 
     def feed(self, data: bytes | bytearray) -> list[Frame]:
         """Append received bytes; return every complete, valid frame now available."""
+        self.stats.rx_bytes += len(data)
         self._buf += data
         out: list[Frame] = []
         buf = self._buf
@@ -176,6 +179,7 @@ class MavCodec:
             buf = bytes(pm.pack(mav))
         mav.seq = (mav.seq + 1) % 256
         self.stats.sent += 1
+        self.stats.tx_bytes += len(buf)
         return buf
 
     def _pack_exact_float(self, pm: Any, bits: int) -> bytes:

@@ -1,9 +1,10 @@
 """Pitch and altitude flown against the reference, like Fig. 6 of the paper.
 
 Blue: the reference (from the ``.b2r`` when given, else the ``pitch_ref``/``alt_ref`` the
-flight computer logged). Red: the flight; with several logs, the red line is their mean
-and the shading spans their minimum and maximum. Time is time since the launch trigger
-(B2_CONTROL ``t_ref_ms``); only ticks in FLYING, DONE or ABORT after the trigger are used.
+flight computer logged). Red: the flight; with several flights (several logs, or a log of
+several flights), the red line is their mean and the shading spans their minimum and maximum.
+Time is time since each flight's launch trigger (B2_CONTROL ``t_ref_ms``); the ticks in
+FLYING are used, each flight on its own (:mod:`groundstation.telemetry.flights`).
 """
 
 from __future__ import annotations
@@ -17,11 +18,9 @@ from matplotlib.figure import Figure  # Agg canvas; no pyplot, no GUI backend
 
 from groundstation.errors import B2Error, InputError, OutputError
 from groundstation.fileio import atomic_path, check_output, read_input, shown
-from groundstation.link.messages import B2Control
-from groundstation.telemetry.tlog import read_frames
+from groundstation.telemetry.flights import split_flights
 from protocols import b2r
 from protocols.errors import ReferenceFormatError
-from protocols.wire import FcState
 
 #: Figure formats by file suffix (what Agg and its siblings write without a GUI).
 FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
@@ -49,20 +48,24 @@ class NoFlightDataError(B2Error, ValueError):
     """The log has no B2_CONTROL after a launch trigger."""
 
 
-def load_flight(path: str | Path) -> FlightTrace:
-    rows: list[tuple[float, float, float, float, float]] = []
-    for _rec, frame in read_frames(path):
-        m = frame.message
-        if isinstance(m, B2Control) and m.state >= FcState.FLYING and m.t_ref_ms > 0:
-            si = m.si
-            rows.append((si.t_ref_s, si.pitch_meas, si.alt_meas, si.pitch_ref, si.alt_ref))
-    if not rows:
+def load_flights(path: str | Path) -> list[FlightTrace]:
+    """Every flight of the log (:func:`groundstation.telemetry.flights.split_flights`), each on
+    its own time since its trigger: two flights are two traces, never one merged sawtooth."""
+    flights = [
+        FlightTrace(f.t, f.pitch, f.alt, f.pitch_ref, f.alt_ref)
+        for f in split_flights(path)
+        if f.t.size
+    ]
+    if not flights:
         raise NoFlightDataError(
             f"{shown(path)} has no B2_CONTROL after a launch trigger: was the flight recorded?"
         )
-    rows.sort()
-    a = np.asarray(rows)
-    return FlightTrace(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4])
+    return flights
+
+
+def load_flight(path: str | Path) -> FlightTrace:
+    """The log's first flight (:func:`load_flights` for all of them)."""
+    return load_flights(path)[0]
 
 
 def load_reference(path: str | Path) -> ReferenceTrace:
@@ -110,7 +113,7 @@ def plot_flights(
     ``out`` is replaced only with ``force``, and never when it is one of the inputs."""
     inputs = [*logs, *([] if reference is None else [reference])]
     target = check_figure(out, force=force, inputs=inputs)
-    flights = [load_flight(p) for p in logs]
+    flights = [f for p in logs for f in load_flights(p)]
     if reference is not None:
         ref = load_reference(reference)
     else:

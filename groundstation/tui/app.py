@@ -5,38 +5,52 @@ The CLI (``b2gs tui``), the Pilot tests and the snapshot tests all build the app
 snapshots). The app holds no protocol logic: panes call the :class:`Backend` from thread
 workers and get discrete events as messages; live values (link status, 100 Hz telemetry) are
 polled from the backend on a timer at ``refresh_hz``, so the UI never queues per-sample work.
+
+What the app itself owns: the message log (every record of the session) and the notice line
+that shows what needs attention now; the session rule (a new flight computer resets every
+pane); confirmations before disconnecting an armed robot; and the key gate (:mod:`keygate`),
+which holds keys typed while the focus moves to a new tab or dialog and replays them there.
 """
 
 from __future__ import annotations
 
-from collections import deque
+import time
+from collections.abc import Callable
 from typing import cast
 
-from textual import work
+from textual import events, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.notifications import SeverityLevel
 from textual.widgets import Footer, TabbedContent, TabPane
 
 from groundstation.tui.config import TuiConfig
-from groundstation.tui.messages import BackendEvent
+from groundstation.tui.keygate import KeyGate
+from groundstation.tui.messagelog import MessageLog, NoticeBoard
+from groundstation.tui.messages import BackendEvent, PlanSaved
 from groundstation.tui.model import (
     Backend,
     Event,
+    FaultEvent,
     FcStateEvent,
     LinkEvent,
     ParamEvent,
     StatusTextEvent,
 )
-from groundstation.tui.screens.connect import ConnectScreen
+from groundstation.tui.screens.confirm import ConfirmScreen
+from groundstation.tui.screens.connect import ConnectScreen, remember_port
 from groundstation.tui.screens.flight import FlightPane
 from groundstation.tui.screens.help import HelpScreen
 from groundstation.tui.screens.logs import LogsPane
-from groundstation.tui.screens.pane import Pane
+from groundstation.tui.screens.messages import MessagesPane
+from groundstation.tui.screens.pane import Pane, describe
 from groundstation.tui.screens.params import ParamsPane
 from groundstation.tui.screens.plan import PlanPane
 from groundstation.tui.screens.upload import UploadPane
 from groundstation.tui.widgets.connection_bar import ConnectionBar
+from groundstation.tui.widgets.message_view import LogPane
+from groundstation.tui.widgets.notice import NoticeLine
+from protocols.wire import Fault, MavSeverity
 
 #: (tab id, title, key) of the panes, in tab order.
 PANES: tuple[tuple[str, str, str], ...] = (
@@ -45,14 +59,22 @@ PANES: tuple[tuple[str, str, str], ...] = (
     ("params", "Parameters", "f4"),
     ("flight", "Flight", "f5"),
     ("logs", "Logs", "f6"),
+    ("messages", "Messages", "f7"),
 )
+_SEVERITY = {"error": MavSeverity.ERROR, "warning": MavSeverity.WARNING}
+#: Workers whose result (or refusal) quotes the STATUSTEXT the flight computer sends with it.
+COMMAND_WORKERS = frozenset(
+    {"Arm", "Disarm", "Clear faults", "Upload", "Set parameter", "Load parameters to FC"}
+)
+#: What to do after a flight ends, shown when the flight computer reports it.
+NEXT_STEP = "c clears it, then a arms for the next flight"
 
 
 def notify_severity(mav_severity: int) -> SeverityLevel:
     """MAV_SEVERITY (0 emergency .. 7 debug) to a notification severity."""
-    if mav_severity <= 3:
+    if mav_severity <= MavSeverity.ERROR:
         return "error"
-    return "warning" if mav_severity == 4 else "information"
+    return "warning" if mav_severity == MavSeverity.WARNING else "information"
 
 
 class B2App(App[int]):
@@ -75,6 +97,7 @@ class B2App(App[int]):
     Button { min-width: 10; margin: 0 1 0 0; }
     .buttons { height: 1; }
     Checkbox { border: none; height: 1; padding: 0; }
+    Footer { height: 1; }
     """
     BINDINGS = [  # noqa: RUF012  (Textual's declared class attribute)
         Binding("f1", "help", "Help"),
@@ -82,7 +105,8 @@ class B2App(App[int]):
         *(Binding(key, f"show_tab('{tab}')", title, show=False) for tab, title, key in PANES),
         Binding("ctrl+o", "toggle_connection", "Connect"),
         Binding("ctrl+r", "toggle_recording", "Record"),
-        Binding("ctrl+q", "quit", "Quit", priority=True),
+        Binding("ctrl+l", "toggle_log", "Log", show=False),
+        Binding("ctrl+q", "quit", "Quit", priority=True, show=False),  # in the help (F1)
     ]
 
     def __init__(self, config: TuiConfig, backend: Backend) -> None:
@@ -90,8 +114,22 @@ class B2App(App[int]):
         self.config = config
         self.backend = backend
         self.refresh_count = 0
-        #: every notification shown, as "title: message" (toasts expire; this does not)
-        self.notices: deque[str] = deque(maxlen=500)
+        self.message_log = MessageLog()
+        self.board = NoticeBoard()
+        self.keys = KeyGate()
+        self.session = 0
+        #: every notice shown, as "title: message" (the notice line fades; this does not)
+        self.notices: list[str] = []
+
+    # ------------------------------------------------------------------ reporting
+    def report(self, text: str, *, severity: int, source: str, notice: bool = True) -> None:
+        """Log ``text``; with ``notice``, show it on the notice line too."""
+        self.message_log.add(severity, source, text)
+        if notice:
+            line = f"{source}: {text}" if source else text
+            self.notices.append(line)
+            self.notice_line.show(self.board.post(line, severity, time.monotonic()))
+        self.log_pane.redraw()
 
     def notify(
         self,
@@ -102,31 +140,50 @@ class B2App(App[int]):
         timeout: float | None = None,
         markup: bool = False,
     ) -> None:
-        """Show a toast and keep it in :attr:`notices`. Markup is always off: messages quote
-        the flight computer and file paths, whose brackets are not markup."""
-        self.notices.append(f"{title}: {message}" if title else message)
-        super().notify(message, title=title, severity=severity, timeout=timeout, markup=False)
+        """Every notification goes to the message log and the notice line (no toasts: they
+        cover the plots). Markup is never used: messages quote the flight computer and file
+        paths, whose brackets are not markup."""
+        self.report(message, severity=_SEVERITY.get(severity, MavSeverity.INFO), source=title)
+
+    def confirm(self, question: str, then: Callable[[], None], yes: str = "Yes") -> None:
+        """Ask ``question``; run ``then`` only on yes."""
+
+        def answered(ok: bool | None) -> None:
+            if ok:
+                then()
+            else:
+                self.report("cancelled", severity=MavSeverity.INFO, source=question[:40])
+
+        self.push_screen(ConfirmScreen(question, yes), answered)
 
     # ------------------------------------------------------------------ layout
     def compose(self) -> ComposeResult:
         self.bar = ConnectionBar(self.backend.status(), id="connection-bar")
+        self.notice_line = NoticeLine(id="notice-line")
+        self.log_pane = LogPane(self.message_log, id="log-pane")
         self.panes: dict[str, Pane] = {
             "plan": PlanPane(self.backend, self.config.plan_dir),
             "upload": UploadPane(self.backend, self.config.plan_dir),
-            "params": ParamsPane(self.backend),
+            "params": ParamsPane(self.backend, self.config.plan_dir),
             "flight": FlightPane(self.backend, hil=self.config.hil),
             "logs": LogsPane(self.backend),
+            "messages": MessagesPane(self.message_log, self.config.log_dir),
         }
         yield self.bar
+        yield Footer(compact=True)
+        yield self.notice_line
+        yield self.log_pane
         with TabbedContent(initial="plan", id="tabs"):
             for tab, title, key in PANES:
                 with TabPane(f"{key.upper()} {title}", id=tab):
                     yield self.panes[tab]
-        yield Footer()
 
     @property
     def tabs(self) -> TabbedContent:
         return self.screen_stack[0].query_one(TabbedContent)
+
+    def pane(self, tab: str) -> Pane:
+        return self.panes[tab]
 
     @property
     def plan_pane(self) -> PlanPane:
@@ -147,6 +204,10 @@ class B2App(App[int]):
     @property
     def logs_pane(self) -> LogsPane:
         return cast(LogsPane, self.panes["logs"])
+
+    @property
+    def messages_pane(self) -> MessagesPane:
+        return cast(MessagesPane, self.panes["messages"])
 
     def on_tabbed_content_tab_activated(self, event: TabbedContent.TabActivated) -> None:
         """Move the focus into the shown pane, so its key bindings apply at once."""
@@ -171,15 +232,60 @@ class B2App(App[int]):
         """Called from backend threads: hand the event to the event loop."""
         self.post_message(BackendEvent(event))
 
+    # ------------------------------------------------------------------ keys
+    async def on_event(self, event: events.Event) -> None:
+        """Keys pass the gate: while the focus is moving to a new tab or dialog they are held,
+        then replayed in order to where the focus landed (none is lost or misdelivered)."""
+        if isinstance(event, events.Key) and not event.is_forwarded:
+            await self._drain_keys()
+            if self.keys.hold(event, self._focus_context(), self.focused is not None):
+                self.set_timer(self.keys.HOLD_S, self._release_keys)
+                return
+        await super().on_event(event)
+
+    async def _drain_keys(self, *, force: bool = False) -> None:
+        """Dispatch the held keys the gate lets through, one at a time (a key may move the
+        focus to a new context, which holds the ones after it again)."""
+        while True:
+            key = self.keys.next_key(self._focus_context(), self.focused is not None, force=force)
+            if key is None:
+                break
+            force = False
+            await super().on_event(key)
+        if self.keys.held:
+            self.set_timer(self.keys.HOLD_S, self._release_keys)
+
+    async def _release_keys(self) -> None:
+        await self._drain_keys(force=True)
+
+    async def on_descendant_focus(self, _event: events.DescendantFocus) -> None:
+        if self.keys.held:
+            await self._drain_keys()
+
+    def _focus_context(self) -> tuple[int, str]:
+        """Where keys go: the screen and, on the main screen, the tab."""
+        screen = self.screen
+        tabs = screen.query(TabbedContent) if screen is self.screen_stack[0] else None
+        return id(screen), str(tabs.first().active) if tabs else ""
+
     # ------------------------------------------------------------------ live refresh
     def refresh_live(self) -> None:
         """Timer (``refresh_hz``): pull the link status and the telemetry ring, redraw."""
         if not self.is_running:  # shutting down: the widgets are being removed
             return
         self.refresh_count += 1
-        self.bar.show(self.backend.status())
-        if self.tabs.active == "flight":
-            self.flight_pane.draw()
+        status = self.backend.status()
+        self.bar.show(status)
+        self.notice_line.show(self.board.active(time.monotonic()))
+        active = self.tabs.active
+        if active == "flight":
+            self.flight_pane.draw(status)
+        elif active == "messages":
+            self.messages_pane.draw(status)
+        elif active == "logs":
+            self.logs_pane.tick()
+        elif active == "upload":
+            self.upload_pane.show_active(status)
 
     # ------------------------------------------------------------------ events
     def on_backend_event(self, message: BackendEvent) -> None:
@@ -187,20 +293,77 @@ class B2App(App[int]):
             return
         event = message.event
         if isinstance(event, LinkEvent):
-            if event.link == "lost":
-                self.notify(event.detail or "link lost", title="Link lost", severity="error")
-            elif event.link == "reconnected":
-                self.notify(event.detail or "link back", title="Link reconnected")
+            self._link_changed(event)
         elif isinstance(event, StatusTextEvent):
-            if event.severity <= 6:  # MAV_SEVERITY_INFO and more urgent; DEBUG is not shown
-                self.notify(
-                    event.text, title="Flight computer", severity=notify_severity(event.severity)
-                )
+            # every STATUSTEXT is logged; only what needs attention is a notice, and not
+            # while a command runs: its result quotes the STATUSTEXT sent with it (one notice
+            # for a refusal, not one per line of it and another for the refusal)
+            self.report(
+                event.text,
+                severity=event.severity,
+                source=event.source,
+                notice=event.severity <= MavSeverity.WARNING and not self.command_running(),
+            )
         elif isinstance(event, ParamEvent):
             self.params_pane.confirmed(event.row)
         elif isinstance(event, FcStateEvent):
-            self.flight_pane.state_changed(event)
+            self._state_changed(event)
+        elif isinstance(event, FaultEvent):
+            raised = event.new & ~event.old
+            if raised:
+                self.report(
+                    f"fault {Fault.describe(raised)} latched (faults now "
+                    f"{Fault.describe(event.new)}, 0x{event.new:02x}); c clears them",
+                    severity=MavSeverity.ERROR,
+                    source="FC",
+                )
+            else:
+                self.report(
+                    f"faults now {Fault.describe(event.new)} (0x{event.new:02x})",
+                    severity=MavSeverity.INFO,
+                    source="FC",
+                    notice=False,
+                )
         self.bar.show(self.backend.status())
+
+    def on_plan_saved(self, message: PlanSaved) -> None:
+        """A plan was saved: the Upload screen lists it and has it chosen."""
+        self.upload_pane.refresh_tree()
+        self.upload_pane.choose(message.path)
+
+    def command_running(self) -> bool:
+        """A command whose result quotes the flight computer's STATUSTEXT is in flight."""
+        return any(pane.busy & COMMAND_WORKERS for pane in self.panes.values())
+
+    def _link_changed(self, event: LinkEvent) -> None:
+        if event.link == "lost":
+            self.report(event.detail or "link lost", severity=MavSeverity.ERROR, source="Link lost")
+            self.flight_pane.link_lost()
+            return
+        if event.session != self.session:
+            self.session = event.session
+            for pane in self.panes.values():
+                pane.reset()
+        text = {
+            "connected": "connected",
+            "reconnected": "link back: the flight computer may have restarted, so every "
+            "screen shows only what it confirms from now on",
+            "disconnected": "disconnected",
+        }.get(event.link, event.link)
+        severity = MavSeverity.WARNING if event.link == "reconnected" else MavSeverity.INFO
+        self.report(f"{text} ({event.detail})", severity=severity, source="Link")
+        if event.link in ("connected", "reconnected"):
+            self.params_pane.action_fetch()  # what the flight computer holds, as QGC does
+
+    def _state_changed(self, event: FcStateEvent) -> None:
+        self.flight_pane.state_changed(event)
+        text = f"{event.old or '-'} -> {event.new}"
+        if event.new in ("DONE", "ABORT"):
+            ended = "flight ended" if event.new == "DONE" else "flight ABORTED"
+            severity = MavSeverity.WARNING if event.new == "DONE" else MavSeverity.ERROR
+            self.report(f"{ended} ({text}): {NEXT_STEP}", severity=severity, source="FC")
+        else:
+            self.report(text, severity=MavSeverity.INFO, source="FC state", notice=False)
 
     # ------------------------------------------------------------------ actions
     def action_help(self) -> None:
@@ -216,20 +379,67 @@ class B2App(App[int]):
         # pass the focus to its neighbour in the old pane, which switches the tab back.
         self.screen_stack[0].set_focus(None)
         self.tabs.active = tab
+        self.panes[tab].shown()
+
+    def action_toggle_log(self) -> None:
+        self.log_pane.toggle_class("-shown")
+        self.log_pane.drawn = -1
+        self.log_pane.redraw()
 
     def action_toggle_connection(self) -> None:
-        if self.backend.status().link != "disconnected":
-            self.disconnect_link()
+        status = self.backend.status()
+        if status.link != "disconnected":
+            question = self._disconnect_question()
+            if question is None:
+                self.disconnect_link()
+            else:
+                self.confirm(question, self.disconnect_link, yes="Disconnect")
             return
 
         def chosen(result: tuple[str, int] | None) -> None:
             if result is not None:
                 self.connect_link(*result)
 
+        if self.config.hil:  # nothing to choose: a fresh b2fc on new ptys
+            self.report(
+                "starting a fresh HIL flight computer (b2fc, empty flash unless --flash)",
+                severity=MavSeverity.INFO,
+                source="Link",
+            )
+            self.connect_link(None, self.config.baud)
+            return
         self.push_screen(
-            ConnectScreen(self.config.port or self.backend.status().port, self.config.baud),
+            ConnectScreen(
+                self.backend,
+                self.config.port or status.port,
+                self.config.baud,
+                self.config.recent_ports_file,
+            ),
             chosen,
         )
+
+    def _disconnect_question(self) -> str | None:
+        """What disconnecting now would throw away (None: nothing; disconnect at once)."""
+        status = self.backend.status()
+        lost: list[str] = []
+        if status.armed:
+            lost.append(
+                f"The robot is {status.fc_state}: disconnecting leaves it armed with no ground "
+                "station to disarm it."
+            )
+        if self.config.hil:
+            changed = self.params_pane.changed_this_session()
+            parts = []
+            if status.ref_id:
+                parts.append(f"the uploaded plan (table {status.ref_id:08x})")
+            if changed:
+                parts.append(f"{len(changed)} parameter change(s) ({', '.join(changed[:4])})")
+            if parts:
+                lost.append(
+                    "This stops the HIL flight computer (b2fc); the next connect starts a fresh "
+                    f"one, so {' and '.join(parts)} will be gone."
+                )
+        return " ".join(lost) + " Disconnect?" if lost else None
 
     def action_toggle_recording(self) -> None:
         self.toggle_recording()
@@ -240,10 +450,16 @@ class B2App(App[int]):
         try:
             self.backend.connect(port, baud)
         except Exception as exc:
-            self.call_from_thread(self.notify, str(exc), title="Connect failed", severity="error")
+            self.call_from_thread(self.notify, describe(exc), title="Connect failed",
+                                  severity="error")  # fmt: skip
             raise
+        if port is not None and not self.config.hil:
+            self.call_from_thread(self._remember_port, port)
         if self.config.record_on_connect:
             self.backend.start_recording()
+
+    def _remember_port(self, port: str) -> None:
+        remember_port(self.config.recent_ports_file, port)
 
     @work(thread=True, exclusive=True, group="link", exit_on_error=False)
     def disconnect_link(self) -> None:
@@ -255,13 +471,12 @@ class B2App(App[int]):
             if self.backend.status().recording is None:
                 path = self.backend.start_recording()
                 self.call_from_thread(self.notify, f"recording to {path}", title="Recorder")
-                self.call_from_thread(self.logs_pane.reload)
             else:
                 done = self.backend.stop_recording()
                 self.call_from_thread(self.notify, f"saved {done}", title="Recorder")
-                self.call_from_thread(self.logs_pane.reload)
+            self.call_from_thread(self.logs_pane.reload)
         except Exception as exc:
-            self.call_from_thread(self.notify, str(exc), title="Recorder", severity="error")
+            self.call_from_thread(self.notify, describe(exc), title="Recorder", severity="error")
             raise
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +18,8 @@ class TuiConfig:
     ``b2fc`` started in HIL mode (a temporary directory when ``None``). ``autoconnect``:
     connect on start when a port is known (or in HIL mode). ``b2fc``: the command that starts
     the flight computer (default: the ``b2fc`` beside the interpreter, or ``$B2GS_B2FC``).
+    ``recent_ports_file``: where the port picker keeps the ports connected to before (``None``:
+    remember nothing; the CLI uses ``$XDG_STATE_HOME/b2gs/recent-ports``).
     """
 
     port: str | None = None
@@ -30,3 +33,10 @@ class TuiConfig:
     record_on_connect: bool = False
     heartbeat_timeout_s: float = 10.0
     b2fc: tuple[str, ...] | None = None
+    recent_ports_file: Path | None = None
+
+
+def default_recent_ports_file() -> Path:
+    """``$XDG_STATE_HOME/b2gs/recent-ports`` (``~/.local/state`` when unset)."""
+    state = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
+    return Path(state) / "b2gs" / "recent-ports"

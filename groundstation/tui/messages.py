@@ -8,6 +8,8 @@ producer (IPOPT iterations, FTP chunks) never makes the UI fall behind.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from textual.message import Message
 
 from groundstation.tui.model import Event, PlanProgress
@@ -42,3 +44,11 @@ class UploadProgressed(Message):
 
     def can_replace(self, message: Message) -> bool:
         return isinstance(message, UploadProgressed)
+
+
+class PlanSaved(Message):
+    """The Plan screen saved a ``.b2r`` (the Upload screen lists and chooses it)."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path

@@ -14,46 +14,72 @@ the app turns into ``post_message`` calls (thread-safe).
 
 from __future__ import annotations
 
+import math
 import threading
 from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from itertools import islice
 from pathlib import Path
-from typing import Literal
+from typing import Generic, Literal, TypeVar
+
+from protocols.wire import FcState
 
 LinkState = Literal["disconnected", "connecting", "connected", "lost", "reconnected"]
 
-#: B2_FC_STATE names by value (the dialect's enum, without the prefix).
-FC_STATES: dict[int, str] = {
-    0: "BOOT",
-    1: "IDLE",
-    2: "REFERENCE_LOADED",
-    3: "ARMED",
-    4: "FLYING",
-    5: "DONE",
-    6: "ABORT",
-}
+#: B2_FC_STATE names by value (the dialect's enum, ``protocols.wire.FcState``).
+FC_STATES: dict[int, str] = {s.value: s.name for s in FcState}
+#: States in which the motor may run (``FcState.armed``).
+ARMED_STATES = frozenset(s.name for s in FcState if s.armed)
+
+
+@dataclass(frozen=True)
+class LinkHealth:
+    """The link's health as the connection bar and the Messages screen show it. Rates are
+    over the last :data:`groundstation.tui.backend.health.WINDOW_S` seconds of host time."""
+
+    heartbeat_age_s: float | None = None  # since the flight computer's last HEARTBEAT
+    telemetry_age_s: float | None = None  # since the last B2_CONTROL
+    telemetry_hz: float = 0.0  # B2_CONTROL per second, by arrival (host clock)
+    rx_msgs_s: float = 0.0
+    tx_msgs_s: float = 0.0
+    rx_bytes_s: float = 0.0
+    tx_bytes_s: float = 0.0
+    loss: float = 0.0  # fraction 0..1 of the flight computer's frames missing (sequence numbers)
+    bad_crc: int = 0
+    bad_signature: int = 0
+    dropped_bytes: int = 0
+    signing_ours: bool = False  # the ground station signs and checks signatures
+    reconnects: int = 0
 
 
 @dataclass(frozen=True)
 class ConnectionStatus:
-    """Everything the connection bar shows."""
+    """Everything the connection bar shows. ``session`` counts the flight computers this app
+    has talked to: it changes on every connect, reconnect after LOST and disconnect, and every
+    screen drops what the previous session confirmed."""
 
     port: str | None = None
     baud: int = 115200
     link: LinkState = "disconnected"
-    packet_loss: float = 0.0  # fraction 0..1 of expected frames missing
     fc_state: str | None = None  # FC_STATES name, None before the first B2_FC_STATUS
     faults: int = 0
     ref_id: int = 0  # identity of the FC's active reference (protocols.b2r), 0: none
-    signing: bool = False
+    signing: bool = False  # the flight computer reports signing on (B2_FC_STATUS)
     recording: Path | None = None
     hil: bool = False
+    session: int = 0
+    health: LinkHealth = field(default_factory=LinkHealth)
 
     @property
     def connected(self) -> bool:
         return self.link in ("connected", "reconnected")
+
+    @property
+    def armed(self) -> bool:
+        """The flight computer's last confirmed state is ARMED or FLYING."""
+        return self.fc_state in ARMED_STATES
 
 
 @dataclass(frozen=True)
@@ -71,21 +97,37 @@ class TelemetrySample:
     servo_right: int
     throttle: int
     state: str
+    t_ref: float = 0.0  # time since the launch trigger (B2_CONTROL t_ref), s; 0 before it
 
 
-class TelemetryRing:
-    """The latest telemetry samples, written by the link thread, read by the UI timer.
+@dataclass(frozen=True)
+class LateralSample:
+    """One B2_LATERAL tick (the bank loop, 10 Hz) in SI units."""
+
+    t: float  # board time, s
+    roll: float
+    roll_ref: float
+    yaw: float
+    yaw_ref: float
+    active: bool
+
+
+T = TypeVar("T")
+
+
+class Ring(Generic[T]):
+    """The latest samples, written by the link thread, read by the UI timer.
 
     ``seq`` counts every sample ever appended, so the UI can tell whether anything is new and
     how many samples arrived between two refreshes (it never processes them one by one).
     """
 
     def __init__(self, maxlen: int = 3000) -> None:
-        self._buf: deque[TelemetrySample] = deque(maxlen=maxlen)
+        self._buf: deque[T] = deque(maxlen=maxlen)
         self._lock = threading.Lock()
         self._seq = 0
 
-    def append(self, sample: TelemetrySample) -> None:
+    def append(self, sample: T) -> None:
         with self._lock:
             self._buf.append(sample)
             self._seq += 1
@@ -93,16 +135,21 @@ class TelemetryRing:
     def clear(self) -> None:
         with self._lock:
             self._buf.clear()
+            self._seq += 1  # a view that drew the old samples redraws
 
     @property
     def seq(self) -> int:
         return self._seq
 
-    def snapshot(self, last: int | None = None) -> tuple[int, tuple[TelemetrySample, ...]]:
+    def snapshot(self, last: int | None = None) -> tuple[int, tuple[T, ...]]:
         """``(seq, samples)`` with the newest ``last`` samples (all when ``None``)."""
         with self._lock:
-            items = tuple(self._buf) if last is None else tuple(self._buf)[-last:]
-            return self._seq, items
+            if last is None or last >= len(self._buf):
+                return self._seq, tuple(self._buf)
+            return self._seq, tuple(islice(self._buf, len(self._buf) - last, None))
+
+
+TelemetryRing = Ring[TelemetrySample]
 
 
 @dataclass(frozen=True)
@@ -150,6 +197,9 @@ class PlanSummary:
     roll: tuple[float, ...] = ()  # the turn's extra channels at the knots (rad, empty else)
     yaw: tuple[float, ...] = ()
     tail_rot: tuple[float, ...] = ()
+    #: what the planner's checks say before the plan is saved: accuracy bounds missed, the
+    #: flight computer's limits exceeded (each names the bound or the parameter)
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -163,7 +213,8 @@ class UploadOutcome:
 
 @dataclass(frozen=True)
 class ParamRow:
-    """A parameter as the flight computer last confirmed it (PARAM_VALUE)."""
+    """A parameter as the flight computer last confirmed it (PARAM_VALUE, REAL32 in
+    engineering units), with what its metadata says about it (empty when it says nothing)."""
 
     name: str
     value: float
@@ -171,9 +222,87 @@ class ParamRow:
     minimum: float | None = None
     maximum: float | None = None
     description: str = ""
+    units: str = ""
+    default: float | None = None
+    decimals: int | None = None
+    read_only: bool = False
+    reboot_required: bool = False
+
+    def format_value(self, value: float) -> str:
+        if self.is_int and float(value).is_integer():
+            return str(int(value))
+        if self.decimals is not None:
+            return f"{value:.{self.decimals}f}"
+        return f"{value:.6g}"
 
     def formatted(self) -> str:
-        return str(int(self.value)) if self.is_int else f"{self.value:.6g}"
+        return self.format_value(self.value)
+
+    @property
+    def changed(self) -> bool:
+        """The value differs from the default (beyond the REAL32 rounding of the default)."""
+        if self.default is None:
+            return False
+        return not math.isclose(self.value, self.default, rel_tol=1e-6, abs_tol=1e-9)
+
+    def range_text(self) -> str:
+        if self.minimum is None and self.maximum is None:
+            return "-"  # the flight computer checks its own ranges and says so when it refuses
+        lo = "" if self.minimum is None else self.format_value(self.minimum)
+        hi = "" if self.maximum is None else self.format_value(self.maximum)
+        return f"{lo} .. {hi}"
+
+
+@dataclass(frozen=True)
+class ReferenceInfo:
+    """A ``.b2r`` file as the Upload screen describes it before sending it."""
+
+    path: Path
+    size: int
+    identity: int
+    channels: tuple[str, ...]
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class PortInfo:
+    """A serial port the port picker offers (``serial.tools.list_ports``) or a recent one."""
+
+    device: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class FlightInfo:
+    """One flight of a log: from the launch trigger to DONE or ABORT (or the log's end)."""
+
+    index: int  # 1-based, in log order
+    outcome: str  # "DONE", "ABORT" or "unfinished"
+    start_s: float  # board time of the trigger
+    duration_s: float  # trigger to the end state
+    samples: int
+    pitch_rms_deg: float  # tracking error, measured minus reference
+    pitch_max_deg: float
+    alt_rms_m: float
+    alt_max_m: float
+    faults: int = 0  # B2_FC_STATUS faults at the end (0: none seen)
+
+
+@dataclass(frozen=True)
+class FlightTrace:
+    """One flight's samples for the review plot, time since its trigger."""
+
+    info: FlightInfo
+    t: tuple[float, ...]
+    pitch: tuple[float, ...]
+    pitch_ref: tuple[float, ...]
+    alt: tuple[float, ...]
+    alt_ref: tuple[float, ...]
+    roll: tuple[float, ...] = ()  # B2_LATERAL (a turn), at its own times
+    roll_ref: tuple[float, ...] = ()
+    yaw: tuple[float, ...] = ()
+    yaw_ref: tuple[float, ...] = ()
+    t_lat: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -186,16 +315,19 @@ class LogEntry:
 # ------------------------------------------------------------------ events from the backend
 @dataclass(frozen=True)
 class LinkEvent:
-    """The link changed state; ``detail`` says why (for a notification)."""
+    """The link changed state; ``detail`` says why. ``session`` is the new
+    :attr:`ConnectionStatus.session`: every screen resets when it changes."""
 
     link: LinkState
     detail: str = ""
+    session: int = 0
 
 
 @dataclass(frozen=True)
 class StatusTextEvent:
     severity: int  # MAV_SEVERITY: 0 emergency .. 7 debug
     text: str
+    source: str = "FC"
 
 
 @dataclass(frozen=True)
@@ -211,7 +343,15 @@ class FcStateEvent:
     new: str
 
 
-Event = LinkEvent | StatusTextEvent | ParamEvent | FcStateEvent
+@dataclass(frozen=True)
+class FaultEvent:
+    """B2_FC_STATUS.faults changed (``protocols.wire.Fault`` bits)."""
+
+    old: int
+    new: int
+
+
+Event = LinkEvent | StatusTextEvent | ParamEvent | FcStateEvent | FaultEvent
 Sink = Callable[[Event], None]
 ProgressFn = Callable[[PlanProgress], None]
 BytesProgressFn = Callable[[int, int], None]
@@ -220,9 +360,11 @@ BytesProgressFn = Callable[[int, int], None]
 class Backend(ABC):
     """What the screens may ask of the layers below. Blocking methods run in thread workers and
     raise :class:`groundstation.errors.B2Error` subclasses (or ``OSError``) with a message the
-    UI shows as it is."""
+    UI shows as it is. Methods that write a file refuse an existing one unless ``force``
+    (:class:`groundstation.errors.OutputError`); the UI asks before it passes ``force``."""
 
     telemetry: TelemetryRing
+    lateral: Ring[LateralSample]
 
     @abstractmethod
     def attach(self, sink: Sink) -> None:
@@ -230,7 +372,7 @@ class Backend(ABC):
 
     @abstractmethod
     def status(self) -> ConnectionStatus:
-        """Current connection state (non-blocking, thread-safe)."""
+        """Current connection state and link health (non-blocking, thread-safe)."""
 
     @abstractmethod
     def connect(self, port: str | None = None, baud: int | None = None) -> None:
@@ -243,6 +385,10 @@ class Backend(ABC):
     def close(self) -> None:
         """Release everything (app exit); must not raise."""
 
+    @abstractmethod
+    def serial_ports(self) -> Sequence[PortInfo]:
+        """The serial ports of this machine (``serial.tools.list_ports``)."""
+
     # planning
     @abstractmethod
     def maneuvers(self) -> Sequence[ManeuverInfo]: ...
@@ -251,9 +397,13 @@ class Backend(ABC):
     def plan(self, options: PlanOptions, progress: ProgressFn) -> PlanSummary: ...
 
     @abstractmethod
-    def save_plan(self, plan: PlanSummary, path: Path) -> Path: ...
+    def save_plan(self, plan: PlanSummary, path: Path, *, force: bool = False) -> Path: ...
 
     # upload
+    @abstractmethod
+    def reference_info(self, path: Path) -> ReferenceInfo:
+        """Read and check a ``.b2r`` locally (nothing is sent)."""
+
     @abstractmethod
     def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
         """Upload a ``.b2r`` by FTP, compare the FC's CRC32 with the file's, then activate."""
@@ -261,11 +411,22 @@ class Backend(ABC):
     # parameters
     @abstractmethod
     def params(self) -> Sequence[ParamRow]:
-        """Fetch the whole parameter list from the FC."""
+        """Fetch the whole parameter list (with its metadata) from the FC."""
 
     @abstractmethod
     def set_param(self, name: str, value: float) -> ParamRow:
         """Set one parameter; returns the value the FC echoed."""
+
+    @abstractmethod
+    def read_param_file(self, path: Path) -> Mapping[str, float]:
+        """A parameter file (MAVProxy ``.parm`` or QGroundControl ``.params``)."""
+
+    @abstractmethod
+    def write_param_file(
+        self, path: Path, values: Mapping[str, float], *, force: bool = False
+    ) -> Path:
+        """Write ``values`` in the format the suffix names (``.params``: QGroundControl's,
+        anything else MAVProxy's ``.parm``)."""
 
     # flight
     @abstractmethod
@@ -292,7 +453,18 @@ class Backend(ABC):
     def recordings(self) -> Sequence[LogEntry]: ...
 
     @abstractmethod
-    def export(self, log: Path, fmt: str) -> Path: ...
+    def flights(self, log: Path) -> Sequence[FlightTrace]:
+        """The log split into flights (launch trigger to DONE or ABORT), each with its trace."""
 
     @abstractmethod
-    def plot(self, log: Path) -> Path: ...
+    def export_target(self, log: Path, fmt: str) -> Path:
+        """Where :meth:`export` writes (to ask before replacing it)."""
+
+    @abstractmethod
+    def export(self, log: Path, fmt: str, *, force: bool = False) -> Path: ...
+
+    @abstractmethod
+    def plot_target(self, log: Path) -> Path: ...
+
+    @abstractmethod
+    def plot(self, log: Path, *, force: bool = False) -> Path: ...

@@ -7,21 +7,28 @@ is the same on every run.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from groundstation.errors import CommandRefused
+from groundstation.tui import paramfile
 from groundstation.tui.model import (
     Backend,
     BytesProgressFn,
     ConnectionStatus,
+    FlightInfo,
+    FlightTrace,
+    LateralSample,
     LogEntry,
     ManeuverInfo,
     ParamRow,
     PlanOptions,
     PlanSummary,
+    PortInfo,
     ProgressFn,
+    ReferenceInfo,
+    Ring,
     Sink,
     TelemetryRing,
     TelemetrySample,
@@ -29,12 +36,12 @@ from groundstation.tui.model import (
 )
 
 PARAMS = (
-    ParamRow("KP_PITCH", 2.5, False, 0.0, 20.0, "pitch P gain"),
-    ParamRow("KD_PITCH", 0.12, False, 0.0, 5.0, "pitch D gain"),
-    ParamRow("KP_ALT", 0.8, False, 0.0, 10.0, "altitude P gain"),
-    ParamRow("PITCH_ABORT", 1.2, False, 0.1, 3.14, "abort pitch limit, rad"),
-    ParamRow("TRIG_ACC", 15.0, False, 2.0, 80.0, "launch trigger, m/s^2"),
-    ParamRow("TEL_RATE", 100, True, 1, 100, "B2_CONTROL rate, Hz"),
+    ParamRow("PD_KP_PITCH", 2.5, False, 0.0, 20.0, "pitch P gain", "1", 1.0, 3),
+    ParamRow("PD_KD_PITCH", 0.12, False, 0.0, 5.0, "pitch D gain", "s", 0.12, 3),
+    ParamRow("PD_KP_ALT", 0.8, False, 0.0, 10.0, "altitude P gain", "rad/m", 0.8, 3),
+    ParamRow("PITCH_ABORT", 1.2, False, 0.1, 3.14, "abort pitch limit", "rad", 1.0472, 4),
+    ParamRow("TRIG_ACC", 15.0, False, 2.0, 80.0, "launch trigger", "m/s^2", 15.0, 1),
+    ParamRow("TEL_RATE", 100, True, 1, 100, "B2_CONTROL rate", "Hz", 100, 0),
 )
 
 
@@ -90,10 +97,31 @@ def flight_samples(n: int = 800) -> list[TelemetrySample]:
     return out
 
 
+def fake_flight(index: int, outcome: str, duration: float, offset: float) -> FlightTrace:
+    n = round(duration * 100)
+    t = tuple(k / 100 for k in range(n))
+    ref = tuple(0.5 - 0.3 * x / duration for x in t)
+    alt_ref = tuple(0.6 * math.sin(math.pi * x / duration) for x in t)
+    info = FlightInfo(index, outcome, 30.0 * index, duration, n, 1.2 * index, 3.4 * index,
+                      0.02 * index, 0.05 * index, 1 if outcome == "ABORT" else 0)  # fmt: skip
+    return FlightTrace(
+        info,
+        t,
+        tuple(r + offset * math.sin(7 * x) for r, x in zip(ref, t, strict=True)),
+        ref,
+        tuple(a - offset * x for a, x in zip(alt_ref, t, strict=True)),
+        alt_ref,
+    )
+
+
+FLIGHTS = (fake_flight(1, "DONE", 0.8, 0.04), fake_flight(2, "ABORT", 0.5, 0.12))
+
+
 class FakeBackend(Backend):
     def __init__(self, status: ConnectionStatus, *, samples: int = 0) -> None:
         self._status = status
         self.telemetry = TelemetryRing()
+        self.lateral: Ring[LateralSample] = Ring(600)
         for s in flight_samples(samples) if samples else []:
             self.telemetry.append(s)
         self.sink: Sink | None = None
@@ -114,6 +142,9 @@ class FakeBackend(Backend):
     def close(self) -> None:
         self.calls.append("close")
 
+    def serial_ports(self) -> Sequence[PortInfo]:
+        return (PortInfo("/dev/ttyACM0", "B2 flight computer"), PortInfo("/dev/ttyUSB0", ""))
+
     def maneuvers(self) -> Sequence[ManeuverInfo]:
         return (
             ManeuverInfo("launch", True),
@@ -123,8 +154,12 @@ class FakeBackend(Backend):
     def plan(self, options: PlanOptions, progress: ProgressFn) -> PlanSummary:
         return turn_curve() if options.maneuver == "banked turn" else plan_curve()
 
-    def save_plan(self, plan: PlanSummary, path: Path) -> Path:
+    def save_plan(self, plan: PlanSummary, path: Path, *, force: bool = False) -> Path:
+        self.calls.append(f"save {path} force={force}")
         return path
+
+    def reference_info(self, path: Path) -> ReferenceInfo:
+        return ReferenceInfo(path, 1234, 0x5D0C9A3B, ("time", "pitch", "alt"), 0.6)
 
     def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
         raise CommandRefused("the fake backend uploads nothing")
@@ -154,14 +189,31 @@ class FakeBackend(Backend):
     def stop_recording(self) -> Path | None:
         return None
 
+    def read_param_file(self, path: Path) -> Mapping[str, float]:
+        return paramfile.read(path)
+
+    def write_param_file(
+        self, path: Path, values: Mapping[str, float], *, force: bool = False
+    ) -> Path:
+        return paramfile.write(path, values, force=force)
+
     def recordings(self) -> Sequence[LogEntry]:
         return (
-            LogEntry(Path("flights/2026-01-01T10-00-00.tlog"), 184_320, "launch, 2.1 s"),
-            LogEntry(Path("flights/2026-01-01T10-05-00.tlog"), 92_160, "aborted"),
+            LogEntry(Path("flights/20260101-100000-1.tlog"), 691_200),
+            LogEntry(Path("flights/20260101-093000-1.tlog"), 92_160),
         )
 
-    def export(self, log: Path, fmt: str) -> Path:
+    def flights(self, log: Path) -> Sequence[FlightTrace]:
+        return FLIGHTS
+
+    def export_target(self, log: Path, fmt: str) -> Path:
         return log.with_suffix(f".{fmt}")
 
-    def plot(self, log: Path) -> Path:
+    def export(self, log: Path, fmt: str, *, force: bool = False) -> Path:
+        return self.export_target(log, fmt)
+
+    def plot_target(self, log: Path) -> Path:
         return log.with_suffix(".png")
+
+    def plot(self, log: Path, *, force: bool = False) -> Path:
+        return self.plot_target(log)

@@ -70,7 +70,7 @@ async def test_connect_fetch_and_set_parameters(
         await edit_param(pilot, app, "SRV_TRIM_L", "25", arrows=True)
         await wait_until(pilot, lambda: rows_value(app, "SRV_TRIM_L") == 25, "the echo")
         table = app.params_pane.query_one(DataTable)
-        assert table.get_cell("SRV_TRIM_L", "value") == "25"
+        assert str(table.get_cell("SRV_TRIM_L", "value")) == "25"
 
         # out of range: refused by the flight computer, named in a notification, old value kept
         await edit_param(pilot, app, "SRV_MAX", "5000")
@@ -79,7 +79,7 @@ async def test_connect_fetch_and_set_parameters(
         )
         assert any("failed" in n for n in notifications(pilot)), notifications(pilot)
         assert rows_value(app, "SRV_MAX") == 2000
-        assert table.get_cell("SRV_MAX", "value") == "2000"
+        assert str(table.get_cell("SRV_MAX", "value")) == "2000"
 
         # not a number: refused in the editor, nothing is sent
         await edit_param(pilot, app, "SRV_MIN", "abc")
@@ -127,7 +127,8 @@ async def test_upload_activate_and_refusals(
         )
         assert any("refused" in n for n in notifications(pilot)), notifications(pilot)
 
-        # keyboard only: pick the file in the tree, Enter on it, Enter on Upload
+        # keyboard only: pick the file in the tree (Enter on it keeps the focus in the tree,
+        # so the arrow keys go on choosing), then ctrl+u uploads the chosen one
         await pilot.press("f3")
         tree = app.upload_pane.query_one("#b2r-tree")
         await wait_until(pilot, lambda: app.focused is tree, "the tree to have the focus")
@@ -135,7 +136,11 @@ async def test_upload_activate_and_refusals(
         await pilot.press("down", "enter")
         path_box = app.upload_pane.query_one("#b2r-path", Input)
         await wait_until(pilot, lambda: path_box.value.endswith("launch.b2r"), "the file pick")
-        await pilot.press("enter")
+        assert app.focused is tree
+        info = app.upload_pane
+        await wait_until(pilot, lambda: info.file_info is not None, "the file's identity")
+        assert info.file_info is not None and info.file_info.identity == b2r.identity(data)
+        await pilot.press("ctrl+u")
         await wait_until(pilot, lambda: app.upload_pane.outcome is not None, "the upload")
         outcome = app.upload_pane.outcome
         assert outcome is not None

@@ -18,7 +18,7 @@ from textual.widgets import DataTable
 
 from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
-from groundstation.tui.model import ConnectionStatus
+from groundstation.tui.model import ConnectionStatus, LinkHealth
 from groundstation.tui.screens.help import HelpScreen
 from tests.tui.conftest import reference_bytes, run_async, wait_until
 from tests.tui.fakes import FakeBackend
@@ -28,11 +28,23 @@ STATUS = ConnectionStatus(
     port="/dev/pts/7",
     baud=115200,
     link="connected",
-    packet_loss=0.012,
     fc_state="REFERENCE_LOADED",
     ref_id=0x5D0C9A3B,
     signing=True,
     recording=Path("flights/20260101-100000-1.tlog"),
+    session=1,
+    health=LinkHealth(
+        heartbeat_age_s=0.4,
+        telemetry_age_s=0.01,
+        telemetry_hz=100.0,
+        rx_msgs_s=112.0,
+        tx_msgs_s=1.0,
+        rx_bytes_s=8300.0,
+        tx_bytes_s=21.0,
+        loss=0.012,
+        bad_crc=2,
+        signing_ours=True,
+    ),
 )
 Scene = Callable[[Pilot[int], B2App], Awaitable[None]]
 

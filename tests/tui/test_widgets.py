@@ -4,10 +4,17 @@ coalescing of progress messages."""
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 from groundstation.tui.messages import PlanProgressed, UploadProgressed
-from groundstation.tui.model import ConnectionStatus, PlanProgress, TelemetryRing, TelemetrySample
+from groundstation.tui.model import (
+    ConnectionStatus,
+    LinkHealth,
+    PlanProgress,
+    TelemetryRing,
+    TelemetrySample,
+)
 from groundstation.tui.widgets.connection_bar import render_status
 from groundstation.tui.widgets.plot import BRAILLE_BASE, Series, data_range, fmt, raster
 
@@ -63,19 +70,37 @@ def test_connection_bar_says_everything_in_80_columns() -> None:
     status = ConnectionStatus(
         port="/dev/pts/7",
         link="lost",
-        packet_loss=0.125,
         fc_state="REFERENCE_LOADED",
+        faults=0x41,
+        ref_id=0x5D0C9A3B,
         signing=True,
         recording=Path("flights/x.tlog"),
         hil=True,
+        health=LinkHealth(
+            heartbeat_age_s=6.2,
+            telemetry_hz=0.0,
+            loss=0.125,
+            bad_crc=3,
+            rx_msgs_s=0.0,
+            tx_msgs_s=1.0,
+            tx_bytes_s=21.0,
+        ),
     )
     text = render_status(status).plain
-    for part in ("/dev/pts/7@115200", "LOST", "HIL", "loss 12.5%", "REF LOADED", "SIGNED", "REC"):
-        assert part in text, part
-    assert len(text) <= 80
+    first, second = text.split("\n")
+    for part in ("/dev/pts/7@115200", "LOST", "HIL", "REF LOADED?", "ref 5d0c9a3b", "SIGNED"):
+        assert part in first, part  # "?": the last state heard, not confirmed while LOST
+    assert "REC" in first
+    for part in ("faults PITCH_LIMIT|ROLL_LIMIT", "hb 6.2s", "loss 12.5%", "crc 3", "tx 21B/s"):
+        assert part in second, part
+    assert len(first) <= 80 and len(second) <= 80
+    wide = render_status(status, 120).plain.split("\n")[1]
+    assert "tx 1/s 21B/s" in wide and "tel 0Hz" in wide  # the message rates when they fit
     idle = render_status(ConnectionStatus()).plain
     assert "no port" in idle and "DISCONNECTED" in idle and "unsigned" in idle
-    assert "rec off" in idle
+    assert "rec off" in idle and "ctrl+o connects" in idle
+    connected = render_status(replace(status, link="connected")).plain
+    assert "REF LOADED?" not in connected and "REF LOADED" in connected
 
 
 def sample(t: float) -> TelemetrySample:

@@ -3,9 +3,12 @@
 ``b2fc --pty --hil-pty --lockstep`` is started as a child process (``groundstation.hil``'s
 :class:`FcProcess`); the plant simulator ticks it in lockstep, paced on the host clock (real
 time), in a thread of its own. The vehicle sits in the hand at the active reference's launch
-pitch until the user throws it (:meth:`HilSession.throw`); after it lands, a fresh vehicle is
-put back in the hand so the next flight can follow. The ground station talks to the flight
-computer over the telemetry pty like it would over USB.
+pitch (and, for a banked turn, its first roll) until the user throws it
+(:meth:`HilSession.throw`); after it lands, a fresh vehicle is put back in the hand so the
+next flight can follow. The plant is the one ``b2gs hil`` flies the reference on
+(:func:`groundstation.hil.flight.plant_for`): the 3D plant for a reference with roll and yaw
+channels, the longitudinal one for a launch. The ground station talks to the flight computer
+over the telemetry pty like it would over USB.
 """
 
 from __future__ import annotations
@@ -20,11 +23,13 @@ import numpy as np
 
 from groundstation.errors import HilError
 from groundstation.hil.fcproc import FcProcess
-from groundstation.hil.flight import shared_plant
+from groundstation.hil.flight import plant_for, shared_plant
 from groundstation.hil.launch_profile import PAPER_SPEED_MS, HandLaunch
 from groundstation.hil.lockstep import LockstepDriver
+from groundstation.hil.plant import Plant
+from groundstation.hil.plant3d import Plant3D
 from groundstation.hil.port import FdPort
-from groundstation.hil.reference import from_bytes
+from groundstation.hil.reference import Reference, from_bytes
 from groundstation.hil.sensors import SensorModel, SensorParams
 from groundstation.hil.vehicle import HAND_HEIGHT_M, Vehicle
 from protocols.hil import TICK_US
@@ -50,12 +55,12 @@ class HilSession:
         self.on_error = on_error
         self.speed_ms = speed_ms
         self.seed = seed
-        self.launch_angle_rad = 0.0
+        self.reference: Reference | None = None  # the active one, as the plant holds it
         self.flights = 0
         self.ticks = 0
         self._stop = threading.Event()
         self._throw = threading.Event()
-        self._new_angle: float | None = None
+        self._new_reference: Reference | None = None
         self._thread: threading.Thread | None = None
         self._port: FdPort | None = None
         self.driver: LockstepDriver | None = None
@@ -68,11 +73,11 @@ class HilSession:
         """Start ``b2fc`` and the plant (raises HilError when either cannot start)."""
         self.fc.start()
         try:
-            plant = shared_plant()
+            plant = self._plant()
             self._port = FdPort(self.fc.hil_path)
             rng = np.random.default_rng(self.seed)
             sensors = SensorModel(
-                SensorParams(), rng, gravity=plant.model.gravity, release_height_m=HAND_HEIGHT_M
+                SensorParams(), rng, gravity=plant.gravity, release_height_m=HAND_HEIGHT_M
             )
             self.driver = LockstepDriver(self._port, self._vehicle(), sensors)
         except BaseException:
@@ -81,16 +86,28 @@ class HilSession:
         self._thread = threading.Thread(target=self._run, name="hil-lockstep", daemon=True)
         self._thread.start()
 
+    def _plant(self) -> Plant | Plant3D:
+        return shared_plant() if self.reference is None else plant_for(self.reference)
+
+    @property
+    def plant_name(self) -> str:
+        """``"3D"`` when the active reference is flown on the 3D plant, else ``"longitudinal"``."""
+        return "3D" if self._plant().lateral else "longitudinal"
+
     def _vehicle(self) -> Vehicle:
-        plant = shared_plant()
-        plant.set_state(np.zeros(plant.x.size))
-        launch = HandLaunch(self.launch_angle_rad, self.speed_ms, 0.10, 0.0)
+        plant = self._plant()
+        plant.set_state(plant.rest_state())
+        ref = self.reference
+        angle = 0.0 if ref is None else ref.launch_angle_rad
+        roll = 0.0 if ref is None else ref.launch_roll_rad
+        launch = HandLaunch(angle, self.speed_ms, 0.10, 0.0, roll)
         return Vehicle(plant, launch, hand_height_m=HAND_HEIGHT_M)
 
     # ------------------------------------------------------------------ requests (any thread)
     def set_reference(self, data: bytes, source: str) -> None:
-        """The flight computer activated this reference: hold the vehicle at its launch pitch."""
-        self._new_angle = from_bytes(data, source).launch_angle_rad
+        """The flight computer activated this reference: hold the vehicle at its launch pitch
+        (and roll), on the plant it is flown on."""
+        self._new_reference = from_bytes(data, source)
 
     def throw(self) -> None:
         if self._thread is None or not self._thread.is_alive():
@@ -104,8 +121,9 @@ class HilSession:
     # ------------------------------------------------------------------ the plant thread
     def _between_ticks(self, driver: LockstepDriver) -> None:
         vehicle = driver.vehicle
-        if self._new_angle is not None and vehicle.phase == "held" and vehicle.throw_at is None:
-            self.launch_angle_rad, self._new_angle = self._new_angle, None
+        new = self._new_reference
+        if new is not None and vehicle.phase == "held" and vehicle.throw_at is None:
+            self.reference, self._new_reference = new, None
             driver.vehicle = self._vehicle()
         elif vehicle.landed_at is not None and vehicle.t >= vehicle.landed_at + LANDED_HOLD_S:
             driver.vehicle = self._vehicle()

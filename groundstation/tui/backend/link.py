@@ -1,9 +1,15 @@
 """The link side of the backend: one :class:`Connection` to the flight computer.
 
 Blocking methods run in the app's thread workers. The link's reader thread calls
-:meth:`LinkBackend._on_event`, which only appends to the telemetry ring, updates the status
+:meth:`LinkBackend._on_event`, which only appends to the telemetry rings, updates the status
 under a lock and hands discrete events to the app's sink (``post_message``, thread-safe): it
 never blocks.
+
+Sessions: what the flight computer confirmed (its state, faults, active table, parameters)
+is true of one flight computer since one connection. Every connect, every reconnect after
+LOST (the flight computer may have rebooted, or be another one) and every disconnect starts a
+new :attr:`ConnectionStatus.session`: the confirmed state is dropped here and the app resets
+every screen on the :class:`LinkEvent` that carries the new session.
 """
 
 from __future__ import annotations
@@ -11,14 +17,16 @@ from __future__ import annotations
 import logging
 import tempfile
 import threading
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from serial.tools import list_ports
+
 from groundstation.errors import B2Error, CommandRefused, LinkError
 from groundstation.fileio import read_input
-from groundstation.link.client import STAGED_PATH, FlightComputer, validate_reference
+from groundstation.link.client import FlightComputer, validate_reference
 from groundstation.link.connection import Connection
 from groundstation.link.events import Event as LinkEventT
 from groundstation.link.events import LinkState, LinkStateEvent, MessageEvent, Subscription
@@ -27,20 +35,26 @@ from groundstation.link.messages import (
     MAV_PARAM_TYPE_INT32,
     B2Control,
     B2FcStatus,
+    B2Lateral,
     ParamValue,
     StatusText,
 )
 from groundstation.link.service import run_service
 from groundstation.telemetry.tlog import TlogWriter, open_flight_log
+from groundstation.tui import paramfile
 from groundstation.tui.backend import planner as planner_adapter
 from groundstation.tui.backend import telemetry as telemetry_adapter
+from groundstation.tui.backend.health import HealthMeter
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.model import (
     FC_STATES,
     Backend,
     BytesProgressFn,
     ConnectionStatus,
+    FaultEvent,
     FcStateEvent,
+    FlightTrace,
+    LateralSample,
     LinkEvent,
     LogEntry,
     ManeuverInfo,
@@ -48,17 +62,21 @@ from groundstation.tui.model import (
     ParamRow,
     PlanOptions,
     PlanSummary,
+    PortInfo,
     ProgressFn,
+    ReferenceInfo,
+    Ring,
     Sink,
     StatusTextEvent,
     TelemetryRing,
     TelemetrySample,
     UploadOutcome,
 )
+from groundstation.tui.model import Event as UiEvent
 from groundstation.tui.model import LinkState as LinkStateName
 from protocols import b2r
 from protocols.ftp import file_crc32
-from protocols.wire import REF_STORE_BYTES
+from protocols.wire import FC_COMPID, FC_SYSID, REF_STORE_BYTES, STAGED_PATH, MavSeverity
 
 if TYPE_CHECKING:
     from groundstation.tui.backend.hil import HilSession
@@ -80,7 +98,14 @@ def sample_from(msg: B2Control) -> TelemetrySample:
         servo_right=si.servo_right,
         throttle=si.throttle,
         state=FC_STATES.get(si.state, str(si.state)),
+        t_ref=si.t_ref_s,
     )
+
+
+def lateral_from(msg: B2Lateral) -> LateralSample:
+    si = msg.si
+    return LateralSample(si.time_boot_s, si.roll_meas, si.roll_ref, si.yaw_meas, si.yaw_ref,
+                         si.active)  # fmt: skip
 
 
 def row_from(name: str, value: float, param_type: int) -> ParamRow:
@@ -95,6 +120,7 @@ class LinkBackend(Backend):
     def __init__(self, config: TuiConfig) -> None:
         self.config = config
         self.telemetry = TelemetryRing()
+        self.lateral: Ring[LateralSample] = Ring(600)
         self._lock = threading.Lock()
         self._status = ConnectionStatus(port=config.port, baud=config.baud, hil=config.hil)
         self._sink: Sink | None = None
@@ -105,12 +131,13 @@ class LinkBackend(Backend):
         self._hil: HilSession | None = None
         self._flash_tmp: tempfile.TemporaryDirectory[str] | None = None
         self._param_types: dict[str, int] = {}
+        self._health = HealthMeter()
 
     # ------------------------------------------------------------------ plumbing
     def attach(self, sink: Sink) -> None:
         self._sink = sink
 
-    def _emit(self, event: LinkEvent | StatusTextEvent | ParamEvent | FcStateEvent) -> None:
+    def _emit(self, event: UiEvent) -> None:
         if self._sink is not None:
             self._sink(event)
 
@@ -119,16 +146,40 @@ class LinkBackend(Backend):
             self._status = replace(self._status, **changes)  # type: ignore[arg-type]
             return self._status
 
+    def _new_session(self, link: LinkStateName, detail: str, **changes: object) -> None:
+        """Drop everything the previous flight computer confirmed; tell the app."""
+        self.telemetry.clear()
+        self.lateral.clear()
+        self._param_types.clear()
+        with self._lock:
+            self._status = replace(
+                self._status,
+                link=link,
+                fc_state=None,
+                faults=0,
+                ref_id=0,
+                signing=False,
+                session=self._status.session + 1,
+                **changes,  # type: ignore[arg-type]
+            )
+            session = self._status.session
+        self._emit(LinkEvent(link, detail, session))
+
     def status(self) -> ConnectionStatus:
         conn = self._conn
         if conn is None:
             return self._status
         stats = conn.stats()
-        fc = [s for s in stats.sources if (s.sysid, s.compid) == (1, 1)]
-        loss = fc[0].loss_fraction if fc else 0.0
+        now = conn.clock.monotonic()
+        hb = conn.last_heartbeat
+        health = self._health.health(
+            stats,
+            now,
+            heartbeat_s=None if hb is None else hb.time_s,
+            signing_ours=conn.codec.signing_enabled,
+        )
         with self._lock:
-            if loss != self._status.packet_loss:
-                self._status = replace(self._status, packet_loss=loss)
+            self._status = replace(self._status, health=health)
             return self._status
 
     def _require(self) -> FlightComputer:
@@ -142,20 +193,16 @@ class LinkBackend(Backend):
     def _on_event(self, event: LinkEventT) -> None:
         """Reader thread: cheap bookkeeping only."""
         if isinstance(event, MessageEvent):
+            if (event.sysid, event.compid) != (FC_SYSID, FC_COMPID):
+                return
             msg = event.message
             if isinstance(msg, B2Control):
                 self.telemetry.append(sample_from(msg))
+                self._health.telemetry_arrived(event.time_s)
+            elif isinstance(msg, B2Lateral):
+                self.lateral.append(lateral_from(msg))
             elif isinstance(msg, B2FcStatus):
-                new = FC_STATES.get(msg.state, str(msg.state))
-                old = self._status.fc_state
-                self._set(
-                    fc_state=new,
-                    faults=msg.faults,
-                    ref_id=msg.ref_id,
-                    signing=bool(msg.signing),
-                )
-                if new != old:
-                    self._emit(FcStateEvent(old, new))
+                self._on_fc_status(msg)
             elif isinstance(msg, StatusText):
                 self._emit(StatusTextEvent(msg.severity, msg.text))
             elif isinstance(msg, ParamValue):
@@ -164,21 +211,32 @@ class LinkBackend(Backend):
         elif isinstance(event, LinkStateEvent):
             self._on_link_state(event)
 
+    def _on_fc_status(self, msg: B2FcStatus) -> None:
+        new = FC_STATES.get(msg.state, str(msg.state))
+        with self._lock:
+            old, old_faults = self._status.fc_state, self._status.faults
+            self._status = replace(
+                self._status,
+                fc_state=new,
+                faults=msg.faults,
+                ref_id=msg.ref_id,
+                signing=bool(msg.signing),
+            )
+        if new != old:
+            self._emit(FcStateEvent(old, new))
+        if msg.faults != old_faults:
+            self._emit(FaultEvent(old_faults, msg.faults))
+
     def _on_link_state(self, event: LinkStateEvent) -> None:
-        state: LinkStateName
-        if event.state is LinkState.CONNECTED:
-            state = "reconnected" if event.reconnected else "connected"
+        if self._fc is None:
+            return  # connect() is still waiting for the heartbeat; it starts the session itself
+        detail = f"{self._status.port}: {event.reason}"
+        if event.state is LinkState.CONNECTED and event.reconnected:
+            # the flight computer may have rebooted or been replaced while we heard nothing
+            self._new_session("reconnected", detail)
         elif event.state is LinkState.LOST:
-            state = "lost"
-        elif event.state is LinkState.CLOSED:
-            state = "disconnected"
-        else:
-            state = "connecting"
-        if self._fc is None and state in ("connected", "reconnected"):
-            return  # connect() is still waiting for the heartbeat; it sets "connected" itself
-        self._set(link=state)
-        if state in ("lost", "reconnected"):
-            self._emit(LinkEvent(state, f"{self._status.port}: {event.reason}"))
+            self._set(link="lost")
+            self._emit(LinkEvent("lost", detail, self._status.session))
 
     # ------------------------------------------------------------------ connect
     def connect(self, port: str | None = None, baud: int | None = None) -> None:
@@ -198,11 +256,12 @@ class LinkBackend(Backend):
             conn.open()
             conn.wait_heartbeat(self.config.heartbeat_timeout_s)
             self._fc = FlightComputer(conn)
-            self._set(link="connected")
         except BaseException:
             self._teardown()
             self._set(link="disconnected")
             raise
+        what = "the HIL flight computer (b2fc)" if self.config.hil else "the flight computer"
+        self._new_session("connected", f"{port} at {baud} baud: {what} answers")
 
     def _start_hil(self) -> str:
         from groundstation.tui.backend.hil import HilSession  # noqa: PLC0415 (HIL only)
@@ -217,11 +276,15 @@ class LinkBackend(Backend):
         return session.telemetry_path
 
     def _hil_failed(self, message: str) -> None:
-        self._emit(StatusTextEvent(2, f"HIL stopped: {message}"))
+        self._emit(StatusTextEvent(MavSeverity.CRITICAL, f"HIL stopped: {message}", "HIL"))
 
     def disconnect(self) -> None:
+        was = self._conn is not None
         self._teardown()
-        self._set(link="disconnected", fc_state=None, packet_loss=0.0, recording=None)
+        if was:
+            self._new_session("disconnected", f"{self._status.port}: closed", recording=None)
+        else:
+            self._set(link="disconnected", recording=None)
 
     def _teardown(self) -> None:
         self.stop_recording()
@@ -245,6 +308,12 @@ class LinkBackend(Backend):
         except (B2Error, OSError) as exc:  # closing on exit: report, never raise
             log.warning("closing the backend: %s", exc)
 
+    def serial_ports(self) -> Sequence[PortInfo]:
+        return tuple(
+            PortInfo(p.device, p.description if p.description != "n/a" else "")
+            for p in sorted(list_ports.comports(), key=lambda p: p.device)
+        )
+
     # ------------------------------------------------------------------ planning
     def maneuvers(self) -> Sequence[ManeuverInfo]:
         return planner_adapter.maneuvers()
@@ -252,13 +321,28 @@ class LinkBackend(Backend):
     def plan(self, options: PlanOptions, progress: ProgressFn) -> PlanSummary:
         return planner_adapter.plan(options, progress)
 
-    def save_plan(self, plan: PlanSummary, path: Path) -> Path:
-        return planner_adapter.save(plan, path)
+    def save_plan(self, plan: PlanSummary, path: Path, *, force: bool = False) -> Path:
+        return planner_adapter.save(plan, path, force=force)
 
     # ------------------------------------------------------------------ upload
-    def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
-        data = read_input(path, what="reference", max_bytes=REF_STORE_BYTES,
+    def reference_info(self, path: Path) -> ReferenceInfo:
+        data = self._read_reference(path)
+        table = validate_reference(data, str(path))
+        return ReferenceInfo(
+            path,
+            len(data),
+            table.identity,
+            tuple(c.name for c in table.channels),
+            table.duration_s,
+        )
+
+    @staticmethod
+    def _read_reference(path: Path) -> bytes:
+        return read_input(path, what="reference", max_bytes=REF_STORE_BYTES,
                           limit="the flight computer's reference store")  # fmt: skip
+
+    def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
+        data = self._read_reference(path)
         validate_reference(data, str(path))
         fc = self._require()
         local_crc = file_crc32(data)
@@ -297,6 +381,14 @@ class LinkBackend(Backend):
             wire = int(value)
         p = fc.set_param(name, wire, ptype)
         return row_from(p.name, p.value, p.type)
+
+    def read_param_file(self, path: Path) -> Mapping[str, float]:
+        return paramfile.read(path)
+
+    def write_param_file(
+        self, path: Path, values: Mapping[str, float], *, force: bool = False
+    ) -> Path:
+        return paramfile.write(path, values, force=force)
 
     # ------------------------------------------------------------------ commands
     def arm(self) -> None:
@@ -341,8 +433,17 @@ class LinkBackend(Backend):
     def recordings(self) -> Sequence[LogEntry]:
         return telemetry_adapter.recordings(self.config.log_dir)
 
-    def export(self, log: Path, fmt: str) -> Path:
-        return telemetry_adapter.export(log, fmt, log.parent)
+    def flights(self, log: Path) -> Sequence[FlightTrace]:
+        return telemetry_adapter.flights(log)
 
-    def plot(self, log: Path) -> Path:
-        return telemetry_adapter.plot(log, log.parent)
+    def export_target(self, log: Path, fmt: str) -> Path:
+        return telemetry_adapter.export_target(log, fmt, log.parent)
+
+    def export(self, log: Path, fmt: str, *, force: bool = False) -> Path:
+        return telemetry_adapter.export(log, fmt, log.parent, force=force)
+
+    def plot_target(self, log: Path) -> Path:
+        return telemetry_adapter.plot_target(log, log.parent)
+
+    def plot(self, log: Path, *, force: bool = False) -> Path:
+        return telemetry_adapter.plot(log, log.parent, force=force)

@@ -13,12 +13,12 @@ from :func:`groundstation.planning.turn_export.write_reference`, as ``b2gs plan 
 from __future__ import annotations
 
 import importlib
-import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from groundstation.errors import B2Error
+from groundstation.fileio import check_output, write_atomic
 from groundstation.hil.plan_source import sample_plan
 from groundstation.planning import launch, turn, turn_export
 from groundstation.planning.params import load_params
@@ -123,20 +123,19 @@ def _exporter() -> Callable[[Any], bytes] | None:
     return None
 
 
-def save(summary: PlanSummary, path: Path) -> Path:
-    """Write the plan's ``.b2r`` to ``path`` atomically; returns the path."""
+def save(summary: PlanSummary, path: Path, *, force: bool = False) -> Path:
+    """Write the plan's ``.b2r`` to ``path`` atomically (a turn also writes the ``.csv``
+    beside it); an existing file is replaced only with ``force`` (OutputError otherwise)."""
     plan_obj = summary.handle
     if path.suffix != ".b2r":
         path = path.with_suffix(".b2r")
+    check_output(path, force=force, what="plan")
     if isinstance(plan_obj, turn.TurnPlan):
+        check_output(path.with_suffix(".csv"), force=force, what="plan's CSV")
         written, _csv, _table = turn_export.write_reference(plan_obj, path)  # atomic, + .csv
         return written
     if not isinstance(plan_obj, launch.LaunchPlan):
         raise B2Error("nothing to save: plan a maneuver first")
     exporter = _exporter()
     data = bytes(exporter(plan_obj)) if exporter else sample_plan(plan_obj.result)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-    return path
+    return write_atomic(path, data)

@@ -12,27 +12,36 @@ HELP = """\
 # B2 ground station
 
 Everything works from the keyboard. **Tab** / **shift+tab** move the focus, **Enter** presses
-a button or submits a field, arrow keys move in lists and tables.
+a button or submits a field, arrow keys move in lists and tables. Keys typed while a tab or a
+dialog opens are kept and go to it.
 
 | key | anywhere |
 | --- | --- |
 | F1 or ? | this help (Escape closes it) |
-| F2 .. F6 | Plan, Upload, Parameters, Flight, Logs |
-| ctrl+o | connect (asks for the port) or disconnect |
+| F2 .. F7 | Plan, Upload, Parameters, Flight, Logs, Messages |
+| ctrl+o | connect (pick a serial port or type a URL) or disconnect (asks while armed) |
 | ctrl+r | start or stop recording a `.tlog` |
+| ctrl+l | show or hide the message log pane |
 | ctrl+q | quit |
 
 | tab | keys |
 | --- | --- |
-| Plan | ctrl+p run the planner, ctrl+s save the `.b2r`; Enter in a field also plans |
-| Upload | pick a file in the tree or type a path; ctrl+u uploads, checks the CRC32, activates |
-| Parameters | ctrl+f fetches all; Enter or e edits the selected one (Escape cancels) |
-| Flight | a arm, x disarm, c clear faults, l throw the hand launch (`--hil` only) |
-| Logs | e export in the chosen format, p plot, r reload the list |
+| Plan | ctrl+p run the planner, ctrl+s save the `.b2r` (asks before replacing a file) |
+| Upload | pick a file in the tree (Enter) or type a path; ctrl+u uploads, checks the CRC32, activates |
+| Parameters | / search, Enter or e edit, s save, o load, d compare (`.parm` or `.params`), ctrl+f re-read |
+| Flight | a arm, x disarm, c clear faults, l throw (`--hil`), p pause, z zoom to the last flight |
+| Logs | Enter lists a log's flights, space marks flights to overlay, e export, p PNG, r reload |
+| Messages | f filter by severity, ctrl+s save the log as text |
 
-The connection bar at the top shows the port and baud, the link state, packet loss, the
-flight computer's state, whether MAVLink signing is on and whether the recorder runs.
-Values in the Parameters table are the ones the flight computer echoed back.
+The connection bar shows the port, the link state, the flight computer's state and active
+table (`ref` and its identity), signing and the recorder; its second line the link's health:
+latched faults, heartbeat age, telemetry rate, messages and bytes per second each way, loss
+and bad CRCs. The line above the keys shows what needs attention now; everything (each
+STATUSTEXT, command result and fault) is in the message log (ctrl+l, F7).
+
+Every screen shows only what the flight computer connected now confirmed: a reconnect or a
+fresh HIL flight computer empties the parameters and the upload result. After a flight ends
+(DONE or ABORT), c clears it and a arms for the next one.
 """
 
 

@@ -1,29 +1,81 @@
-"""Logs: the recorded flights (``.tlog``), export to CSV / Parquet / MAT and plot."""
+"""Logs: the recorded ``.tlog`` files and, for the chosen one, its flights (launch trigger to
+DONE or ABORT) with outcome, duration and tracking errors; plot one flight or overlay several
+against the reference (each on its own time since its trigger); export to CSV / Parquet / MAT
+and a PNG plot beside the log.
+
+Keys: Enter on a log lists its flights; in the flights, space marks flights to overlay (the
+cursor's flight is plotted when none is marked); ``e`` exports, ``p`` writes the PNG (asking
+before replacing an earlier one), ``r`` reloads. Sizes follow the files while the tab is shown.
+"""
 
 from __future__ import annotations
 
+import math
+import time
 from pathlib import Path
 from typing import Any
 
 from textual.app import ComposeResult
 from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, Select, Static
 
-from groundstation.tui.model import Backend, LogEntry
+from groundstation.tui.model import Backend, FlightTrace, LogEntry
 from groundstation.tui.screens.pane import Pane
+from groundstation.tui.widgets.plot import MEAS_COLOR, REF_COLOR, BraillePlot, Series
+from protocols.wire import Fault, MavSeverity
 
 FORMATS = (("CSV", "csv"), ("Parquet", "parquet"), ("MATLAB .mat", "mat"))
+DEG = 180.0 / math.pi
+SIZES_EVERY_S = 1.0
+#: (label, key, width) of the flights table: pitch and altitude errors as RMS/largest.
+FLIGHT_COLUMNS = (
+    ("#", "n", 3),
+    ("End", "outcome", 10),
+    ("s", "dur", 5),
+    ("pitch deg", "pitch", 9),
+    ("alt m", "alt", 10),
+    ("Faults", "faults", 12),
+)
+#: Colours of overlaid flights (the reference of the first is drawn in REF_COLOR).
+OVERLAY = ("cyan", "green", "magenta", "yellow", "bright_blue", "bright_white")
+
+
+def size_text(size: int) -> str:
+    if size >= 1 << 20:
+        return f"{size / (1 << 20):.1f} MiB"
+    return f"{size / 1024:.1f} KiB"
+
+
+def flight_row(f: FlightTrace) -> tuple[str, ...]:
+    i = f.info
+    faults = "" if not i.faults else Fault.describe(i.faults)
+    return (
+        str(i.index),
+        i.outcome,
+        f"{i.duration_s:.2f}",
+        f"{i.pitch_rms_deg:.2f}/{i.pitch_max_deg:.1f}",
+        f"{i.alt_rms_m:.3f}/{i.alt_max_m:.2f}",
+        faults,
+    )
 
 
 class LogsPane(Pane):
     DEFAULT_CSS = """
     LogsPane #logs-top { height: 1; }
     LogsPane Select { width: 24; }
+    LogsPane #logs-left { width: 46; }
+    LogsPane #logs-table { height: 1fr; }
+    LogsPane #flights-table { height: 1fr; }
+    LogsPane #logs-plots { width: 1fr; }
+    LogsPane BraillePlot { min-height: 4; }
+    LogsPane #plot-log-lat { display: none; }
     """
     BINDINGS = [  # noqa: RUF012
         Binding("e", "export", "Export"),
-        Binding("p", "plot", "Plot"),
+        Binding("p", "plot", "PNG"),
         Binding("r", "reload", "Reload"),
+        Binding("space", "mark", "Mark", show=False),
     ]
 
     def __init__(self, backend: Backend) -> None:
@@ -31,64 +83,223 @@ class LogsPane(Pane):
         self.backend = backend
         self.entries: dict[str, LogEntry] = {}
         self.last_output: Path | None = None
+        self.flights: list[FlightTrace] = []
+        self.flights_of: Path | None = None
+        self.marked: set[int] = set()
+        self.plotted: tuple[int, ...] = ()
+        self._sizes_at = 0.0
 
     def compose(self) -> ComposeResult:
         yield Static("recorded flights (ctrl+r starts and stops the recorder)", id="logs-top")
-        yield Select(FORMATS, value="csv", allow_blank=False, id="log-format", compact=True)
-        table: DataTable[str] = DataTable(id="logs-table", cursor_type="row", zebra_stripes=True)
-        table.add_column("Flight log", key="name")
-        table.add_column("Size", key="size", width=10)
-        table.add_column("Note", key="note")
-        yield table
+        with Horizontal():
+            with Vertical(id="logs-left"):
+                yield Select(FORMATS, value="csv", allow_blank=False, id="log-format",
+                             compact=True)  # fmt: skip
+                logs: DataTable[str] = DataTable(id="logs-table", cursor_type="row",
+                                                 zebra_stripes=True)  # fmt: skip
+                logs.add_column("Log", key="name")
+                logs.add_column("Size", key="size", width=9)
+                yield logs
+                flights: DataTable[str] = DataTable(id="flights-table", cursor_type="row",
+                                                    zebra_stripes=True)  # fmt: skip
+                for label, key, width in FLIGHT_COLUMNS:
+                    flights.add_column(label, key=key, width=width)
+                yield flights
+            with Vertical(id="logs-plots"):
+                yield BraillePlot("pitch", "deg", id="plot-log-pitch")
+                yield BraillePlot("altitude", "m", id="plot-log-alt")
+                yield BraillePlot("roll, yaw", "deg", id="plot-log-lat")
         yield Static("", id="logs-result", classes="result")
 
     def on_mount(self) -> None:
         self.reload()
 
     def focus_first(self) -> None:
-        self.query_one(DataTable).focus()
+        self.query_one("#logs-table", DataTable).focus()
+
+    def shown(self) -> None:
+        self.reload()
+
+    def tick(self) -> None:
+        """Timer while the tab is shown: the sizes of the files as they grow."""
+        now = time.monotonic()
+        if now - self._sizes_at >= SIZES_EVERY_S and "List logs" not in self.busy:
+            self._sizes_at = now
+            self.background("List logs", self.backend.recordings)
 
     def reload(self) -> None:
         recording = self.backend.status().recording
         self.query_one("#logs-top", Static).update(
             f"recording to {recording}"
             if recording is not None
-            else "recorded flights (ctrl+r starts and stops the recorder)"
+            else "recorded flights (ctrl+r starts and stops the recorder; Enter lists a log's "
+            "flights)"
         )
         self.background("List logs", self.backend.recordings)
 
     def action_reload(self) -> None:
         self.reload()
+        if self.flights_of is not None:
+            self.background("Flights", self._flights, self.flights_of)
 
     def selected(self) -> LogEntry | None:
-        table = self.query_one(DataTable)
+        table = self.query_one("#logs-table", DataTable)
         if not self.entries or table.cursor_row < 0:
-            self.notify("no flight log selected", severity="warning")
+            self.report("no flight log selected (record one with ctrl+r)", MavSeverity.WARNING,
+                        source="Logs")  # fmt: skip
             return None
         key = table.coordinate_to_cell_key(table.cursor_coordinate).row_key.value
         return self.entries[str(key)]
 
+    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        if event.data_table.id == "logs-table":
+            entry = self.selected()
+            if entry is not None:
+                self.query_one("#logs-result", Static).update(f"reading {entry.path.name}...")
+                self.background("Flights", self._flights, entry.path)
+        elif event.data_table.id == "flights-table":
+            self.action_mark()
+
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        if event.data_table.id == "flights-table" and not self.marked:
+            self.plot_flights()
+
+    def action_mark(self) -> None:
+        table = self.query_one("#flights-table", DataTable)
+        if not self.flights or table.cursor_row < 0:
+            self.report("no flights listed: Enter on a log lists them", MavSeverity.WARNING,
+                        source="Logs")  # fmt: skip
+            return
+        index = self.flights[table.cursor_row].info.index
+        self.marked ^= {index}
+        table.update_cell_at((table.cursor_row, 0), f"{index}{'+' if index in self.marked else ''}")
+        self.plot_flights()
+
+    def plot_flights(self) -> None:
+        """The marked flights overlaid, or the cursor's flight when none is marked."""
+        table = self.query_one("#flights-table", DataTable)
+        if not self.flights:
+            return
+        if self.marked:
+            chosen = [f for f in self.flights if f.info.index in self.marked]
+        else:
+            row = min(max(table.cursor_row, 0), len(self.flights) - 1)
+            chosen = [self.flights[row]]
+        self.plotted = tuple(f.info.index for f in chosen)
+        pitch: list[Series] = []
+        alt: list[Series] = []
+        lat: list[Series] = []
+        first = chosen[0]
+        pitch.append(Series("ref", first.t, [v * DEG for v in first.pitch_ref], REF_COLOR))
+        alt.append(Series("ref", first.t, first.alt_ref, REF_COLOR))
+        if first.t_lat:
+            lat.append(Series("roll ref", first.t_lat, [v * DEG for v in first.roll_ref],
+                              REF_COLOR))  # fmt: skip
+            lat.append(Series("yaw ref", first.t_lat, [v * DEG for v in first.yaw_ref],
+                              "dark_orange3"))  # fmt: skip
+        for k, f in enumerate(chosen):
+            color = OVERLAY[k % len(OVERLAY)] if len(chosen) > 1 else MEAS_COLOR
+            name = f"#{f.info.index}"
+            pitch.append(Series(name, f.t, [v * DEG for v in f.pitch], color))
+            alt.append(Series(name, f.t, f.alt, color))
+            if f.t_lat:
+                lat.append(Series(f"roll{name}", f.t_lat, [v * DEG for v in f.roll], color))
+                lat.append(Series(f"yaw{name}", f.t_lat, [v * DEG for v in f.yaw], color))
+        end = max((f.t[-1] for f in chosen if f.t), default=1.0)
+        x_range = (0.0, end)
+        self.query_one("#plot-log-pitch", BraillePlot).set_series(pitch, x_range)
+        self.query_one("#plot-log-alt", BraillePlot).set_series(alt, x_range)
+        lat_plot = self.query_one("#plot-log-lat", BraillePlot)
+        lat_plot.display = bool(lat)
+        lat_plot.set_series(lat, x_range)
+
+    def _target_then(self, target: Path, what: str, run: Any) -> None:
+        if target.exists():
+            self.reporter.confirm(
+                f"{target} exists (an earlier {what}). Replace it?",
+                lambda: run(True),
+                yes="Replace",
+            )
+        else:
+            run(False)
+
     def action_export(self) -> None:
         entry = self.selected()
-        if entry is not None:
-            fmt = str(self.query_one(Select).value)
-            self.background("Export", self.backend.export, entry.path, fmt)
+        if entry is None:
+            return
+        fmt = str(self.query_one(Select).value)
+        target = self.backend.export_target(entry.path, fmt)
+        self._target_then(
+            target,
+            "export",
+            lambda force: self.background("Export", self._export, entry.path, fmt, force),
+        )
+
+    def _flights(self, log: Path) -> tuple[Path, list[FlightTrace]]:
+        return log, list(self.backend.flights(log))
+
+    def _export(self, log: Path, fmt: str, force: bool) -> Path:
+        return self.backend.export(log, fmt, force=force)
 
     def action_plot(self) -> None:
         entry = self.selected()
-        if entry is not None:
-            self.background("Plot", self.backend.plot, entry.path)
+        if entry is None:
+            return
+        target = self.backend.plot_target(entry.path)
+        self._target_then(
+            target,
+            "plot",
+            lambda force: self.background("Plot", self._plot_png, entry.path, force),
+        )
+
+    def _plot_png(self, log: Path, force: bool) -> Path:
+        return self.backend.plot(log, force=force)
 
     def worker_done(self, name: str, result: Any) -> None:
         if name == "List logs":
-            table = self.query_one(DataTable)
-            table.clear()
-            self.entries = {}
-            for entry in result:
-                key = str(entry.path)
-                self.entries[key] = entry
-                table.add_row(entry.path.name, f"{entry.size / 1024:.1f} KiB", entry.note, key=key)
+            self._show_logs(list(result))
+        elif name == "Flights":
+            self._show_flights(*result)
         elif name in ("Export", "Plot"):
             self.last_output = Path(result)
             self.query_one("#logs-result", Static).update(f"{name.lower()}: {result}")
-            self.notify(f"wrote {result}", title=name)
+            self.report(f"wrote {result}", source=name)
+
+    def _show_logs(self, entries: list[LogEntry]) -> None:
+        table = self.query_one("#logs-table", DataTable)
+        new = {str(e.path): e for e in entries}
+        if list(new) == list(self.entries):  # the same files: update the sizes in place
+            for key, e in new.items():
+                if e.size != self.entries[key].size:
+                    table.update_cell(key, "size", size_text(e.size))
+            self.entries = new
+            return
+        cursor = table.cursor_row
+        table.clear()
+        self.entries = new
+        for key, entry in new.items():
+            table.add_row(entry.path.name, size_text(entry.size), key=key)
+        if entries:
+            table.move_cursor(row=min(max(cursor, 0), len(entries) - 1))
+
+    def _show_flights(self, log: Path, flights: list[FlightTrace]) -> None:
+        self.flights = flights
+        self.flights_of = log
+        self.marked = set()
+        table = self.query_one("#flights-table", DataTable)
+        table.clear()
+        for f in flights:
+            table.add_row(*flight_row(f))
+        name = log.name
+        if not flights:
+            self.query_one("#logs-result", Static).update(f"{name}: no flight (no launch trigger)")
+            for plot in self.query(BraillePlot):
+                plot.set_series([], None)
+            return
+        ends = ", ".join(f"#{f.info.index} {f.info.outcome}" for f in flights)
+        self.query_one("#logs-result", Static).update(
+            f"{name}: {len(flights)} flight(s): {ends}; space marks flights to overlay"
+        )
+        table.focus()
+        table.move_cursor(row=len(flights) - 1)
+        self.plot_flights()

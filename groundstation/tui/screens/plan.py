@@ -16,10 +16,12 @@ from textual.containers import Horizontal, Vertical
 from textual.validation import Integer, Number
 from textual.widgets import Button, Checkbox, Input, Label, RadioButton, RadioSet, Static
 
-from groundstation.tui.messages import PlanProgressed
+from groundstation.tui.messages import PlanProgressed, PlanSaved
 from groundstation.tui.model import Backend, PlanOptions, PlanProgress, PlanSummary
 from groundstation.tui.screens.pane import Pane
 from groundstation.tui.widgets.plot import BraillePlot, Series
+from groundstation.tui.widgets.status_line import StatusLine
+from protocols.wire import MavSeverity
 
 DEG = 180.0 / math.pi
 
@@ -50,7 +52,8 @@ class PlanPane(Pane):
     DEFAULT_CSS = """
     PlanPane RadioSet, PlanPane RadioSet:focus { border: none; height: auto; padding: 0; }
     PlanPane #plots { height: 1fr; }
-    PlanPane #plan-progress { height: 2; }
+    PlanPane #plan-progress { height: auto; max-height: 8; }
+    PlanPane #plan-warnings { height: auto; max-height: 6; color: $warning; }
     PlanPane #turn-options { display: none; }
     PlanPane .options { height: auto; }
     """
@@ -64,6 +67,7 @@ class PlanPane(Pane):
         self.backend = backend
         self.plan_dir = plan_dir
         self.summary: PlanSummary | None = None
+        self.saved: Path | None = None
         self.last_progress: PlanProgress | None = None
         self.live_updates = 0  # progress messages shown while the planner was running
 
@@ -101,7 +105,8 @@ class PlanPane(Pane):
                 yield Label("Save as")
                 yield Input(str(self.plan_dir / "launch.b2r"), id="save-path", compact=True)
             with Vertical(id="plots"):
-                yield Static("idle: set the options, then Plan (ctrl+p)", id="plan-progress")
+                yield StatusLine("idle: set the options, then Plan (ctrl+p)", id="plan-progress")
+                yield Static("", id="plan-warnings", markup=False)
                 yield BraillePlot("pitch", "deg", id="plot-pitch")
                 yield BraillePlot("altitude", "m", id="plot-alt")
                 yield BraillePlot("tail", "deg", id="plot-tail")
@@ -164,57 +169,104 @@ class PlanPane(Pane):
     # ------------------------------------------------------------------ actions
     def action_run_plan(self) -> None:
         if "Planner" in self.busy:
-            self.notify("the planner is already running", severity="warning")
+            self.report("the planner is already running", MavSeverity.WARNING, source="Plan")
             return
         try:
             options = self.options()
         except ValueError as exc:
-            self.notify(str(exc), title="Invalid option", severity="error")
+            self.report(str(exc), MavSeverity.ERROR, source="Invalid option")
             return
         self.summary = None
         self.last_progress = None
         self.live_updates = 0
         self.query_one("#save", Button).disabled = True
-        self.query_one("#plan-progress", Static).update(
-            f"planning {options.maneuver} with {options.knots} knots..."
-        )
+        self.progress_line.say(f"planning {options.maneuver} with {options.knots} knots...",
+                               lasting=True)  # fmt: skip
+        self.query_one("#plan-warnings", Static).update("")
         self.background("Planner", self.backend.plan, options, self._progress)
 
     def _progress(self, progress: PlanProgress) -> None:
         """Called by the planner thread each iteration."""
         self.post_message(PlanProgressed(progress))
 
+    @property
+    def progress_line(self) -> StatusLine:
+        return self.query_one("#plan-progress", StatusLine)
+
     def action_save_plan(self) -> None:
-        if self.summary is None:
-            self.notify("nothing to save: run the planner first", severity="warning")
+        summary = self.summary
+        if summary is None:
+            self.report("nothing to save: run the planner first", MavSeverity.WARNING,
+                        source="Plan")  # fmt: skip
+            return
+        if not summary.success:
+            self.report("the planner did not succeed: nothing to save", MavSeverity.WARNING,
+                        source="Plan")  # fmt: skip
             return
         path = Path(self.query_one("#save-path", Input).value).expanduser()
-        self.background("Save", self.backend.save_plan, self.summary, path)
+        if path.suffix != ".b2r":
+            path = path.with_suffix(".b2r")
+        what = "banked turn" if summary.maneuver == TURN else "launch"
+        existing = [p for p in (path, path.with_suffix(".csv")) if p.exists()]
+        if summary.maneuver != TURN:
+            existing = existing[:1] if path.exists() else []
+        warn = ""
+        if summary.warnings:
+            warn = f" The plan has {len(summary.warnings)} warning(s): {summary.warnings[0]}."
+        if existing:
+            names = " and ".join(str(p) for p in existing)
+            self.reporter.confirm(
+                f"{names} exists. Replace it with this {what}?{warn}",
+                lambda: self.background("Save", self.backend.save_plan, summary, path, True),
+                yes="Replace",
+            )
+        elif warn:
+            self.reporter.confirm(
+                f"Save this {what} to {path}?{warn}",
+                lambda: self.background("Save", self.backend.save_plan, summary, path, False),
+                yes="Save",
+            )
+        else:
+            self.background("Save", self.backend.save_plan, summary, path, False)
 
     # ------------------------------------------------------------------ results
     def on_plan_progressed(self, message: PlanProgressed) -> None:
         self.last_progress = message.progress
         if "Planner" in self.busy:
             self.live_updates += 1
-        self.query_one("#plan-progress", Static).update(progress_text(message.progress))
+        self.progress_line.say(progress_text(message.progress), lasting=True)
 
     def worker_done(self, name: str, result: Any) -> None:
         if name == "Planner":
             self.show_plan(result)
         elif name == "Save":
-            self.notify(f"saved {result}", title="Plan")
-            self.screen.query_one("#b2r-path", Input).value = str(result)
+            self.report(f"saved {result}: F3 uploads it", source="Plan")
+            self.saved = Path(result)
+            self.post_message(PlanSaved(self.saved))  # the app points Upload at it
 
     def worker_failed(self, name: str, error: BaseException) -> None:
         if name == "Planner":
-            self.query_one("#plan-progress", Static).update(f"planner failed: {error}")
+            # the whole refusal (the violated constraints it names), wrapped: never cut
+            self.progress_line.set_base(f"planner failed: {error}")
+            self.progress_line.clear_result()
 
     def show_plan(self, summary: PlanSummary) -> None:
         self.summary = summary
-        gap = "" if summary.sim_gap is None else f"  re-sim gap {summary.sim_gap:.3g}"
-        self.query_one("#plan-progress", Static).update(
+        gap = "" if summary.sim_gap is None else f"  re-sim gap {summary.sim_gap:.3g} m"
+        self.progress_line.set_base(
             f"{summary.message}: {summary.iterations} iterations, cost {summary.cost:.5g}{gap}"
         )
+        self.progress_line.clear_result()
+        warnings = self.query_one("#plan-warnings", Static)
+        if summary.warnings:
+            warnings.update("\n".join(f"! {w}" for w in summary.warnings))
+            self.report(
+                f"{len(summary.warnings)} warning(s): {'; '.join(summary.warnings)}",
+                MavSeverity.WARNING,
+                source="Plan",
+            )
+        else:
+            warnings.update("")
         t = summary.t
         x_range = (t[0], t[-1]) if t else None
         attitude = [Series("pitch", t, [v * DEG for v in summary.pitch], "cyan")]

@@ -20,6 +20,10 @@ BRAILLE_BASE = 0x2800
 # Dot bit for (column 0..1, row 0..3) inside a cell, per the Unicode braille layout.
 _DOT = ((0x01, 0x02, 0x04, 0x40), (0x08, 0x10, 0x20, 0x80))
 LABEL_WIDTH = 7
+#: Every reference line is drawn in this colour, every measured one in a colour of its own:
+#: the two never look alike (the old grey reference was hard to see on a dark terminal).
+REF_COLOR = "orange1"
+MEAS_COLOR = "cyan"
 
 
 @dataclass(frozen=True)
