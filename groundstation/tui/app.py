@@ -14,6 +14,7 @@ which holds keys typed while the focus moves to a new tab or dialog and replays 
 
 from __future__ import annotations
 
+import asyncio
 import time
 from collections.abc import Callable
 from typing import cast
@@ -22,12 +23,13 @@ from textual import events, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.notifications import SeverityLevel
+from textual.widget import Widget
 from textual.widgets import Footer, TabbedContent, TabPane
 
 from groundstation.tui.config import TuiConfig
-from groundstation.tui.keygate import KeyGate
+from groundstation.tui.keygate import HANDLED_CYCLES, KeyGate
 from groundstation.tui.messagelog import MessageLog, NoticeBoard
-from groundstation.tui.messages import BackendEvent, PlanSaved
+from groundstation.tui.messages import BackendEvent, KeyHandled, PlanSaved
 from groundstation.tui.model import (
     Backend,
     Event,
@@ -70,6 +72,35 @@ COMMAND_WORKERS = frozenset(
 NEXT_STEP = "c clears it, then a arms for the next flight"
 
 
+#: The longest a key waits for the one before it to be handled (a busy widget does not hold
+#: the keyboard longer than this).
+KEY_SETTLE_S = 0.5
+
+
+async def settle(widgets: list[Widget], timeout: float) -> bool:
+    """Wait until each of ``widgets`` has handled the messages queued to it now (one round;
+    what they post to each other meanwhile needs another). False on timeout."""
+    pending = 0
+    done = asyncio.Event()
+
+    def handled() -> None:
+        nonlocal pending
+        pending -= 1
+        if pending == 0:
+            done.set()
+
+    for widget in widgets:
+        if widget.is_attached and widget.call_later(handled):
+            pending += 1
+    if pending == 0:
+        return True
+    try:
+        await asyncio.wait_for(done.wait(), timeout)
+    except TimeoutError:
+        return False
+    return True
+
+
 def notify_severity(mav_severity: int) -> SeverityLevel:
     """MAV_SEVERITY (0 emergency .. 7 debug) to a notification severity."""
     if mav_severity <= MavSeverity.ERROR:
@@ -100,12 +131,17 @@ class B2App(App[int]):
     Footer { height: 1; }
     """
     BINDINGS = [  # noqa: RUF012  (Textual's declared class attribute)
-        Binding("f1", "help", "Help"),
+        # priority: run at once, before the next key of a burst is delivered (a binding that
+        # is not waits for the key to bubble up through the focused widgets' queues)
+        Binding("f1", "help", "Help", priority=True),
         Binding("question_mark", "help", "Help", show=False),
-        *(Binding(key, f"show_tab('{tab}')", title, show=False) for tab, title, key in PANES),
-        Binding("ctrl+o", "toggle_connection", "Connect"),
-        Binding("ctrl+r", "toggle_recording", "Record"),
-        Binding("ctrl+l", "toggle_log", "Log", show=False),
+        *(
+            Binding(key, f"show_tab('{tab}')", title, show=False, priority=True)
+            for tab, title, key in PANES
+        ),
+        Binding("ctrl+o", "toggle_connection", "Connect", priority=True),
+        Binding("ctrl+r", "toggle_recording", "Record", priority=True),
+        Binding("ctrl+l", "toggle_log", "Log", show=False, priority=True),
         Binding("ctrl+q", "quit", "Quit", priority=True, show=False),  # in the help (F1)
     ]
 
@@ -117,6 +153,7 @@ class B2App(App[int]):
         self.message_log = MessageLog()
         self.board = NoticeBoard()
         self.keys = KeyGate()
+        self._settling: asyncio.Task[None] | None = None
         self.session = 0
         #: every notice shown, as "title: message" (the notice line fades; this does not)
         self.notices: list[str] = []
@@ -234,33 +271,51 @@ class B2App(App[int]):
 
     # ------------------------------------------------------------------ keys
     async def on_event(self, event: events.Event) -> None:
-        """Keys pass the gate: while the focus is moving to a new tab or dialog they are held,
-        then replayed in order to where the focus landed (none is lost or misdelivered)."""
+        """Keys one at a time, through the gate (see :mod:`groundstation.tui.keygate`)."""
         if isinstance(event, events.Key) and not event.is_forwarded:
-            await self._drain_keys()
-            if self.keys.hold(event, self._focus_context(), self.focused is not None):
-                self.set_timer(self.keys.HOLD_S, self._release_keys)
-                return
+            self.keys.add(event)
+            await self._pump_keys()
+            return
         await super().on_event(event)
 
-    async def _drain_keys(self, *, force: bool = False) -> None:
-        """Dispatch the held keys the gate lets through, one at a time (a key may move the
-        focus to a new context, which holds the ones after it again)."""
-        while True:
-            key = self.keys.next_key(self._focus_context(), self.focused is not None, force=force)
-            if key is None:
-                break
-            force = False
-            await super().on_event(key)
-        if self.keys.held:
-            self.set_timer(self.keys.HOLD_S, self._release_keys)
+    async def _pump_keys(self, *, force: bool = False) -> None:
+        """Deliver the next key if the gate lets it through; its handling is followed by
+        :class:`KeyHandled` (then the next one)."""
+        key = self.keys.next_key(self._focus_context(), self.focused is not None, force=force)
+        if key is None:
+            if self.keys.pending and not self.keys.in_flight:
+                self.set_timer(self.keys.HOLD_S, self._release_keys)
+            return
+        target = self.focused or self.screen
+        await super().on_event(key)  # priority bindings run now; else to the focused widget
+        self._after_key(target, HANDLED_CYCLES)
+
+    def _after_key(self, target: Widget, cycles: int) -> None:
+        """Let the widgets from ``target`` up to its screen handle what is queued to them,
+        then the app (where a key that bubbled up runs its binding): one cycle."""
+        chain = [target, *(a for a in target.ancestors if isinstance(a, Widget))]
+
+        async def rounds() -> None:
+            for _round in range(len(chain) + 1):
+                if not await settle(chain, KEY_SETTLE_S):
+                    break
+            self.post_message(KeyHandled(target, cycles - 1))
+
+        self._settling = asyncio.get_running_loop().create_task(rounds())
+
+    async def on_key_handled(self, message: KeyHandled) -> None:
+        if message.cycles > 0:
+            self._after_key(message.target, message.cycles)
+            return
+        self.keys.handled()
+        await self._pump_keys()
 
     async def _release_keys(self) -> None:
-        await self._drain_keys(force=True)
+        await self._pump_keys(force=True)
 
     async def on_descendant_focus(self, _event: events.DescendantFocus) -> None:
-        if self.keys.held:
-            await self._drain_keys()
+        if self.keys.pending:
+            await self._pump_keys()
 
     def _focus_context(self) -> tuple[int, str]:
         """Where keys go: the screen and, on the main screen, the tab."""

@@ -1,32 +1,43 @@
-"""The key gate: no key is lost or sent to the wrong widget while the focus moves.
+"""The key gate: every key is delivered, in order, to where a person typing slowly would have
+delivered it, whatever the rate the keys arrive at.
 
-Textual delivers a key to the focused widget, or to the screen when nothing has the focus.
-Right after a tab switch, a dialog opening or the app starting, nothing has the focus for a
-moment (the new pane or dialog focuses its widget after its next refresh); keys typed in that
-moment (a burst: Enter opens the editor, then Backspaces and digits) reach the screen, which
-drops them. The gate holds such keys until the focus lands in the new context, or for
-:attr:`KeyGate.HOLD_S` at most, and hands them back in order.
+Textual hands a key to the focused widget; the key then bubbles up through the queues of its
+ancestors to the app, where the bindings that are not ``priority`` run (a pane's ``e``, the
+screen's Tab, a table's Enter). A burst of keys is in the app's queue all at once, so without
+a gate key 2 reaches the focused widget before key 1 has bubbled up and run its binding: the
+text typed after an Enter that opens a dialog lands in the table behind it, and keys typed
+right after a tab switch reach a screen with nothing focused, which drops them.
 
-Pure bookkeeping: the app passes the focus context (the screen and tab now) and whether
-anything has the focus, and dispatches what :meth:`release` returns.
+So the app delivers one key at a time (:class:`KeyGate` is the bookkeeping; the app does the
+waiting): a key is delivered when the one before it has been handled (its bubbling and what
+it triggered have run: :data:`HANDLED_CYCLES` rounds of the focused widgets' queues and the
+app's), and, after the focus context changed (another tab, a dialog pushed or closed, the app
+starting), only once the focus has landed there, or :attr:`KeyGate.HOLD_S` later at most.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Hashable
 
 from textual import events
+
+#: After a key is delivered: this many rounds of (the focused widgets' queues, then the
+#: app's) before the next key. Two: the key bubbles and runs its binding; what the binding
+#: posted (a row selected, so a dialog pushed) runs.
+HANDLED_CYCLES = 2
 
 
 class KeyGate:
     HOLD_S = 1.0
 
     def __init__(self) -> None:
-        self.held: list[events.Key] = []
+        self.pending: deque[events.Key] = deque()
+        self.in_flight = False  # a key was delivered and is not handled yet
         self.context: Hashable = None
         self.settling_until = 0.0
-        self.held_total = 0  # keys ever held (for tests and the benchmark)
+        self.delivered = 0  # keys delivered (for tests and the benchmark)
 
     def _moved(self, context: Hashable, now: float) -> bool:
         if context == self.context:
@@ -35,27 +46,24 @@ class KeyGate:
         self.settling_until = now + self.HOLD_S
         return True
 
-    def hold(self, key: events.Key, context: Hashable, focused: bool) -> bool:
-        """True if ``key`` is held (the caller must not dispatch it now): nothing has the
-        focus yet in a context entered less than HOLD_S ago, or earlier keys are held."""
-        now = time.monotonic()
-        self._moved(context, now)
-        if self.held or (not focused and now < self.settling_until):
-            self.held.append(key)
-            self.held_total += 1
-            return True
-        return False
+    def add(self, key: events.Key) -> None:
+        self.pending.append(key)
 
     def next_key(
         self, context: Hashable, focused: bool, *, force: bool = False
     ) -> events.Key | None:
-        """The next held key to dispatch now, or None: a key is released once the focus has
-        landed, when the hold time is over, or with ``force`` (the hold timer fired) unless
-        the previous key moved the focus context (then its own hold time starts)."""
-        if not self.held:
-            return None
+        """The next key to deliver now, or None: none is pending, one is in flight, or the
+        focus context changed and nothing has the focus there yet (unless the hold time is
+        over, or ``force``: the hold timer fired and the context did not change since)."""
         now = time.monotonic()
         moved = self._moved(context, now)
+        if not self.pending or self.in_flight:
+            return None
         if focused or now >= self.settling_until or (force and not moved):
-            return self.held.pop(0)
+            self.in_flight = True
+            self.delivered += 1
+            return self.pending.popleft()
         return None
+
+    def handled(self) -> None:
+        self.in_flight = False

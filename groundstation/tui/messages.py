@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from textual.message import Message
+from textual.widget import Widget
 
 from groundstation.tui.model import Event, PlanProgress
 
@@ -52,3 +53,13 @@ class PlanSaved(Message):
     def __init__(self, path: Path) -> None:
         super().__init__()
         self.path = path
+
+
+class KeyHandled(Message):
+    """Internal to the key gate: the widgets up from ``target`` handled the key delivered to
+    it for one more cycle (``cycles`` still to go before the next key)."""
+
+    def __init__(self, target: Widget, cycles: int) -> None:
+        super().__init__()
+        self.target = target
+        self.cycles = cycles

@@ -217,17 +217,20 @@ class PlanPane(Pane):
             names = " and ".join(str(p) for p in existing)
             self.reporter.confirm(
                 f"{names} exists. Replace it with this {what}?{warn}",
-                lambda: self.background("Save", self.backend.save_plan, summary, path, True),
+                lambda: self.background("Save", self._save, summary, path, True),
                 yes="Replace",
             )
         elif warn:
             self.reporter.confirm(
                 f"Save this {what} to {path}?{warn}",
-                lambda: self.background("Save", self.backend.save_plan, summary, path, False),
+                lambda: self.background("Save", self._save, summary, path, False),
                 yes="Save",
             )
         else:
-            self.background("Save", self.backend.save_plan, summary, path, False)
+            self.background("Save", self._save, summary, path, False)
+
+    def _save(self, summary: PlanSummary, path: Path, force: bool) -> Path:
+        return self.backend.save_plan(summary, path, force=force)
 
     # ------------------------------------------------------------------ results
     def on_plan_progressed(self, message: PlanProgressed) -> None:
