@@ -27,8 +27,8 @@ dialog opens are kept and go to it.
 | tab | keys |
 | --- | --- |
 | Plan | ctrl+p run the planner, ctrl+s save the `.b2r` (asks before replacing a file) |
-| Upload | pick a file in the tree (Enter) or type a path; ctrl+u uploads, checks the CRC32, activates |
-| Parameters | / search, Enter or e edit, s save, o load, d compare (`.parm` or `.params`), ctrl+f re-read |
+| Upload | Enter picks a file in the tree (or type a path); ctrl+u uploads, checks, activates |
+| Parameters | / search, Enter edits, s save, o load, d compare (`.parm`, `.params`), ctrl+f |
 | Flight | a arm, x disarm, c clear faults, l throw (`--hil`), p pause, z zoom to the last flight |
 | Logs | Enter lists a log's flights, space marks flights to overlay, e export, p PNG, r reload |
 | Messages | f filter by severity, ctrl+s save the log as text |
