@@ -42,13 +42,19 @@ from firmware_emulator.hil_io import HilInput, HilSample, actuator_fields
 from firmware_emulator.mavlink import Dialect, Frame, Parser, Serializer
 from firmware_emulator.services import SEV_ERROR, SEV_INFO, SEV_WARNING, Out, statustexts
 from firmware_emulator.services.commands import CommandService
-from firmware_emulator.services.ftp_server import FtpServer
+from firmware_emulator.services.ftp import FRAME_MAX_BYTES, FtpServer
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
-from firmware_emulator.services.telemetry import B2_CONTROL, TelemetryScheduler
+from firmware_emulator.services.telemetry import (
+    B2_CONTROL,
+    B2_FC_STATUS,
+    HEARTBEAT,
+    TelemetryScheduler,
+)
 from firmware_emulator.services.telemetry_msgs import build_stream, control_fields, status_fields
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
+from protocols.wire import FcState
 
 SUBSTEP_US = 1000
 #: Bytes a UART's wire may hold ahead of the line (1.4 s at 115200 baud); see step().
@@ -312,6 +318,7 @@ class Firmware:
         """Telemetry streams due, board faults, signing timestamp, a requested reboot."""
         self._abandon_on_idle()
         now = self.clock.now_us
+        self._pump_ftp()
         for mid in self.sched.due(now):
             self._send_stream(mid)
         self._check_board_faults()
@@ -367,7 +374,7 @@ class Firmware:
         if self.commands.pending:
             texts = [PREARM_TEXT[PrearmFailure(p)] for p in out.prearm_failures]
             self._send_all(self.commands.tick_done(out.state, texts))
-        if self.sched.control_due(self.ticks):
+        if self.sched.control_due(self.ticks) and not self._telemetry_yields():
             self._send(Out("B2_CONTROL", control_fields(self, out), priority=False))
 
     def _send_actuators(self, time_usec: int) -> None:
@@ -406,10 +413,10 @@ class Firmware:
                 return
         name = frame.name
         if name == "FILE_TRANSFER_PROTOCOL":
-            reply = self.ftp.handle(bytes(f["payload"]))
-            to = {"target_network": 0, "target_system": frame.sysid,
-                  "target_component": frame.compid}  # fmt: skip
-            self._send(Out("FILE_TRANSFER_PROTOCOL", {**to, "payload": reply}))
+            sender = (frame.sysid, frame.compid)
+            reply = self.ftp.handle(bytes(f["payload"]), sender, self.clock.now_us)
+            if reply is not None:
+                self._send_ftp(sender, reply)
         elif name == "COMMAND_LONG":
             self._send_all(self.commands.handle(frame))
         elif name == "COMMAND_INT":  # unsupported (COMMAND_LONG carries every command): say so
@@ -438,7 +445,29 @@ class Firmware:
         for o in outs:
             self._send(o)
 
+    def _send_ftp(self, to: tuple[int, int], payload: bytes, priority: bool = True) -> None:
+        fields = {"target_network": 0, "target_system": to[0], "target_component": to[1]}
+        self._send(Out("FILE_TRANSFER_PROTOCOL", {**fields, "payload": payload}, priority))
+
+    def _telemetry_yields(self) -> bool:
+        """Outside flight a burst download has the link: only HEARTBEAT and B2_FC_STATUS go."""
+        return self.ftp.streaming() and not FcState(self.core_state.fc_state).armed
+
+    def _pump_ftp(self) -> None:
+        """Burst packets while the TX queue holds less than 3 frames (outside flight, ahead
+        of telemetry) or 2 (armed: in turn with telemetry, which keeps its share)."""
+        uart = self.telem_uart
+        armed = FcState(self.core_state.fc_state).armed
+        cap = (2 if armed else 3) * FRAME_MAX_BYTES
+        while uart.tx_queued_bytes() + FRAME_MAX_BYTES <= cap:
+            packet = self.ftp.next_burst(self.clock.now_us)
+            if packet is None:
+                return
+            self._send_ftp(packet.to, packet.payload, priority=not armed)
+
     def _send_stream(self, msgid: int) -> None:
+        if self._telemetry_yields() and msgid not in (HEARTBEAT, B2_FC_STATUS):
+            return
         if msgid == B2_CONTROL:
             if self.last_out is not None:
                 self._send(Out("B2_CONTROL", control_fields(self, self.last_out), False))

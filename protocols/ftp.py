@@ -1,8 +1,9 @@
-"""The MAVLink FTP wire format (both sides): the FILE_TRANSFER_PROTOCOL payload, opcodes, NAK codes.
+"""The MAVLink FTP wire format (both sides): the FILE_TRANSFER_PROTOCOL payload, opcodes, NAK
+codes, the CRC-32 of CalcFileCRC32, the ListDirectory entry format.
 
 Payload layout (little-endian): seq_number u16, session u8, opcode u8, size u8,
 req_opcode u8, burst_complete u8, padding u8, offset u32, data[239]. A reply carries the
-request's sequence number plus one.
+request's sequence number plus one (https://mavlink.io/en/services/ftp.html).
 """
 
 from __future__ import annotations
@@ -99,7 +100,52 @@ class FtpPayload:
         return name
 
 
-def file_crc32(data: bytes) -> int:
-    """The CRC-32 CalcFileCRC32 reports for a whole file: it checks a transfer (that the file
-    on the flight computer holds the bytes sent), not a table's identity (``protocols.b2r``)."""
-    return zlib.crc32(data) & 0xFFFFFFFF
+def file_crc32(data: bytes, crc: int = 0) -> int:
+    """The CRC-32 CalcFileCRC32 reports, continued from ``crc`` over ``data``.
+
+    MAVLink's CRC-32 (https://mavlink.io/en/guide/crc.html, as PX4's ``crc32part``, ArduPilot's
+    ``crc_crc32`` and QGroundControl's ``QGC::crc32`` compute it): the reflected polynomial
+    0xEDB88320 of ISO 3309, but starting from 0 and without the final inversion, so it is not
+    zlib's value. zlib computes ``~raw(~crc)``; seeding it with ``~crc`` and inverting its
+    result gives the raw register. It checks a transfer (the file on the flight computer holds
+    the bytes sent), not a table's identity (``protocols.b2r.identity``).
+    """
+    return zlib.crc32(data, crc ^ 0xFFFFFFFF) ^ 0xFFFFFFFF
+
+
+@dataclass(frozen=True, slots=True)
+class ListEntry:
+    """One ListDirectory entry: ``F<name>\\t<size>``, ``D<name>`` or ``S`` (skip), NUL-ended."""
+
+    kind: str  # "F" file, "D" directory, "S" skipped (an entry the server could not send)
+    name: str
+    size: int = 0  # bytes, 0 for a directory or a skip
+
+    @property
+    def is_dir(self) -> bool:
+        return self.kind == "D"
+
+    def encode(self) -> bytes:
+        if self.kind == "F":
+            return f"F{self.name}\t{self.size}".encode("utf-8", "surrogateescape") + b"\0"
+        if self.kind == "D":
+            return f"D{self.name}".encode("utf-8", "surrogateescape") + b"\0"
+        return b"S\0"
+
+
+def parse_list(data: bytes) -> list[ListEntry]:
+    """The entries of a ListDirectory ACK's data (each one counts towards the next offset)."""
+    out = []
+    for raw in data.split(b"\0"):
+        if not raw:
+            continue
+        text = raw.decode("utf-8", "replace")
+        kind, rest = text[0], text[1:]
+        if kind == "F":
+            name, _, size = rest.rpartition("\t")
+            out.append(ListEntry("F", name, int(size) if size.isdigit() else 0))
+        elif kind == "D":
+            out.append(ListEntry("D", rest, 0))
+        else:
+            out.append(ListEntry("S", rest, 0))
+    return out

@@ -22,6 +22,9 @@ REF_STORE_BYTES = 64 * 1024
 #: sum of every file's size there, bytes, and how many files and directories it may hold.
 REF_PARTITION_BYTES = 256 * 1024
 REF_PARTITION_ENTRIES = 32
+#: The FTP server: its request and reply buffers, the open session, a burst, the resend
+#: cache (``services/ftp``, ``RAM_BYTES`` there itemises it).
+FTP_RAM_BYTES = 2 * 1024
 #: DMA circular RX buffer of each UART, bytes.
 UART_RX_DMA_BYTES = 512
 #: Bounded TX queue of the telemetry UART, bytes.
@@ -34,7 +37,7 @@ RAM_BUDGET: dict[str, int] = {
     "main stack (MSP)": 8 * 1024,
     "interrupt stack headroom": 4 * 1024,
     "reference store (active table)": REF_STORE_BYTES,
-    "FTP session: write window + last reply": 2 * 1024,
+    "FTP: session, burst, request/reply buffers, 4 senders' last replies": FTP_RAM_BYTES,
     "telemetry UART RX DMA ring": UART_RX_DMA_BYTES,
     "HIL UART RX DMA ring": UART_RX_DMA_BYTES,
     "telemetry UART TX queue": TELEM_TX_QUEUE_BYTES,

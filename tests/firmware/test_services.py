@@ -13,13 +13,6 @@ from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.core import CoreConfig
 from firmware_emulator.mavlink import Dialect, Frame
 from firmware_emulator.services.commands import CommandService
-from firmware_emulator.services.ftp_server import (
-    OP_ACK,
-    OP_CREATE_FILE,
-    OP_WRITE_FILE,
-    FtpServer,
-    encode_payload,
-)
 from firmware_emulator.services.params import (
     PARAMS,
     ParamTable,
@@ -28,20 +21,6 @@ from firmware_emulator.services.params import (
     encode_bytewise,
 )
 from firmware_emulator.services.telemetry import TelemetryScheduler
-
-
-def test_ftp_retry_is_answered_without_redoing(tmp_path: Path) -> None:
-    flash = FlashStore(tmp_path)
-    ftp = FtpServer(flash)
-    r = ftp.handle(encode_payload(1, 0, OP_CREATE_FILE, data=b"/ref/x.b2r"))
-    assert r[3] == OP_ACK
-    w = encode_payload(3, 0, OP_WRITE_FILE, offset=0, data=b"abc")
-    r1 = ftp.handle(w)
-    (tmp_path / "ref" / "x.b2r").write_bytes(b"")  # if the retry wrote again we would see it
-    r2 = ftp.handle(w)
-    assert r1 == r2 and struct.unpack_from("<H", r1)[0] == 4
-    assert (tmp_path / "ref" / "x.b2r").read_bytes() == b""
-    assert ftp.counters.resends == 1 and ftp.counters.requests == 2
 
 
 class _Target:

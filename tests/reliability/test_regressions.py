@@ -23,19 +23,15 @@ from bench.reliability.rig import InProcessFc, rss_kib
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.firmware import HOST_RX_BACKLOG
 from firmware_emulator.services import STATUSTEXT_MAX, statustext
-from firmware_emulator.services.ftp_server import (
-    ERR_FILE_PROTECTED,
-    OP_ACK,
-    OP_CALC_FILE_CRC32,
-    OP_CREATE_DIRECTORY,
-    OP_CREATE_FILE,
-    OP_NAK,
-    OP_OPEN_FILE_RO,
-    FtpServer,
-    encode_payload,
-)
+from firmware_emulator.services.ftp import FtpServer
 from firmware_emulator.services.refstore import ReferenceStore
 from protocols import b2r
+from protocols.ftp import FtpError, FtpOpcode, FtpPayload
+
+OP_ACK, OP_NAK, ERR_FILE_PROTECTED = FtpOpcode.ACK, FtpOpcode.NAK, FtpError.FILE_PROTECTED
+OP_CREATE_FILE, OP_CREATE_DIRECTORY = FtpOpcode.CREATE_FILE, FtpOpcode.CREATE_DIRECTORY
+OP_OPEN_FILE_RO, OP_CALC_FILE_CRC32 = FtpOpcode.OPEN_FILE_RO, FtpOpcode.CALC_FILE_CRC32
+GCS = (255, 190)
 
 
 def test_statustext_is_cut_in_bytes_not_characters(tmp_path: Path) -> None:
@@ -52,7 +48,8 @@ def test_statustext_is_cut_in_bytes_not_characters(tmp_path: Path) -> None:
 
 
 def _ftp(server: FtpServer, seq: int, op: int, path: bytes) -> tuple[int, bytes]:
-    r = server.handle(encode_payload(seq, 0, op, data=path))
+    r = server.handle(FtpPayload(seq, 0, op, len(path), data=path).encode(), GCS, 0)
+    assert r is not None
     return r[3], r[12 : 12 + r[4]]
 
 
@@ -119,7 +116,12 @@ def test_any_ftp_sequence_then_activation_never_raises(
     ftp = FtpServer(flash)
     for k, (op, session, data, size, offset) in enumerate(requests):
         payload = wire.ftp_payload(k, op, session=session, size=size, offset=offset, data=data)
-        reply = ftp.handle(payload)
+        reply = ftp.handle(payload, GCS, k)
+        if reply is None:  # a burst started: its packets are the answer
+            assert op == FtpOpcode.BURST_READ_FILE and ftp.streaming()
+            while (packet := ftp.next_burst(k)) is not None:
+                assert packet.to == GCS and packet.payload[3] in (OP_ACK, OP_NAK)
+            continue
         assert len(reply) == 251 and reply[3] in (OP_ACK, OP_NAK)
         assert struct.unpack_from("<H", reply)[0] == (k + 1) & 0xFFFF
     ftp.close()
