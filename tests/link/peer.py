@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import struct
-import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,27 +23,53 @@ from protocols.vlink import DuplexLink, FaultConfig, VirtualClock
 FTP_HDR = struct.Struct("<HBBBBBxI")
 
 
+def _crc_table() -> list[int]:
+    table = []
+    for n in range(256):
+        c = n
+        for _ in range(8):
+            c = (c >> 1) ^ (0xEDB88320 if c & 1 else 0)
+        table.append(c)
+    return table
+
+
+_CRC_TABLE = _crc_table()
+
+
+def mavlink_crc32(data: bytes) -> int:
+    """CalcFileCRC32 as the spec defines it (mavlink.io/en/guide/crc.html): reflected
+    0xEDB88320, initial value 0, no final XOR; table-driven, written out independently."""
+    crc = 0
+    for b in data:
+        crc = _CRC_TABLE[(crc ^ b) & 0xFF] ^ (crc >> 8)
+    return crc
+
+
 def pym() -> Any:
     return dialect.load()
 
 
 @dataclass
 class PeerFtp:
-    """A minimal MAVLink FTP server (one write session) over an in-memory file system."""
+    """A minimal MAVLink FTP server (one session) over an in-memory file system, written
+    from the spec: writes, reads, and bursts as ArduPilot streams them (``burst=False``: a
+    server without BurstReadFile, which answers it UnknownCommand)."""
 
     files: dict[str, bytearray] = field(default_factory=dict)
     session_path: str | None = None
+    session_id: int | None = None
     last_req_seq: int | None = None
-    last_reply: bytes | None = None
+    last_reply: list[bytes] | None = None
     nak_write_at: int | None = None  # offset whose WriteFile gets NAK FailErrno
     create_exists_nak: bool = False
+    burst: bool = True
     requests: list[int] = field(default_factory=list)  # opcodes seen
 
-    def handle(self, payload: bytes) -> bytes | None:
+    def handle(self, payload: bytes) -> list[bytes]:
         seq, session, op, size, _req, _burst, offset = FTP_HDR.unpack_from(payload)
         data = bytes(payload[12 : 12 + size])
         self.requests.append(op)
-        if seq == self.last_req_seq and self.last_reply is not None:
+        if seq == self.last_req_seq and self.last_reply is not None and op != 15:
             return self.last_reply
         reply = self._do(seq, session, op, size=size, offset=offset, data=data)
         self.last_req_seq, self.last_reply = seq, reply
@@ -59,57 +84,75 @@ class PeerFtp:
         nak: int | None = None,
         data: bytes = b"",
         offset: int = 0,
-    ) -> bytes:
+        burst_complete: int = 0,
+    ) -> list[bytes]:
         if nak is not None:
             data = bytes([nak])
-        return (
-            FTP_HDR.pack(
-                (seq + 1) & 0xFFFF,
-                session,
-                129 if nak is not None else 128,
-                len(data),
-                req,
-                0,
-                offset,
-            )
-            + data
-        )
+        opcode = 129 if nak is not None else 128
+        head = FTP_HDR.pack((seq + 1) & 0xFFFF, session, opcode, len(data), req, burst_complete,
+                            offset)  # fmt: skip
+        return [head + data]
 
-    def _do(self, seq: int, session: int, op: int, *, size: int, offset: int, data: bytes) -> bytes:
-        path = data.rstrip(b"\0").decode() if op in (6, 8, 14) else ""
+    def _do(
+        self, seq: int, session: int, op: int, *, size: int, offset: int, data: bytes
+    ) -> list[bytes]:
+        path = data.rstrip(b"\0").decode() if op in (4, 6, 8, 14) else ""
         if op == 6:  # CreateFile
             if path in self.files and self.create_exists_nak:
                 return self._reply(seq, 0, op, nak=8)
             self.files[path] = bytearray()
-            self.session_path = path
-            return self._reply(seq, 3, op)
+            self.session_path, self.session_id = path, 3
+            return self._reply(seq, 3, op)  # allocates session 3, as a PX4-like server would
+        if op == 4:  # OpenFileRO: adopts the client's session id, as ArduPilot does
+            if path not in self.files:
+                return self._reply(seq, session, op, nak=10)
+            self.session_path, self.session_id = path, session
+            return self._reply(seq, session, op, data=struct.pack("<I", len(self.files[path])))
         if op == 8:  # RemoveFile
             if path not in self.files:
                 return self._reply(seq, 0, op, nak=10)
             del self.files[path]
             return self._reply(seq, 0, op)
+        if op in (5, 7, 15) and (self.session_path is None or session != self.session_id):
+            return self._reply(seq, session, op, nak=4)
+        f = self.files[self.session_path] if self.session_path is not None else bytearray()
         if op == 7:  # WriteFile
-            if self.session_path is None or session != 3:
-                return self._reply(seq, session, op, nak=4)
             if self.nak_write_at == offset:
                 # NAK FailErrno, errno 28 (ENOSPC)
-                return FTP_HDR.pack((seq + 1) & 0xFFFF, session, 129, 2, op, 0, offset) + bytes(
+                return [FTP_HDR.pack((seq + 1) & 0xFFFF, session, 129, 2, op, 0, offset) + bytes(
                     [2, 28]
-                )
-            f = self.files[self.session_path]
+                )]  # fmt: skip
             if len(f) < offset + size:
                 f.extend(b"\0" * (offset + size - len(f)))
             f[offset : offset + size] = data
             return self._reply(seq, session, op, offset=offset)
+        if op == 5:  # ReadFile
+            if offset >= len(f):
+                return self._reply(seq, session, op, nak=6)
+            return self._reply(seq, session, op, data=bytes(f[offset : offset + size]),
+                               offset=offset)  # fmt: skip
+        if op == 15 and self.burst:  # BurstReadFile: stream to the end
+            n, out = size or 239, []
+            while True:
+                chunk = bytes(f[offset : offset + n])
+                if not chunk:
+                    out += self._reply(seq, session, op, nak=6, offset=offset)
+                    return out
+                last = len(chunk) < n
+                out += self._reply(seq, session, op, data=chunk, offset=offset,
+                                   burst_complete=int(last))  # fmt: skip
+                if last:
+                    return out
+                seq, offset = seq + 1, offset + n
         if op == 1:  # TerminateSession
             if self.session_path is None:
                 return self._reply(seq, session, op, nak=4)
-            self.session_path = None
+            self.session_path = self.session_id = None
             return self._reply(seq, session, op)
         if op == 14:  # CalcFileCRC32
             if path not in self.files:
                 return self._reply(seq, 0, op, nak=10)
-            crc = zlib.crc32(bytes(self.files[path])) & 0xFFFFFFFF
+            crc = mavlink_crc32(bytes(self.files[path]))
             return self._reply(seq, 0, op, data=struct.pack("<I", crc))
         return self._reply(seq, session, op, nak=7)
 
@@ -147,13 +190,11 @@ class Peer:
 
     def default_respond(self, msg: Any) -> list[Any]:
         if msg.get_type() == "FILE_TRANSFER_PROTOCOL":
-            reply = self.ftp.handle(bytes(msg.payload))
-            if reply is None:
-                return []
             return [
                 self.m.MAVLink_file_transfer_protocol_message(
-                    0, 255, 190, list(reply.ljust(251, b"\0"))
+                    0, 255, 190, list(r.ljust(251, b"\0"))
                 )
+                for r in self.ftp.handle(bytes(msg.payload))
             ]
         return []
 

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import os
 import random
-import zlib
 from typing import Any
 
 import pytest
 
 from groundstation.errors import LinkTimeout
 from groundstation.link.events import MessageEvent
-from groundstation.link.ftp import FtpRefused, FtpUpload
+from groundstation.link.ftp import FtpDownload, FtpRefused, FtpUpload
 from groundstation.link.messages import FileTransferProtocol
 from protocols.ftp import FtpOpcode as Op
 from protocols.ftp import FtpPayload
-from tests.link.peer import Peer, SimLink
+from tests.link.peer import Peer, SimLink, mavlink_crc32
 
 PATH = "/ref/staged.b2r"
 DATA = random.Random(7).randbytes(48156)  # the size of a 2,000 x 6 reference
@@ -33,7 +32,7 @@ def test_clean_upload_is_bit_identical_paced_and_never_retries() -> None:
     progress: list[tuple[int, int]] = []
     res, _, _ = upload(peer, on_progress=lambda d, t: progress.append((d, t)))
     assert bytes(peer.ftp.files[PATH]) == DATA
-    assert res.crc32 == zlib.crc32(DATA)  # type: ignore[attr-defined]
+    assert res.crc32 == mavlink_crc32(DATA)  # type: ignore[attr-defined]
     # the ACK timers start when a frame has left the wire: no spurious re-sends
     assert res.retransmissions == 0 and res.timeouts == 0  # type: ignore[attr-defined]
     # 48156 bytes at 115200 baud: 4.18 s raw; framing and the round trips add ~12 %
@@ -142,7 +141,7 @@ def test_control_requests_lost_on_a_live_link_are_retried_past_the_silence_limit
     peer = Peer()
     seen = _answered_by_heartbeats(peer, Op.CALC_FILE_CRC32, lost=10)
     res, up, _ = upload(peer, data=DATA[:2000])
-    assert seen[0] == 11 and res.crc32 == zlib.crc32(DATA[:2000])  # type: ignore[attr-defined]
+    assert seen[0] == 11 and res.crc32 == mavlink_crc32(DATA[:2000])  # type: ignore[attr-defined]
     assert up.retransmissions >= 10
 
 
@@ -153,7 +152,7 @@ def test_the_last_write_lost_on_a_live_link_is_retried_past_the_silence_limit() 
     seen = _answered_by_heartbeats(peer, Op.WRITE_FILE, lost=10, offset=len(data) - 16)
     res, _, _ = upload(peer, data=data, chunk_size=16, adaptive=False)
     assert seen[0] == 11 and bytes(peer.ftp.files[PATH]) == data
-    assert res.crc32 == zlib.crc32(data)  # type: ignore[attr-defined]
+    assert res.crc32 == mavlink_crc32(data)  # type: ignore[attr-defined]
 
 
 def test_a_live_flight_computer_whose_ftp_never_answers_fails_with_that_cause() -> None:
@@ -240,3 +239,130 @@ def test_replies_from_elsewhere_are_ignored() -> None:
     ours = MessageEvent(FileTransferProtocol(0, 255, 190, ack), 1, 1, 0, False, 0.0)
     out = up.handle(ours, 0.01)
     assert up.phase == "write" and len(out) == 1
+
+
+# --- downloads ---------------------------------------------------------------------------
+
+
+def download(peer: Peer, path: str = PATH, **kw: Any) -> tuple[Any, FtpDownload, SimLink]:
+    sim_kw = {k: kw.pop(k) for k in ("drop_up", "drop_down", "faults_down") if k in kw}
+    sim = SimLink(peer, **sim_kw)
+    down = FtpDownload(path, baud=115200, **kw)
+    return sim.run(down), down, sim
+
+
+def test_clean_download_is_one_burst_near_the_line_rate() -> None:
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA)
+    progress: list[int] = []
+    res, _, _ = download(peer, on_progress=lambda d, t: progress.append(d))
+    assert res.data == DATA and res.crc32 == mavlink_crc32(DATA)
+    assert res.bursts == 1 and res.packets == -(-len(DATA) // 239)
+    assert res.retransmissions == 0 and res.timeouts == 0
+    # 48156 bytes at 115200 baud: 4.18 s raw; 27 framing bytes per 239 and 3 round trips
+    assert 4.18 / 0.898 < res.elapsed_s < 4.18 / 0.85
+    assert progress == sorted(progress) and progress[-1] == len(DATA)
+    assert peer.ftp.requests == [Op.OPEN_FILE_RO, Op.BURST_READ_FILE, Op.TERMINATE_SESSION,
+                                 Op.CALC_FILE_CRC32]  # fmt: skip
+
+
+@pytest.mark.parametrize("size", [0, 1, 238, 239, 240, 239 * 7, 239 * 7 + 1])
+def test_downloads_of_every_size_around_the_packet(size: int) -> None:
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA[:size])
+    res, _, _ = download(peer)
+    assert res.data == DATA[:size]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_lost_packets_both_ways_are_recovered(seed: int) -> None:
+    rng = random.Random(seed)
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA)
+    res, _, _ = download(
+        peer, drop_up=lambda i, f: rng.random() < 0.15, drop_down=lambda i, f: rng.random() < 0.15
+    )
+    assert res.data == DATA and res.retransmissions > 0
+    assert Op.READ_FILE in peer.ftp.requests  # holes were read
+
+
+def test_a_stream_cut_short_is_completed_by_reads_of_the_rest() -> None:
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA)
+    # the downlink loses 80 frames in a row from the 20th on: 1.8 s without a packet
+    res, _, _ = download(peer, drop_down=lambda i, f: 20 <= i < 100)
+    assert res.data == DATA and res.bursts == 1
+    reads = [
+        FtpPayload.decode(bytes(m.payload))
+        for m in peer.received
+        if m.get_type() == "FILE_TRANSFER_PROTOCOL" and m.payload[3] == Op.READ_FILE
+    ]
+    # one read in flight until the downlink answers (it still carries the stream's tail),
+    # then a window of reads of exactly the hole: the 80 packets lost
+    assert reads[0].offset == 239 * 19
+    assert sorted({r.offset for r in reads}) == [239 * k for k in range(19, 99)]
+    # the stream's 203 frames (4.7 s, the fade included), then 80 reads (1.85 s)
+    assert res.elapsed_s < 4.7 + 1.85 + 0.5
+
+
+def test_a_server_without_bursts_is_read_by_readfile() -> None:
+    peer = Peer()
+    peer.ftp.burst = False
+    peer.ftp.files[PATH] = bytearray(DATA[:5000])
+    res, _, _ = download(peer)
+    assert res.data == DATA[:5000] and res.packets == 0
+    assert peer.ftp.requests.count(Op.READ_FILE) == -(-5000 // 239)
+
+
+def test_download_refusals_name_the_cause() -> None:
+    with pytest.raises(FtpRefused, match=r"OpenFileRO /ref/none.b2r: FILE_NOT_FOUND"):
+        download(Peer(), "/ref/none.b2r")
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA[:1000])
+    with pytest.raises(FtpRefused, match=r"1000 bytes on the flight computer, more than the 999"):
+        download(peer, max_size=999)
+    assert peer.ftp.session_path is None  # the session was closed
+
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA[:1000])
+    original = peer.ftp._do
+
+    def changed(seq: int, session: int, op: int, *, size: int, offset: int, data: bytes) -> Any:
+        if op == Op.CALC_FILE_CRC32:
+            peer.ftp.files[PATH][0] ^= 1  # the file changed after it was read
+        return original(seq, session, op, size=size, offset=offset, data=data)
+
+    peer.ftp._do = changed  # type: ignore[method-assign]
+    with pytest.raises(FtpRefused, match=r"changed during the download"):
+        download(peer)
+
+
+def test_a_server_that_ignores_bursts_is_read_after_one_stall() -> None:
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA[:3000])
+    inner = peer.default_respond
+
+    def respond(msg: Any) -> list[Any]:
+        if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.payload[3] == Op.BURST_READ_FILE:
+            return []  # the burst never comes
+        return inner(msg)
+
+    peer.on_message = respond
+    res, _, sim = download(peer)
+    assert res.data == DATA[:3000] and res.packets == 0 and res.timeouts == 1
+    assert sim.now < 0.25 + 1.0  # one stall timer, then reads at the line rate
+
+
+def test_a_peer_silent_after_the_open_fails_after_six_retries() -> None:
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA)
+    inner = peer.default_respond
+
+    def respond(msg: Any) -> list[Any]:
+        if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.payload[3] != Op.OPEN_FILE_RO:
+            return []
+        return inner(msg)
+
+    peer.on_message = respond
+    with pytest.raises(LinkTimeout, match=r"no FTP ACK for ReadFile at offset 0 after 6 retries"):
+        download(peer)
