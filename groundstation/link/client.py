@@ -6,22 +6,24 @@ in the calling thread. Never call these from the reader thread (a subscriber cal
 
 from __future__ import annotations
 
+import random
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from groundstation.errors import CommandRefused, LinkError, LinkTimeout
-from groundstation.link import commands
+from groundstation.link import commands, ftp
 from groundstation.link.commands import CommandResult, CommandService
 from groundstation.link.connection import Connection
 from groundstation.link.events import MessageEvent
-from groundstation.link.ftp import FtpUpload, UploadResult
+from groundstation.link.ftp import DownloadResult, FtpDownload, FtpList, FtpUpload, UploadResult
 from groundstation.link.messages import B2FcStatus, Heartbeat
 from groundstation.link.params import Param, ParamRead, ParamReadAll, ParamWrite
 from groundstation.link.service import run_service
 from groundstation.link.signing import setup_signing_message
 from protocols import b2r
-from protocols.ftp import MAX_DATA
-from protocols.wire import STAGED_PATH, B2Command, FcState
+from protocols.ftp import MAX_DATA, ListEntry
+from protocols.wire import REF_DIR, STAGED_PATH, B2Command, FcState
 
 #: How long B2_FC_STATUS (2 Hz) may take to show a table active after its activation.
 ACTIVATION_STATUS_TIMEOUT_S = 2.0
@@ -53,6 +55,12 @@ class FlightComputer:
 
     def __init__(self, conn: Connection) -> None:
         self.conn = conn
+        # FTP session ids and sequence numbers start at random, as MAVProxy's do: a reply
+        # cached by the server for an earlier process (or one still on the link) never
+        # answers a request of this one
+        rng = random.SystemRandom()
+        self._ftp_session = rng.randrange(256)
+        self._ftp_seq = rng.randrange(65536)
 
     def _target(self) -> tuple[int, int]:
         return (self.conn.target_system, self.conn.target_component)
@@ -123,6 +131,73 @@ class FlightComputer:
     def clear_faults(self) -> CommandResult:
         return self.command(CommandService(B2Command.CLEAR_FAULTS))
 
+    # ---- files (MAVLink FTP) ------------------------------------------------------
+
+    def _ftp_kw(self) -> dict[str, Any]:
+        """The link's facts and fresh ids (next session, seqs far from the last ones) for
+        the next FTP service."""
+        self._ftp_session = (self._ftp_session + 1) & 0xFF
+        self._ftp_seq = (self._ftp_seq + 4096) & 0xFFFF
+        return {
+            "baud": self.conn.baud,
+            "signed": self.conn.codec.signing_enabled,
+            "target": self._target(),
+            "session": self._ftp_session,
+            "seq": self._ftp_seq,
+        }
+
+    def stage_reference(
+        self,
+        data: bytes,
+        *,
+        on_progress: Callable[[int, int], None] | None = None,
+        window: int = 6,
+        chunk_size: int = MAX_DATA,
+    ) -> UploadResult:
+        """Validate locally and upload to ``/ref/staged.b2r``, checked by CalcFileCRC32;
+        the table is not activated (:meth:`upload_reference` does both)."""
+        validate_reference(data)
+        up = FtpUpload(
+            data,
+            STAGED_PATH,
+            window=window,
+            chunk_size=chunk_size,
+            on_progress=on_progress,
+            **self._ftp_kw(),
+        )
+        try:
+            result = run_service(self.conn, up)
+        except (LinkError, CommandRefused) as exc:
+            raise type(exc)(
+                f"upload of the reference failed: {exc}; the previous reference stays active"
+            ) from exc
+        return result
+
+    def download(
+        self, path: str, *, on_progress: Callable[[int, int], None] | None = None
+    ) -> DownloadResult:
+        """A file of the flight computer by BurstReadFile, checked by CalcFileCRC32."""
+        return run_service(self.conn, FtpDownload(path, on_progress=on_progress, **self._ftp_kw()))
+
+    def list_directory(self, path: str = REF_DIR) -> list[ListEntry]:
+        """The entries of a directory of the flight computer (skips left out)."""
+        entries = run_service(self.conn, FtpList(path, **self._ftp_kw()))
+        return [e for e in entries if e.kind != "S"]
+
+    def remove_file(self, path: str) -> None:
+        run_service(self.conn, ftp.remove_file(path, **self._ftp_kw()))
+
+    def remove_directory(self, path: str) -> None:
+        run_service(self.conn, ftp.remove_directory(path, **self._ftp_kw()))
+
+    def rename(self, old: str, new: str) -> None:
+        run_service(self.conn, ftp.rename(old, new, **self._ftp_kw()))
+
+    def file_crc32(self, path: str) -> int:
+        """CalcFileCRC32 of a file of the flight computer (``protocols.ftp.file_crc32``)."""
+        reply = run_service(self.conn, ftp.calc_crc32(path, **self._ftp_kw()))
+        return int.from_bytes(reply.data[:4], "little")
+
     # ---- reference upload ----------------------------------------------------------
 
     def upload_reference(
@@ -140,22 +215,9 @@ class FlightComputer:
         (the staged file is only activated when its identity is the one asked for).
         """
         table = validate_reference(data)
-        ftp = FtpUpload(
-            data,
-            STAGED_PATH,
-            baud=self.conn.baud,
-            window=window,
-            signed=self.conn.codec.signing_enabled,
-            target=self._target(),
-            on_progress=on_progress,
-            chunk_size=chunk_size,
+        result = self.stage_reference(
+            data, on_progress=on_progress, window=window, chunk_size=chunk_size
         )
-        try:
-            result = run_service(self.conn, ftp)
-        except (LinkError, CommandRefused) as exc:
-            raise type(exc)(
-                f"upload of the reference failed: {exc}; the previous reference stays active"
-            ) from exc
         try:
             self._activate(table.identity)
         except (LinkError, CommandRefused) as exc:

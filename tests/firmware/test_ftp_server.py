@@ -244,6 +244,26 @@ def test_burst_ending_on_a_full_packet_sends_eof(
     assert packets[3].offset == 300 and packets[3].seq == c.seq + 4
 
 
+def test_a_burst_is_at_most_64_packets(c: Client, server: FtpServer, flash: FlashStore) -> None:
+    """Stock clients give a transfer up after a few seconds without sending: a burst ends
+    with ``burst_complete`` on a full packet after 64, and the next one continues."""
+    data = bytes(k % 253 for k in range(64 * 239 + 10))
+    put(flash, "/ref/t", data)
+    c(OPEN_RO, b"/ref/t")
+    c.seq += 1
+    c.raw(req(c.seq, BURST, offset=0, size=239))
+    first = []
+    while (p := server.next_burst(0)) is not None:
+        first.append(parse(p.payload))
+    assert len(first) == 64 and first[-1].burst_complete == 1 and first[-1].size == 239
+    assert [p.burst_complete for p in first[:-1]] == [0] * 63
+    c.seq += 1
+    c.raw(req(c.seq, BURST, offset=64 * 239, size=239))
+    (last,) = [parse(p.payload) for p in iter(lambda: server.next_burst(0), None)]
+    assert last.data == data[64 * 239 :] and last.burst_complete == 1
+    assert b"".join(p.data for p in first) + last.data == data
+
+
 def test_burst_refusals_start_no_stream(c: Client, server: FtpServer, flash: FlashStore) -> None:
     put(flash, "/ref/t", bytes(10))
     assert nak(c(BURST, session=1)) == (INVALID_SESSION,)

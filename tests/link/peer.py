@@ -63,6 +63,7 @@ class PeerFtp:
     nak_write_at: int | None = None  # offset whose WriteFile gets NAK FailErrno
     create_exists_nak: bool = False
     burst: bool = True
+    burst_packets: int | None = None  # a burst ends after so many (as PX4 ends them)
     requests: list[int] = field(default_factory=list)  # opcodes seen
 
     def handle(self, payload: bytes) -> list[bytes]:
@@ -138,7 +139,7 @@ class PeerFtp:
                 if not chunk:
                     out += self._reply(seq, session, op, nak=6, offset=offset)
                     return out
-                last = len(chunk) < n
+                last = len(chunk) < n or len(out) + 1 == self.burst_packets
                 out += self._reply(seq, session, op, data=chunk, offset=offset,
                                    burst_complete=int(last))  # fmt: skip
                 if last:

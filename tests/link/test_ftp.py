@@ -266,6 +266,20 @@ def test_clean_download_is_one_burst_near_the_line_rate() -> None:
                                  Op.CALC_FILE_CRC32]  # fmt: skip
 
 
+def test_bursts_a_server_ends_early_are_continued_where_they_stopped() -> None:
+    peer = Peer()
+    peer.ftp.burst_packets = 50  # a server ending bursts early (PX4 every 35,000 bytes)
+    peer.ftp.files[PATH] = bytearray(DATA)
+    res, _, _ = download(peer)
+    assert res.data == DATA and res.bursts == 5 and Op.READ_FILE not in peer.ftp.requests
+    offsets = [
+        FtpPayload.decode(bytes(m.payload)).offset
+        for m in peer.received
+        if m.get_type() == "FILE_TRANSFER_PROTOCOL" and m.payload[3] == Op.BURST_READ_FILE
+    ]
+    assert offsets == [239 * 50 * k for k in range(5)]
+
+
 @pytest.mark.parametrize("size", [0, 1, 238, 239, 240, 239 * 7, 239 * 7 + 1])
 def test_downloads_of_every_size_around_the_packet(size: int) -> None:
     peer = Peer()

@@ -24,8 +24,12 @@ of a refused open is looked at again, as ArduPilot does).
 BurstReadFile streams the open read session from ``offset`` in packets of ``size`` bytes
 (239 when 0): ACKs with ``req_opcode`` BurstReadFile and sequence numbers counting up from the
 request's plus one; a short packet has ``burst_complete`` set and ends the stream (EOF), and
-after a full last packet a NAK EOF (offset = file size) does, as ArduPilot sends them. The
-firmware pulls packets with :meth:`FtpServer.next_burst` when its TX queue has room.
+after a full last packet a NAK EOF (offset = file size) does, as ArduPilot sends them. A
+burst is at most :data:`BURST_MAX_PACKETS` packets: the last one has ``burst_complete`` set
+and the client asks for the next (PX4 stops every 35,000 bytes): pymavlink's ``mavftp``
+gives a transfer up after 3.7 s without sending anything, and a whole 64 KiB file is 5.7 s
+of a 115200 baud line. The firmware pulls packets with :meth:`FtpServer.next_burst` when
+its TX queue has room.
 """
 
 from __future__ import annotations
@@ -45,6 +49,8 @@ Sender = tuple[int, int]  # (sysid, compid)
 
 #: A session idle this long (board time) may be closed for another open (ArduPilot: 3 s).
 SESSION_IDLE_US = 3_000_000
+#: Packets of one burst (1.5 s of a 115200 baud line at 239 bytes each).
+BURST_MAX_PACKETS = 64
 #: Senders whose last reply is kept for a resend.
 RESEND_SENDERS = 4
 #: Largest FILE_TRANSFER_PROTOCOL frame on the wire: 251 + 3 payload bytes, 12 of MAVLink 2
@@ -55,7 +61,7 @@ RAM_BYTES = {
     "request + reply buffers (2 x 251 B)": 2 * PAYLOAD_LEN,
     f"resend cache ({RESEND_SENDERS} senders x (251 B reply + 8 B key))": RESEND_SENDERS * 259,
     "open session (owner, id, mode, file handle, size, budget, idle time)": 24,
-    "burst (target, session, seq, offset, packet size)": 12,
+    "burst (target, session, seq, offset, packet size, count)": 13,
 }
 
 _OPENS = frozenset({Op.OPEN_FILE_RO, Op.CREATE_FILE, Op.OPEN_FILE_WO})
@@ -79,6 +85,7 @@ class _Burst:
     seq: int  # of the next packet
     offset: int
     size: int  # bytes per packet
+    sent: int = 0  # packets so far
 
 
 @dataclass(frozen=True, slots=True)
@@ -290,7 +297,8 @@ class FtpServer:
             p = FtpPayload(b.seq, s.id, Op.NAK, len(body), Op.BURST_READ_FILE, 0, b.offset, body)
             self._burst = None
         else:
-            end = len(chunk) < b.size
+            b.sent += 1
+            end = len(chunk) < b.size or b.sent == BURST_MAX_PACKETS
             p = FtpPayload(
                 b.seq, s.id, Op.ACK, len(chunk), Op.BURST_READ_FILE, int(end), b.offset, chunk
             )

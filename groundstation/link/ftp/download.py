@@ -1,15 +1,17 @@
 """FTP download by BurstReadFile, sans-I/O.
 
 OpenFileRO (the ACK gives the size), BurstReadFile from offset 0: the server streams the
-file in packets of up to 239 bytes, each placed at its offset; the stream ends with a short
-packet marked ``burst_complete``, or a NAK EOF after a full one. What the stream did not
-bring (lost packets, or all of it after a stall: no packet for ``stall_timeout_s``) is read
-by ReadFile requests in a window, each timed and retried on its own (timing and retries of
-:mod:`groundstation.link.ftp.base`); a window of reads keeps the downlink as busy as a
-burst, and a second stream queued behind a first one that is still coming (an ArduPilot
-server finishes each burst) would only send the file twice. A server without bursts
-(``UnknownCommand``) is read by ReadFile alone. Then TerminateSession, and CalcFileCRC32
-compared with the bytes received.
+file in packets of up to 239 bytes, each placed at its offset. A burst ends with a packet
+marked ``burst_complete`` (short at the end of the file; full when the server ends a burst
+before it, as PX4 does every 35,000 bytes and ``b2fc`` every 64 packets: then the next
+burst is asked for where it stopped), or with a NAK EOF after a full last packet. What the
+bursts did not bring (lost packets; everything after a stall: no packet for
+``stall_timeout_s``) is read by ReadFile requests in a window, each timed and retried on its
+own (:mod:`groundstation.link.ftp.base`): a window of reads keeps the downlink as busy as a
+burst, while a second stream asked for behind a first one still coming (an ArduPilot server
+finishes each burst) would send the file twice. After a stall one read is in flight until
+one is answered. A server without bursts (``UnknownCommand``) is read by ReadFile alone.
+Then TerminateSession, and CalcFileCRC32 compared with the bytes received.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ class DownloadResult:
     frames_sent: int
     retransmissions: int
     timeouts: int
-    bursts: int  # BurstReadFile requests: 1
+    bursts: int  # BurstReadFile requests
     packets: int  # burst packets received
 
 
@@ -71,6 +73,7 @@ class FtpDownload(FtpClient[DownloadResult]):
         self._burst_seq: int | None = None  # of the burst request in progress
         self._burst_due = 0.0  # the stream has stalled if no packet came by then
         self._burst_sent_at = 0.0
+        self._burst_mark = 0  # bytes received when the burst was asked for
         self._gaps: list[tuple[int, int]] = []  # holes left for ReadFile
         self._read_mark = 0  # bytes received when the reads of the holes began
         self._can_burst = True  # False once the server said it has no BurstReadFile
@@ -146,15 +149,17 @@ class FtpDownload(FtpClient[DownloadResult]):
         if self.on_progress is not None:
             self.on_progress(self._received, self.size)
 
-    def _next_step(self, now: float) -> Outgoing:
-        """After the open a burst, after the burst reads of what is missing; when nothing is
-        missing, terminate."""
+    def _next_step(self, now: float, *, stalled: bool = False) -> Outgoing:
+        """A burst after the open, and after a burst that ended (not stalled) while the
+        file's tail is missing; reads of whatever else is missing; then terminate."""
         missing = self._missing()
         if not missing:
             self.phase = "terminate"
             return self._control_request(FtpOpcode.TERMINATE_SESSION, now)
-        if self.phase == "open" and self._can_burst:
-            return self._burst(now)
+        start, length = missing[-1]
+        tail = start + length == self.size
+        if tail and self._can_burst and not stalled and self.phase in ("open", "burst"):
+            return self._burst(start, now)
         if self.phase == "read" and self._received == self._read_mark:
             return self._fail(
                 FtpRefused(
@@ -168,14 +173,15 @@ class FtpDownload(FtpClient[DownloadResult]):
         self._windowing = True
         return self._pump(now)
 
-    def _burst(self, now: float) -> Outgoing:
+    def _burst(self, offset: int, now: float) -> Outgoing:
         self.phase = "burst"
         self.bursts += 1
         seq = self._new_seq()
         size = self.sizer.size
-        req = FtpPayload(seq, self.session, FtpOpcode.BURST_READ_FILE, size)
+        req = FtpPayload(seq, self.session, FtpOpcode.BURST_READ_FILE, size, offset=offset)
         self._burst_seq = seq
         self._burst_sent_at = now
+        self._burst_mark = self._received
         msg = self._send_unanswered(req, now)
         self._burst_due = self._wire_free + self._data_time(size) + self.stall_timeout
         self._update_deadline(now)
@@ -210,8 +216,9 @@ class FtpDownload(FtpClient[DownloadResult]):
         return []
 
     def _burst_ended(self, now: float) -> Outgoing:
+        """A burst ended; one that brought nothing new is not asked for again."""
         self._burst_seq = None
-        return self._next_step(now)
+        return self._next_step(now, stalled=self._received == self._burst_mark)
 
     def _poll_more(self, now: float) -> Outgoing:
         if self._burst_seq is None or not due(now, self._burst_due):
@@ -222,7 +229,8 @@ class FtpDownload(FtpClient[DownloadResult]):
         if self._heard_at < self._burst_sent_at:
             self._silent += 1
         self._cwnd = 1
-        return self._burst_ended(now)
+        self._burst_seq = None
+        return self._next_step(now, stalled=True)
 
     # ---- the window of reads (holes) ------------------------------------------------
 

@@ -17,11 +17,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from groundstation.errors import B2Error, CommandRefused, LinkError
-from groundstation.link.client import STAGED_PATH, FlightComputer, validate_reference
+from groundstation.link.client import FlightComputer, validate_reference
 from groundstation.link.connection import Connection
 from groundstation.link.events import Event as LinkEventT
 from groundstation.link.events import LinkState, LinkStateEvent, MessageEvent, Subscription
-from groundstation.link.ftp import FtpUpload
 from groundstation.link.messages import (
     MAV_PARAM_TYPE_INT32,
     B2Control,
@@ -29,7 +28,6 @@ from groundstation.link.messages import (
     ParamValue,
     StatusText,
 )
-from groundstation.link.service import run_service
 from groundstation.telemetry.tlog import TlogWriter, open_flight_log
 from groundstation.tui.backend import planner as planner_adapter
 from groundstation.tui.backend import telemetry as telemetry_adapter
@@ -262,16 +260,7 @@ class LinkBackend(Backend):
         if activate:
             crc = fc.upload_reference(data, on_progress=progress).upload.crc32
         else:
-            target = (fc.conn.target_system, fc.conn.target_component)
-            ftp = FtpUpload(
-                data,
-                STAGED_PATH,
-                baud=fc.conn.baud,
-                signed=fc.conn.codec.signing_enabled,
-                target=target,
-                on_progress=progress,
-            )
-            crc = run_service(fc.conn, ftp).crc32
+            crc = fc.stage_reference(data, on_progress=progress).crc32
         if crc != local_crc:  # the FTP service checks this too; never show a wrong "verified"
             raise CommandRefused(f"CRC32 mismatch: file 0x{local_crc:08x}, FC 0x{crc:08x}")
         if activate and self._hil is not None:
