@@ -451,19 +451,19 @@ class Firmware:
 
     def _telemetry_yields(self) -> bool:
         """Outside flight a burst download has the link: only HEARTBEAT and B2_FC_STATUS go."""
-        return self.ftp.streaming() and not FcState(self.core_state.fc_state).armed
+        transfer = self.ftp.transferring(self.clock.now_us)
+        return transfer and not FcState(self.core_state.fc_state).armed
 
     def _pump_ftp(self) -> None:
-        """Burst packets while the TX queue holds less than 3 frames (outside flight, ahead
-        of telemetry) or 2 (armed: in turn with telemetry, which keeps its share)."""
+        """Burst packets, in turn with telemetry (replies go first), while the TX queue
+        holds less than 3 FTP frames (2 when armed: telemetry keeps its share in flight)."""
         uart = self.telem_uart
-        armed = FcState(self.core_state.fc_state).armed
-        cap = (2 if armed else 3) * FRAME_MAX_BYTES
+        cap = (2 if FcState(self.core_state.fc_state).armed else 3) * FRAME_MAX_BYTES
         while uart.tx_queued_bytes() + FRAME_MAX_BYTES <= cap:
             packet = self.ftp.next_burst(self.clock.now_us)
             if packet is None:
                 return
-            self._send_ftp(packet.to, packet.payload, priority=not armed)
+            self._send_ftp(packet.to, packet.payload, priority=False)
 
     def _send_stream(self, msgid: int) -> None:
         if self._telemetry_yields() and msgid not in (HEARTBEAT, B2_FC_STATUS):

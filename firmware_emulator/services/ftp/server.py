@@ -51,6 +51,9 @@ Sender = tuple[int, int]  # (sysid, compid)
 SESSION_IDLE_US = 3_000_000
 #: Packets of one burst (1.5 s of a 115200 baud line at 239 bytes each).
 BURST_MAX_PACKETS = 64
+#: A read session whose last burst packet left this recently is still bursting (the client
+#: asks for the next burst): the gap counts as part of the transfer.
+BURST_GAP_US = 100_000
 #: Senders whose last reply is kept for a resend.
 RESEND_SENDERS = 4
 #: Largest FILE_TRANSFER_PROTOCOL frame on the wire: 251 + 3 payload bytes, 12 of MAVLink 2
@@ -128,6 +131,7 @@ class FtpServer:
         )
         self._session: _Session | None = None
         self._burst: _Burst | None = None
+        self._bursts_sent = False  # the open session has streamed
         self._cache: OrderedDict[Sender, tuple[tuple[int, int, int], bytes]] = OrderedDict()
 
     # --- requests ---------------------------------------------------------------------------
@@ -263,11 +267,13 @@ class FtpServer:
         n = req.size or MAX_DATA
         if op == Op.BURST_READ_FILE:
             self._burst = _Burst(s, (req.seq + 1) & 0xFFFF, req.offset, n)
+            self._bursts_sent = True
             return None
         return _reply(req, Op.ACK, data=s.data[req.offset : req.offset + n], offset=req.offset)
 
     def _close(self) -> None:
         s, self._session, self._burst = self._session, None, None
+        self._bursts_sent = False
         if s is not None and s.file is not None:
             try:
                 s.file.close()
@@ -280,8 +286,15 @@ class FtpServer:
 
     # --- burst ------------------------------------------------------------------------------
     def streaming(self) -> bool:
-        """A burst is in progress (the firmware lets it have the link outside flight)."""
+        """A burst is in progress: :meth:`next_burst` has packets."""
         return self._burst is not None
+
+    def transferring(self, now_us: int) -> bool:
+        """A download by bursts is in progress: a burst, or the gap before the next one
+        (the firmware lets it have the link outside flight)."""
+        s = self._session
+        recent = s is not None and s.data is not None and now_us - s.last_us < BURST_GAP_US
+        return self._burst is not None or (recent and self._bursts_sent)
 
     def next_burst(self, now_us: int) -> BurstPacket | None:
         """The burst's next packet (None when there is no burst)."""
