@@ -1,9 +1,11 @@
-"""Reference store over MAVLink FTP against a running b2fc (pymavlink on a pty)."""
+"""Reference store over MAVLink FTP against a running b2fc (pymavlink on a pty): uploads,
+activation, confinement, budgets, the NAK rules, senders, bursts."""
 
 from __future__ import annotations
 
 import errno
 import struct
+from pathlib import Path
 from typing import Any
 
 from protocols import b2r
@@ -14,11 +16,14 @@ from tests.firmware.ground import (
     CREATE,
     EOF_,
     FAIL_ERRNO,
+    FC_COMPID,
+    FC_SYSID,
     FILE_EXISTS,
     FILE_NOT_FOUND,
     FILE_PROTECTED,
     INVALID_SESSION,
     LIST,
+    MAV,
     MKDIR,
     NAK,
     NO_SESSIONS,
@@ -212,3 +217,92 @@ def test_nak_codes_and_resend_rule(fc: FcHandles) -> None:
     assert ftp_fields(tel.ftp(27, 99))[5] == bytes((UNKNOWN_COMMAND,))
     assert ftp_fields(tel.ftp(29, REMOVE, data=b"/ref/a.b2r"))[2] == ACK
     assert ftp_fields(tel.ftp(31, REMOVE, data=b"/ref/a.b2r"))[5] == bytes((FILE_NOT_FOUND,))
+
+
+RMDIR, RENAME, TRUNCATE, BURST = 10, 13, 12, 15
+
+
+def _other_sender(tel: Peer, sysid: int = 66) -> Any:
+    """A second ground system on the same link: its own MAVLink object on the port."""
+    return MAV.MAVLink(tel.port, srcSystem=sysid, srcComponent=1)
+
+
+def _ftp_from(tel: Peer, mav: Any, seq: int, op: int, *, session: int = 0, **kw: Any) -> Any:
+    data = kw.get("data", b"")
+    head = struct.pack("<HBBBBBBI", seq, session, op, len(data), 0, 0, 0, kw.get("offset", 0))
+    payload = (head + data).ljust(251, b"\0")
+    mav.send(mav.file_transfer_protocol_encode(0, FC_SYSID, FC_COMPID, list(payload)))
+    return tel.wait(
+        lambda m: (
+            m.get_type() == "FILE_TRANSFER_PROTOCOL"
+            and m.target_system == mav.srcSystem
+            and struct.unpack_from("<H", bytes(m.payload))[0] == (seq + 1) & 0xFFFF
+        )
+    )
+
+
+def test_a_second_sender_cannot_touch_the_first_ones_session_or_cache(
+    fc: FcHandles, tmp_path: Path
+) -> None:
+    """Issue 14 item 4, as it was found: a second system id wrote into the first one's open
+    file and terminated it, and got its cached replies."""
+    _, tel, _ = fc
+    other = _other_sender(tel)
+    assert ftp_fields(tel.ftp(1, CREATE, session=7, data=STAGED.encode()))[1:3] == (7, ACK)
+    assert ftp_fields(tel.ftp(3, WRITE, session=7, data=b"ground"))[2] == ACK
+    # the same seq, session and opcode from the other sender: executed for it, refused
+    r = ftp_fields(_ftp_from(tel, other, 3, WRITE, session=7, data=b"EVIL!!"))
+    assert r[2] == NAK and r[5] == bytes((INVALID_SESSION,))
+    for seq, op in ((5, TERMINATE), (7, RESET)):
+        _ftp_from(tel, other, seq, op, session=7)
+    r = ftp_fields(_ftp_from(tel, other, 9, CREATE, session=8, data=b"/ref/mine.b2r"))
+    assert r[2] == NAK and r[5] == bytes((NO_SESSIONS,))
+    assert ftp_fields(tel.ftp(5, WRITE, session=7, offset=6, data=b" only"))[2] == ACK
+    assert ftp_fields(tel.ftp(7, TERMINATE, session=7))[2] == ACK
+    assert (tmp_path / "flash" / "ref" / "staged.b2r").read_bytes() == b"ground only"
+    assert not (tmp_path / "flash" / "ref" / "mine.b2r").exists()
+
+
+def test_path_errors_are_naks_and_b2fc_keeps_running(fc: FcHandles) -> None:
+    """Issue 14 item 1: each of these ended b2fc with a traceback."""
+    b2fc, tel, _ = fc
+    upload(tel, STAGED, reference_bytes(n=20))
+    assert _activate(tel, b2r.identity(reference_bytes(n=20))).result == 0
+    for k, (op, path, expected) in enumerate(
+        (
+            (MKDIR, b"/ref/a/b", bytes((FILE_NOT_FOUND,))),
+            (OPEN_RO, b"/ref/active.b2r/x", bytes((FAIL_ERRNO, errno.ENOTDIR))),
+            (CRC32, b"/ref/active.b2r/x", bytes((FAIL_ERRNO, errno.ENOTDIR))),
+            (RMDIR, b"/ref/active.b2r", bytes((FILE_PROTECTED,))),
+            (RENAME, b"/ref/staged.b2r\0/ref/active.b2r", bytes((FILE_PROTECTED,))),
+            (TRUNCATE, b"/ref/active.b2r", bytes((FILE_PROTECTED,))),
+        )
+    ):
+        r = ftp_fields(tel.ftp(500 + 2 * k, op, data=path))
+        assert r[2] == NAK and r[5] == expected, (op, path)
+    assert b2fc.proc.poll() is None
+    assert _status(tel, state=2).ref_id == b2r.identity(reference_bytes(n=20))
+
+
+def test_a_burst_download_of_the_active_table(fc: FcHandles) -> None:
+    _, tel, _ = fc
+    ref = reference_bytes(n=300)
+    seq = upload(tel, STAGED, ref)
+    assert _activate(tel, b2r.identity(ref)).result == 0
+    r = ftp_fields(tel.ftp(seq, OPEN_RO, session=9, data=b"/ref/active.b2r"))
+    assert r[1:3] == (9, ACK) and struct.unpack("<I", r[5])[0] == len(ref)
+    head = struct.pack("<HBBBBBBI", seq + 2, 9, BURST, 239, 0, 0, 0, 0).ljust(251, b"\0")
+    tel.send(tel.mav.file_transfer_protocol_encode(0, FC_SYSID, FC_COMPID, list(head)))
+    got = b""
+    while True:
+        m = tel.wait(lambda m: m.get_type() == "FILE_TRANSFER_PROTOCOL")
+        seqn, session, opcode, size, req_op, complete, _pad, offset = struct.unpack_from(
+            "<HBBBBBBI", bytes(m.payload)
+        )
+        assert (session, opcode, req_op, offset) == (9, ACK, BURST, len(got))
+        assert seqn == (seq + 3 + len(got) // 239) & 0xFFFF
+        got += bytes(m.payload)[12 : 12 + size]
+        if complete:
+            break
+    assert got == ref
+    assert ftp_fields(tel.ftp(seq + 300, TERMINATE, session=9))[2] == ACK
