@@ -64,6 +64,7 @@ class PeerFtp:
     create_exists_nak: bool = False
     burst: bool = True
     burst_packets: int | None = None  # a burst ends after so many (as PX4 ends them)
+    list_page: int = 2  # ListDirectory entries per reply
     requests: list[int] = field(default_factory=list)  # opcodes seen
 
     def handle(self, payload: bytes) -> list[bytes]:
@@ -97,7 +98,16 @@ class PeerFtp:
     def _do(
         self, seq: int, session: int, op: int, *, size: int, offset: int, data: bytes
     ) -> list[bytes]:
-        path = data.rstrip(b"\0").decode() if op in (4, 6, 8, 14) else ""
+        path = data.rstrip(b"\0").decode() if op in (3, 4, 6, 8, 14) else ""
+        if op == 3:  # ListDirectory: the files under path, list_page per reply
+            names = sorted(n for n in self.files if n.startswith(path.rstrip("/") + "/"))
+            page = names[offset : offset + self.list_page]
+            if not page:
+                return self._reply(seq, session, op, nak=6)
+            body = b"".join(
+                f"F{n.rsplit('/', 1)[1]}\t{len(self.files[n])}\0".encode() for n in page
+            )
+            return self._reply(seq, session, op, data=body, offset=offset)
         if op == 6:  # CreateFile
             if path in self.files and self.create_exists_nak:
                 return self._reply(seq, 0, op, nak=8)

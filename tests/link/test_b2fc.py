@@ -107,9 +107,9 @@ def test_activation_refused_names_the_cause(rig: tuple[Relay, B2fc, Connection])
     client.upload_reference(good)
     # a staged file whose CRC is right but which is not a flight-ready table
     bad = b2r.encode(b2r.from_columns({"pitch": [0.0] * 10}, 10_000))
-    up = run_service(conn, FtpUpload(bad, "/ref/staged.b2r", baud=115200))
+    run_service(conn, FtpUpload(bad, "/ref/staged.b2r", baud=115200))
     with pytest.raises(CommandRefused, match="DENIED"):
-        client.command(commands.activate_reference(up.crc32))
+        client.command(commands.activate_reference(b2r.identity(bad)))
     assert active(fc) == good
 
 

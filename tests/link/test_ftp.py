@@ -10,10 +10,10 @@ import pytest
 
 from groundstation.errors import LinkTimeout
 from groundstation.link.events import MessageEvent
-from groundstation.link.ftp import FtpDownload, FtpRefused, FtpUpload
+from groundstation.link.ftp import FtpDownload, FtpList, FtpRefused, FtpUpload
 from groundstation.link.messages import FileTransferProtocol
 from protocols.ftp import FtpOpcode as Op
-from protocols.ftp import FtpPayload
+from protocols.ftp import FtpPayload, ListEntry
 from tests.link.peer import Peer, SimLink, mavlink_crc32
 
 PATH = "/ref/staged.b2r"
@@ -380,3 +380,18 @@ def test_a_peer_silent_after_the_open_fails_after_six_retries() -> None:
     peer.on_message = respond
     with pytest.raises(LinkTimeout, match=r"no FTP ACK for ReadFile at offset 0 after 6 retries"):
         download(peer)
+
+
+def test_a_listing_is_paged_until_eof() -> None:
+    peer = Peer()
+    for k in range(7):
+        peer.ftp.files[f"/ref/f{k}.b2r"] = bytearray(k)
+    sim = SimLink(peer)
+    entries = sim.run(FtpList("/ref", baud=115200))
+    assert entries == [ListEntry("F", f"f{k}.b2r", k) for k in range(7)]
+    lists = [
+        FtpPayload.decode(bytes(m.payload)).offset
+        for m in peer.received
+        if m.get_type() == "FILE_TRANSFER_PROTOCOL" and m.payload[3] == Op.LIST_DIRECTORY
+    ]
+    assert lists == [0, 2, 4, 6, 7]  # each page from the next index; EOF at the end
