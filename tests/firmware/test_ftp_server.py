@@ -347,6 +347,9 @@ def test_create_and_remove_directory(c: Client, flash: FlashStore) -> None:
     assert nak(c(MKDIR, b"/ref/a/b")) == (NOT_FOUND,)  # issue 14 item 1: no exception
     assert nak(c(MKDIR, b"/ref/staged.b2r/x")) == (FAIL_ERRNO, errno.ENOTDIR)
     assert nak(c(MKDIR, b"/other")) == (PROTECTED,)
+    (flash.root / "ref" / "staged.b2r").unlink()
+    assert nak(c(MKDIR, b"/ref/staged.b2r")) == (PROTECTED,)  # it would block every upload
+    put(flash, "/ref/staged.b2r", b"s")
     put(flash, "/ref/d/f", b"x")
     assert nak(c(RMDIR, b"/ref/d")) == (FAIL_ERRNO, errno.ENOTEMPTY)
     (flash.root / "ref" / "d" / "f").unlink()
@@ -366,6 +369,8 @@ def test_truncate_file(c: Client, flash: FlashStore) -> None:
     assert nak(c(TRUNCATE, b"/ref/none", offset=0)) == (NOT_FOUND,)
     assert nak(c(TRUNCATE, b"/ref/active.b2r", offset=0)) == (PROTECTED,)
     assert nak(c(TRUNCATE, b"/ref", offset=0)) == (PROTECTED,)
+    (flash.root / "ref" / "d").mkdir()
+    assert nak(c(TRUNCATE, b"/ref/d", offset=0)) == (FAIL_ERRNO, errno.EISDIR)
     assert nak(c(TRUNCATE, b"/ref/t", offset=65537)) == (FAIL_ERRNO, errno.ENOSPC)
     assert (flash.root / "ref" / "active.b2r").read_bytes() == b"table"
 
@@ -565,7 +570,11 @@ def test_flash_errors_are_failerrno_naks(flash: FlashStore) -> None:
     assert nak(c(MKDIR, b"/ref/d")) == (FAIL_ERRNO, errno.EROFS)
     assert nak(c(RENAME, b"/ref/x\0/ref/z")) == (FAIL_ERRNO, errno.EROFS)
     assert nak(c(REMOVE, b"/ref/x")) == (FAIL_ERRNO, errno.EROFS)
-    assert server.counters.flash_errors == 6
+    c(OPEN_WO, b"/ref/x", session=4)
+    plan.add(errno.EIO, ops=[FlashOp.SYNC])
+    assert nak(c(TERMINATE, session=4)) == (FAIL_ERRNO, errno.EIO)  # as ArduPilot's close()
+    assert c(CREATE, b"/ref/y", session=5).opcode == ACK  # the session was closed anyway
+    assert server.counters.flash_errors == 7
     assert (flash.root / "ref" / "x").read_bytes() == b"abc"
 
 

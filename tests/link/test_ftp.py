@@ -395,3 +395,35 @@ def test_a_listing_is_paged_until_eof() -> None:
         if m.get_type() == "FILE_TRANSFER_PROTOCOL" and m.payload[3] == Op.LIST_DIRECTORY
     ]
     assert lists == [0, 2, 4, 6, 7]  # each page from the next index; EOF at the end
+
+
+def test_a_file_that_shrinks_during_the_download_is_refused_with_that_cause() -> None:
+    peer = Peer()
+    peer.ftp.files[PATH] = bytearray(DATA[:5000])
+    original = peer.ftp._do
+
+    def shrinks(seq: int, session: int, op: int, *, size: int, offset: int, data: bytes) -> Any:
+        out = original(seq, session, op, size=size, offset=offset, data=data)
+        if op == Op.OPEN_FILE_RO:
+            del peer.ftp.files[PATH][3000:]  # after the open announced 5000 bytes
+        return out
+
+    peer.ftp._do = shrinks  # type: ignore[method-assign]
+    with pytest.raises(FtpRefused, match=r"ends at 3000 .* not at the 5000 bytes it announced"):
+        download(peer)
+
+
+def test_a_server_whose_reads_bring_nothing_is_given_up_on() -> None:
+    peer = Peer()
+    peer.ftp.burst = False
+    peer.ftp.files[PATH] = bytearray(DATA[:1000])
+    original = peer.ftp._do
+
+    def empty(seq: int, session: int, op: int, *, size: int, offset: int, data: bytes) -> Any:
+        if op == Op.READ_FILE:  # an ACK without data, inside the file
+            return peer.ftp._reply(seq, session, op, offset=offset)
+        return original(seq, session, op, size=size, offset=offset, data=data)
+
+    peer.ftp._do = empty  # type: ignore[method-assign]
+    with pytest.raises(FtpRefused, match=r"answers reads of /ref/staged.b2r without data"):
+        download(peer)

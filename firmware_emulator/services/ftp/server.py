@@ -253,7 +253,9 @@ class FtpServer:
     def _in_session(self, req: FtpPayload, s: _Session) -> bytes | None:
         op = req.opcode
         if op == Op.TERMINATE_SESSION:
-            self._close()
+            failed = self._close()
+            if failed is not None:
+                raise Nak.from_os(failed)
             return _reply(req, Op.ACK)
         if op == Op.WRITE_FILE:
             if s.file is None:
@@ -271,14 +273,18 @@ class FtpServer:
             return None
         return _reply(req, Op.ACK, data=s.data[req.offset : req.offset + n], offset=req.offset)
 
-    def _close(self) -> None:
+    def _close(self) -> OSError | None:
+        """Close the open session; a failed sync of its file is returned (and counted):
+        TerminateSession answers it, a reset or a takeover goes on (as ArduPilot's)."""
         s, self._session, self._burst = self._session, None, None
         self._bursts_sent = False
         if s is not None and s.file is not None:
             try:
                 s.file.close()
-            except OSError:
-                self.counters.flash_errors += 1  # the data stays on flash; CRC will tell
+            except OSError as exc:
+                self.counters.flash_errors += 1
+                return exc
+        return None
 
     def close(self) -> None:
         """Close the open session (reboot, shutdown)."""

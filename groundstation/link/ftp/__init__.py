@@ -8,10 +8,10 @@
 
 Run them with :func:`groundstation.link.service.run_service`, or through
 :class:`groundstation.link.client.FlightComputer`. The timing and retry rules they share are
-in :mod:`groundstation.link.ftp.base`.
+in :mod:`groundstation.link.ftp.base` and :mod:`groundstation.link.ftp.window`.
 """
 
-from groundstation.link.ftp.base import ChunkSizer, FtpRefused
+from groundstation.link.ftp.base import FtpRefused
 from groundstation.link.ftp.download import DownloadResult, FtpDownload
 from groundstation.link.ftp.simple import (
     FtpList,
@@ -22,6 +22,7 @@ from groundstation.link.ftp.simple import (
     rename,
 )
 from groundstation.link.ftp.upload import FtpUpload, UploadResult
+from groundstation.link.ftp.window import ChunkSizer
 
 __all__ = [
     "ChunkSizer",

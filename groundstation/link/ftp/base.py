@@ -1,5 +1,5 @@
-"""What every FTP client service shares: framing, pacing to the wire, control requests and
-a window of data requests, with the MAVLink FTP service's timing.
+"""What every FTP client service shares: framing, pacing to the wire, control requests, with
+the MAVLink FTP service's timing (the window of data requests: :mod:`.window`).
 
 * A request is re-sent when its reply has not come 50 ms after the reply could have arrived
   (``ack_timeout_s``): the client knows the baud, paces its frames at the line rate (one
@@ -9,22 +9,16 @@ a window of data requests, with the MAVLink FTP service's timing.
 * Control requests (open, CRC, terminate, list, remove, ...) are re-sent with the same
   sequence number: the server answers a repeated one with its previous reply. Data
   requests (WriteFile, ReadFile) are idempotent and re-sent with a fresh one.
-* A data request whose reply has not come while the reply to a later one has is re-sent at
-  once (fast retransmit: a serial link does not reorder).
 * The retry limit counts silence: a request fails the service (``LinkTimeout``) after
   ``retries`` timeouts with nothing at all heard from the flight computer since it was sent.
   A timeout while other messages did arrive (a reply to another request, telemetry, a
   heartbeat) means the request or its reply was lost on a live link: it is re-sent without
-  counting, up to :data:`MAX_CONTROL_SENDS` sends per control request and
-  :data:`MAX_SENDS_PER_CHUNK` per data request.
+  counting, up to :data:`MAX_CONTROL_SENDS` sends per control request (and
+  ``window.MAX_SENDS_PER_CHUNK`` per data request).
 * After :data:`BACKOFF_AFTER` silent timeouts in a row (a poll in which several requests
   expire counts once) the timeout doubles per further one, up to :data:`MAX_ACK_TIMEOUT_S`;
   any answer resets it: a host that pauses for a few hundred ms is not taken for a dead link,
   a lossy but live link keeps its short timeout.
-* Data request sizes adapt to loss (:class:`ChunkSizer`): with independent byte loss ``p`` a
-  frame of ``n`` bytes survives with ``(1 - p)**n``, so 239-byte chunks almost never pass at
-  1 %; the size maximising ``d / (d + 27) * (1 - p)**(d + 54)`` is used (27 bytes of framing
-  each way). On a clean link it stays at 239.
 * Every reply must come from the target and be addressed to us; once a session is open,
   echo its id.
 """
@@ -42,7 +36,7 @@ from groundstation.link.codec import FC_COMPID, FC_SYSID, GCS_COMPID, GCS_SYSID
 from groundstation.link.events import MessageEvent
 from groundstation.link.messages import FileTransferProtocol, Message
 from groundstation.link.service import Outgoing, Service, due
-from protocols.ftp import HEADER, MAX_DATA, FtpOpcode, FtpPayload
+from protocols.ftp import HEADER, FtpOpcode, FtpPayload
 
 T = TypeVar("T")
 
@@ -50,10 +44,8 @@ ACK_TIMEOUT_S = 0.05
 RETRIES = 6
 MAX_ACK_TIMEOUT_S = 1.0
 BACKOFF_AFTER = 3
-MAX_SENDS_PER_CHUNK = 64  # fast retransmits included: beyond this the link is unusable
 MAX_CONTROL_SENDS = 16
 FRAMING = 10 + 3 + HEADER.size + 2  # MAVLink 2 header, FTP target bytes, FTP header, CRC
-CHUNK_SIZES = (16, 24, 32, 40, 48, 64, 80, 96, 128, 160, 200, MAX_DATA)
 ProgressFn = Callable[[int, int], None]
 
 
@@ -63,41 +55,6 @@ class FtpRefused(CommandRefused):
 
 def refused(what: str, reply: FtpPayload) -> FtpRefused:
     return FtpRefused(f"flight computer refused {what}: {reply.nak_text()}")
-
-
-class ChunkSizer:
-    """Per-byte loss estimate from exchange outcomes, and the chunk size it suggests."""
-
-    def __init__(self, size: int, adaptive: bool, min_outcomes: int = 6) -> None:
-        if not 1 <= size <= MAX_DATA:
-            raise ValueError(f"chunk size must be 1..{MAX_DATA}, got {size}")
-        self.size = size
-        self.adaptive = adaptive
-        self.min_outcomes = min_outcomes
-        self.outcomes = 0
-        self.loss = 0.0  # EWMA of the fraction of failed exchanges
-
-    def outcome(self, ok: bool, data_len: int) -> None:
-        self.outcomes += 1
-        alpha = max(1.0 / self.outcomes, 1.0 / 16.0)
-        self.loss += alpha * ((0.0 if ok else 1.0) - self.loss)
-        if self.adaptive and self.outcomes >= self.min_outcomes:
-            exchange = 2 * FRAMING + data_len
-            p = 1.0 - (1.0 - min(self.loss, 0.999)) ** (1.0 / exchange)
-            self.size = max(
-                CHUNK_SIZES, key=lambda d: d / (d + FRAMING) * (1.0 - p) ** (d + 2 * FRAMING)
-            )
-
-
-@dataclass(slots=True)
-class Chunk:
-    """A range of the file that a data request moves (written, or read)."""
-
-    offset: int
-    length: int
-    acked: bool = False
-    sends: int = 0
-    timeouts: int = 0
 
 
 @dataclass(slots=True)
@@ -111,20 +68,16 @@ class InFlight:
 
 
 class FtpClient(Service[T]):
-    """Base of the FTP services: one control request at a time, a window of data requests.
+    """Base of the FTP services: framing, pacing, one control request at a time.
 
-    Subclasses say what a data request carries (:meth:`_chunk_payload`), what its reply
-    means (:meth:`_chunk_acked`), which chunk comes next (:meth:`_next_chunk`) and what a
-    control reply does (:meth:`_on_control`).
+    Subclasses say what a control reply does (:meth:`_on_control`); the services with data
+    requests derive from :class:`~groundstation.link.ftp.window.FtpWindowClient`.
     """
 
     def __init__(
         self,
         *,
         baud: int | None = None,
-        window: int = 6,
-        chunk_size: int = MAX_DATA,
-        adaptive: bool = True,
         ack_timeout_s: float = ACK_TIMEOUT_S,
         crc_timeout_s: float = 0.5,
         retries: int = RETRIES,
@@ -135,9 +88,6 @@ class FtpClient(Service[T]):
         seq: int = 0,
     ) -> None:
         self.baud = baud
-        self.window = max(1, window)
-        self._cwnd = self.window  # requests allowed in flight now (a download's restart: 1)
-        self.sizer = ChunkSizer(chunk_size, adaptive)
         self.ack_timeout = ack_timeout_s
         self.crc_timeout = crc_timeout_s
         self.retries = retries
@@ -147,17 +97,12 @@ class FtpClient(Service[T]):
         self.session = session & 0xFF
         self.done = False
         self.deadline = None
-        self.chunks: list[Chunk] = []
         self.frames_sent = 0
         self.retransmissions = 0
         self.timeouts = 0
         self._session_open = False
-        self._windowing = False  # in the phase of data requests
         self._seq = seq & 0xFFFF
         self._tx_no = 0
-        self._inflight: dict[int, InFlight] = {}  # data requests by seq
-        self._sent: dict[int, InFlight] = {}  # every data request sent, by seq
-        self._pending: list[int] = []  # chunks to (re)send before new ones
         self._control: InFlight | None = None
         self._control_tries = 0  # timeouts of the control request with nothing heard
         self._control_sends = 0
@@ -183,10 +128,6 @@ class FtpClient(Service[T]):
         """The wire time of ``data_len`` bytes of a reply's data (beyond a bare ACK's)."""
         return 0.0 if self.baud is None else data_len * 10.0 / self.baud
 
-    def _ready_at(self) -> float:
-        """When the next frame may be handed over (one full frame queued ahead at most)."""
-        return self._wire_free - self._wire_time(MAX_DATA)
-
     def _new_seq(self) -> int:
         self._seq = (self._seq + 1) & 0xFFFF
         return self._seq
@@ -204,10 +145,7 @@ class FtpClient(Service[T]):
         doublings = min(max(self._silent - BACKOFF_AFTER + 1, 0), 8)
         timeout = min(timeout * (1 << doublings), max(timeout, MAX_ACK_TIMEOUT_S))
         flight = InFlight(chunk, payload, self._tx_no, self._down_free + timeout, now, reply_data)
-        if chunk >= 0:
-            self._inflight[payload.seq] = self._sent[payload.seq] = flight
-        else:
-            self._control = flight
+        self._record(flight)
         self.frames_sent += 1
         return self._frame(payload)
 
@@ -217,20 +155,17 @@ class FtpClient(Service[T]):
         self.frames_sent += 1
         return self._frame(payload)
 
+    def _record(self, flight: InFlight) -> None:
+        """Keep a request's timer: the control request's (data requests: :mod:`.window`)."""
+        self._control = flight
+
     def _update_deadline(self, now: float) -> None:
-        times = [f.timeout_at for f in self._inflight.values()]
-        if self._control is not None:
-            times.append(self._control.timeout_at)
-        if self._has_data_work():
-            times.append(max(now, self._ready_at()))
-        extra = self._extra_deadline()
-        if extra is not None:
-            times.append(extra)
+        times = self._deadlines(now)
         self.deadline = min(times) if times else None
 
-    def _extra_deadline(self) -> float | None:
-        """Another time a subclass must be polled at (a burst's stall timer)."""
-        return None
+    def _deadlines(self, now: float) -> list[float]:
+        """When :meth:`poll` must be called next (subclasses add theirs)."""
+        return [] if self._control is None else [self._control.timeout_at]
 
     # ---- control requests ----------------------------------------------------------
 
@@ -288,30 +223,22 @@ class FtpClient(Service[T]):
         if ctl is not None and (ctl.payload.seq, ctl.payload.opcode) == (req_seq, reply.req_opcode):
             self._control = None
             return self._on_control(FtpOpcode(ctl.payload.opcode), reply, now)
-        # the reply to the latest send of a data request, or to an earlier one (it was late)
-        flight = self._sent.get(req_seq)
-        if (
-            flight is not None
-            and reply.req_opcode == flight.payload.opcode
-            and not self.chunks[flight.chunk].acked
-        ):
-            self._inflight.pop(req_seq, None)
-            return self._on_chunk_reply(flight, reply, now)
-        self._downlink_took(len(reply.data))  # a duplicate, or a burst's packet
-        return self._on_other(reply, now)
+        return self._on_reply(reply, now)
 
-    def _on_other(self, reply: FtpPayload, now: float) -> Outgoing:
+    def _on_reply(self, reply: FtpPayload, now: float) -> Outgoing:
+        """A reply that does not answer the control request (late, or a data reply)."""
         return []
 
     def _downlink_took(self, data_len: int) -> None:
-        """A frame that answers nothing of ours (a burst's packet) held the downlink: the
-        replies still to come are later by its wire time."""
+        """A frame that answers nothing of ours (a burst's packet, a duplicate) held the
+        downlink: the replies still to come are later by its wire time."""
         dt = self._wire_time(data_len)
         self._down_free = max(self._down_free, self._heard_at) + dt
-        for f in self._inflight.values():
+        for f in self._timers():
             f.timeout_at += dt
-        if self._control is not None:
-            self._control.timeout_at += dt
+
+    def _timers(self) -> list[InFlight]:
+        return [] if self._control is None else [self._control]
 
     @abstractmethod
     def _on_control(self, op: FtpOpcode, reply: FtpPayload, now: float) -> Outgoing: ...
@@ -346,37 +273,13 @@ class FtpClient(Service[T]):
                 )
             self.retransmissions += 1
             out.append(self._transmit(ctl.payload, now, -1, ctl.reply))
-        for seq, f in sorted(self._inflight.items(), key=lambda kv: kv[1].tx_no):
-            if not due(now, f.timeout_at):
-                continue
-            del self._inflight[seq]
-            chunk = self.chunks[f.chunk]
-            if self._heard_at < f.sent_at:  # silence since the send: not the bytes' loss
-                chunk.timeouts += 1
-                self._silent = silent_before + 1  # once per poll, however many frames expire
-            else:  # lost on a live link
-                self.sizer.outcome(False, chunk.length)
-            self.timeouts += 1
-            if chunk.timeouts > self.retries:
-                what = "WriteFile" if f.payload.opcode == FtpOpcode.WRITE_FILE else "ReadFile"
-                return [
-                    *out,
-                    *self._fail(
-                        LinkTimeout(
-                            f"no FTP ACK for {what} at offset {chunk.offset} after "
-                            f"{self.retries} retries: the link went silent"
-                        )
-                    ),
-                ]
-            out.extend(self._resend(f.chunk, now))
-            if self.done:
-                return out
-        out.extend(self._poll_more(now))
+        out.extend(self._poll_more(now, silent_before))
         return out
 
-    def _poll_more(self, now: float) -> Outgoing:
-        """Subclass work at a poll (new data requests by default)."""
-        return self._pump(now)
+    def _poll_more(self, now: float, silent_before: int) -> Outgoing:
+        """Subclass work at a poll (``silent_before``: the silent timeouts before it)."""
+        self._update_deadline(now)
+        return []
 
     def result(self) -> T:
         if self._error is not None:
@@ -384,107 +287,3 @@ class FtpClient(Service[T]):
         if self._result is None:
             raise RuntimeError(f"{type(self).__name__} not finished")
         return self._result
-
-    # ---- the window of data requests -----------------------------------------------
-
-    def _chunk_payload(self, chunk: Chunk) -> FtpPayload:
-        raise NotImplementedError
-
-    def _chunk_acked(self, chunk: Chunk, reply: FtpPayload) -> Chunk | None:
-        """A data request's ACK; returns the rest of the chunk still to move (a short read)."""
-        raise NotImplementedError
-
-    def _chunk_refused(self, chunk: Chunk, reply: FtpPayload, now: float) -> Outgoing:
-        raise NotImplementedError
-
-    def _next_chunk(self) -> Chunk | None:
-        """A new chunk to send, or None when there is no more."""
-        return None
-
-    def _has_more(self) -> bool:
-        return False
-
-    def _window_done(self, now: float) -> Outgoing:
-        """Every chunk moved: the next phase."""
-        return []
-
-    def _has_data_work(self) -> bool:
-        more = bool(self._pending) or self._has_more()
-        return more and len(self._inflight) < min(self.window, self._cwnd)
-
-    def _on_chunk_reply(self, flight: InFlight, reply: FtpPayload, now: float) -> Outgoing:
-        chunk = self.chunks[flight.chunk]
-        if reply.opcode == FtpOpcode.NAK:
-            return self._chunk_refused(chunk, reply, now)
-        self.sizer.outcome(True, chunk.length)
-        self._cwnd = min(self.window, self._cwnd + 1)
-        for seq in [s for s, f in self._inflight.items() if f.chunk == flight.chunk]:
-            del self._inflight[seq]  # other copies of this chunk
-        for c in self.chunks:
-            c.timeouts = 0  # the link is alive: the retry limit counts silence only
-        if not chunk.acked:
-            rest = self._chunk_acked(chunk, reply)
-            chunk.acked = True
-            if rest is not None:
-                self.chunks.append(rest)
-                self._pending.append(len(self.chunks) - 1)
-        out: list[Message] = []
-        # requests sent before this one and still unanswered were lost (or their reply was)
-        for seq, f in sorted(self._inflight.items(), key=lambda kv: kv[1].tx_no):
-            if f.tx_no < flight.tx_no:
-                del self._inflight[seq]
-                self.sizer.outcome(False, self.chunks[f.chunk].length)
-                out.extend(self._resend(f.chunk, now))
-                if self.done:
-                    return out
-        out.extend(self._pump(now))
-        return out
-
-    def _resend(self, index: int, now: float) -> Outgoing:
-        chunk = self.chunks[index]
-        if chunk.sends >= MAX_SENDS_PER_CHUNK:
-            return self._fail(
-                LinkTimeout(
-                    f"FTP request at offset {chunk.offset} sent {chunk.sends} times without an "
-                    "answer: the link is losing too much, check the cable or radio"
-                )
-            )
-        self.retransmissions += 1
-        if chunk.length > self.sizer.size:
-            # the link is lossier than this chunk's size allows: split, send the head now
-            rest = Chunk(chunk.offset + self.sizer.size, chunk.length - self.sizer.size)
-            chunk.length = self.sizer.size
-            self.chunks.append(rest)
-            self._pending.append(len(self.chunks) - 1)
-        return self._send_chunk(index, now)
-
-    def _send_chunk(self, index: int, now: float) -> Outgoing:
-        chunk = self.chunks[index]
-        chunk.sends += 1
-        payload = self._chunk_payload(chunk)
-        reply = chunk.length if payload.opcode == FtpOpcode.READ_FILE else 0
-        return [self._transmit(payload, now, index, reply)]
-
-    def _pump(self, now: float) -> Outgoing:
-        out: list[Message] = []
-        while self._has_data_work() and due(now, self._ready_at()):
-            if self._pending:
-                out.extend(self._send_chunk(self._pending.pop(0), now))
-                continue
-            new = self._next_chunk()
-            if new is None:
-                break
-            self.chunks.append(new)
-            out.extend(self._send_chunk(len(self.chunks) - 1, now))
-        if (
-            self._windowing
-            and not self._pending
-            and not self._has_more()
-            and not self._inflight
-            and all(c.acked for c in self.chunks)
-        ):
-            self._windowing = False
-            out.extend(self._window_done(now))
-            return out
-        self._update_deadline(now)
-        return out

@@ -7,7 +7,7 @@ before it, as PX4 does every 35,000 bytes and ``b2fc`` every 64 packets: then th
 burst is asked for where it stopped), or with a NAK EOF after a full last packet. What the
 bursts did not bring (lost packets; everything after a stall: no packet for
 ``stall_timeout_s``) is read by ReadFile requests in a window, each timed and retried on its
-own (:mod:`groundstation.link.ftp.base`): a window of reads keeps the downlink as busy as a
+own (:mod:`groundstation.link.ftp.window`): a window of reads keeps the downlink as busy as a
 burst, while a second stream asked for behind a first one still coming (an ArduPilot server
 finishes each burst) would send the file twice. After a stall one read is in flight until
 one is answered. A server without bursts (``UnknownCommand``) is read by ReadFile alone.
@@ -19,13 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from groundstation.link.ftp.base import (
-    Chunk,
-    FtpClient,
-    FtpRefused,
-    ProgressFn,
-    refused,
-)
+from groundstation.link.ftp.base import FtpRefused, ProgressFn, refused
+from groundstation.link.ftp.window import Chunk, FtpWindowClient
 from groundstation.link.service import Outgoing, due
 from protocols.ftp import MAX_DATA, FtpError, FtpOpcode, FtpPayload, file_crc32
 
@@ -46,7 +41,7 @@ class DownloadResult:
     packets: int  # burst packets received
 
 
-class FtpDownload(FtpClient[DownloadResult]):
+class FtpDownload(FtpWindowClient[DownloadResult]):
     """Download ``path``; the transfer is checked by CalcFileCRC32."""
 
     def __init__(
@@ -187,8 +182,9 @@ class FtpDownload(FtpClient[DownloadResult]):
         self._update_deadline(now)
         return [msg]
 
-    def _extra_deadline(self) -> float | None:
-        return self._burst_due if self._burst_seq is not None else None
+    def _deadlines(self, now: float) -> list[float]:
+        times = super()._deadlines(now)
+        return times if self._burst_seq is None else [*times, self._burst_due]
 
     def _on_other(self, reply: FtpPayload, now: float) -> Outgoing:
         if reply.req_opcode != FtpOpcode.BURST_READ_FILE or not self._session_open:
@@ -220,9 +216,9 @@ class FtpDownload(FtpClient[DownloadResult]):
         self._burst_seq = None
         return self._next_step(now, stalled=self._received == self._burst_mark)
 
-    def _poll_more(self, now: float) -> Outgoing:
+    def _poll_more(self, now: float, silent_before: int) -> Outgoing:
         if self._burst_seq is None or not due(now, self._burst_due):
-            return self._pump(now)
+            return super()._poll_more(now, silent_before)
         # the stream stalled (lost packets, or the request itself): read the rest, one read
         # in flight until one is answered (the downlink may still carry the stream)
         self.timeouts += 1
@@ -248,7 +244,7 @@ class FtpDownload(FtpClient[DownloadResult]):
         self._prune_gaps()
         return self._windowing and bool(self._gaps)
 
-    def _next_chunk(self) -> Chunk | None:
+    def _next_chunk(self) -> Chunk:
         self._prune_gaps()
         offset, length = self._gaps[0]
         end = self._have.find(1, offset, offset + min(length, self.sizer.size))

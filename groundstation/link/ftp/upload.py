@@ -4,7 +4,7 @@ CreateFile (after ResetSessions if the server has no free session, after RemoveF
 says the file exists), WriteFile pipelined with a window, TerminateSession, CalcFileCRC32
 compared with the local bytes (``protocols.ftp.file_crc32``). Activation of an uploaded
 reference is a separate command (:meth:`groundstation.link.client.FlightComputer.upload_reference`).
-Timing and retries: :mod:`groundstation.link.ftp.base`.
+Timing and retries: :mod:`groundstation.link.ftp.base` and :mod:`.window`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from groundstation.link.ftp.base import Chunk, FtpClient, FtpRefused, ProgressFn, refused
+from groundstation.link.ftp.base import FtpRefused, ProgressFn, refused
+from groundstation.link.ftp.window import Chunk, FtpWindowClient
 from groundstation.link.service import Outgoing
 from protocols.ftp import FtpError, FtpOpcode, FtpPayload, file_crc32
 
@@ -29,7 +30,7 @@ class UploadResult:
     final_chunk_size: int
 
 
-class FtpUpload(FtpClient[UploadResult]):
+class FtpUpload(FtpWindowClient[UploadResult]):
     """Upload ``data`` to ``path`` and check CalcFileCRC32 against it."""
 
     def __init__(
@@ -116,7 +117,7 @@ class FtpUpload(FtpClient[UploadResult]):
     def _has_more(self) -> bool:
         return self._windowing and self._next_offset < len(self.data)
 
-    def _next_chunk(self) -> Chunk | None:
+    def _next_chunk(self) -> Chunk:
         length = min(self.sizer.size, len(self.data) - self._next_offset)
         chunk = Chunk(self._next_offset, length)
         self._next_offset += length
