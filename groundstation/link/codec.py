@@ -20,11 +20,19 @@ from typing import Any
 
 from groundstation.link.messages import Message, ParamSet, ParamValue, from_mavlink, to_mavlink
 from protocols import dialect
+from protocols.wire import FC_COMPID, FC_SYSID, GCS_COMPID, GCS_SYSID
 
-GCS_SYSID = 255
-GCS_COMPID = 190  # MAV_COMP_ID_MISSIONPLANNER
-FC_SYSID = 1
-FC_COMPID = 1  # MAV_COMP_ID_AUTOPILOT1
+__all__ = [
+    "FC_COMPID",
+    "FC_SYSID",
+    "GCS_COMPID",
+    "GCS_SYSID",
+    "CodecStats",
+    "Frame",
+    "MavCodec",
+    "frame_length",
+    "signing_timestamp_now",
+]
 
 MAGIC_V2 = 0xFD
 HEADER_LEN = 10

@@ -9,38 +9,13 @@ sent with it, which names the cause.
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass
 
 from groundstation.errors import CommandRefused, LinkTimeout
-from groundstation.link.codec import FC_COMPID, FC_SYSID, GCS_SYSID
 from groundstation.link.events import MessageEvent
 from groundstation.link.messages import CommandAck, CommandLong, StatusText
 from groundstation.link.service import Outgoing, Service, due
-
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MAV_CMD_B2_ACTIVATE_REFERENCE = 45300
-MAV_CMD_B2_CLEAR_FAULTS = 45301
-
-COMMAND_NAMES = {
-    MAV_CMD_COMPONENT_ARM_DISARM: "ARM_DISARM",
-    MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: "REBOOT",
-    MAV_CMD_SET_MESSAGE_INTERVAL: "SET_MESSAGE_INTERVAL",
-    MAV_CMD_B2_ACTIVATE_REFERENCE: "B2_ACTIVATE_REFERENCE",
-    MAV_CMD_B2_CLEAR_FAULTS: "B2_CLEAR_FAULTS",
-}
-
-
-class MavResult(enum.IntEnum):
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-    IN_PROGRESS = 5
-    CANCELLED = 6
+from protocols.wire import FC_COMPID, FC_SYSID, GCS_SYSID, B2Command, MavCmd, MavResult
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,7 +29,13 @@ class CommandResult:
 
 
 def command_name(command: int) -> str:
-    return COMMAND_NAMES.get(command, str(command))
+    """The command's name without ``MAV_CMD_`` (``COMPONENT_ARM_DISARM``,
+    ``B2_ACTIVATE_REFERENCE``), or its number when this ground station does not know it."""
+    if command in MavCmd.__members__.values():
+        return MavCmd(command).name
+    if command in B2Command.__members__.values():
+        return "B2_" + B2Command(command).name
+    return str(command)
 
 
 class CommandService(Service[CommandResult]):
@@ -190,7 +171,7 @@ def _result(value: int) -> MavResult:
 def arm(armed: bool = True, *, timeout_s: float = 1.0, retries: int = 3) -> CommandService:
     """``MAV_CMD_COMPONENT_ARM_DISARM(1)`` to arm, ``(0)`` to disarm."""
     return CommandService(
-        MAV_CMD_COMPONENT_ARM_DISARM,
+        MavCmd.COMPONENT_ARM_DISARM,
         (1.0 if armed else 0.0,),
         timeout_s=timeout_s,
         retries=retries,
@@ -203,7 +184,7 @@ def activate_reference(
     """``MAV_CMD_B2_ACTIVATE_REFERENCE(id & 0xFFFF, id >> 16)``: activate the staged table
     if its identity (``protocols.b2r.identity``) is ``identity``."""
     return CommandService(
-        MAV_CMD_B2_ACTIVATE_REFERENCE,
+        B2Command.ACTIVATE_REFERENCE,
         (float(identity & 0xFFFF), float(identity >> 16)),
         timeout_s=timeout_s,
         retries=retries,

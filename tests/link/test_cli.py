@@ -169,7 +169,7 @@ def test_commands_against_b2fc(tmp_path: Path, capsys: pytest.CaptureFixture[str
         # no sensors (no HIL plant): arming is refused with the flight computer's reasons
         log = tmp_path / "f.tlog"
         code, _, err = run(capsys, "fly", "--log", str(log), *port)
-        assert code == 1 and "refused ARM_DISARM (DENIED): PreArm" in err
+        assert code == 1 and "refused COMPONENT_ARM_DISARM (DENIED): PreArm" in err
         links = {rec.link for rec, _ in read_frames(log)}
         assert links == {0, 3}  # the attempt was recorded, both directions
         assert run(capsys, "disarm", *port)[0] == 0

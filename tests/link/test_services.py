@@ -8,9 +8,10 @@ import pytest
 
 from groundstation.errors import CommandRefused, LinkTimeout
 from groundstation.link import commands
-from groundstation.link.commands import CommandService, MavResult
+from groundstation.link.commands import CommandService
 from groundstation.link.messages import int32_to_param_float, param_float_to_int32
 from groundstation.link.params import ParamRead, ParamReadAll, ParamRefused, ParamWrite
+from protocols.wire import MavResult
 from tests.link.peer import Peer, SimLink, pym
 
 TABLE = {f"P{i:02d}": (i * 1000 - 7000) for i in range(25)}
@@ -162,6 +163,6 @@ def test_command_denied_names_the_cause_before_or_after_the_ack() -> None:
 
 def test_command_without_answer_times_out_after_three_retries() -> None:
     peer = CommandPeer([])
-    with pytest.raises(LinkTimeout, match="no COMMAND_ACK for ARM_DISARM after 3 retries"):
+    with pytest.raises(LinkTimeout, match="no COMMAND_ACK for COMPONENT_ARM_DISARM after 3 retries"):
         run(peer, commands.arm(False, timeout_s=0.3))
     assert len(peer.received) == 4

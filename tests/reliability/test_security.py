@@ -18,11 +18,12 @@ from bench.reliability.proc import FcChild
 from bench.reliability.vrig import VirtualBench
 from groundstation.hil.ground import WaitHeartbeat
 from groundstation.link.client import FlightComputer
-from groundstation.link.commands import MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, CommandService
+from groundstation.link.commands import CommandService
 from groundstation.link.connection import Connection
 from groundstation.link.messages import SetupSigning
 from groundstation.link.params import ParamWrite
 from groundstation.telemetry.tlog import TlogWriter
+from protocols.wire import MavCmd
 
 KEY = hashlib.sha256(b"bat bot signing test").digest()
 TS0 = 400_000_000_000
@@ -92,7 +93,7 @@ def test_a_frame_captured_before_a_reboot_cannot_be_replayed_after_it(tmp_path: 
     captured = _set(vb, 9)
     _set(vb, 4)
     vb.ticks(70.0)  # more than the one minute a new stream may lag
-    vb.run([("reboot", CommandService(MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, (1.0,)))], 10.0)
+    vb.run([("reboot", CommandService(MavCmd.PREFLIGHT_REBOOT_SHUTDOWN, (1.0,)))], 10.0)
     vb.ticks(0.5)
     assert vb.fw.boots == 2
     replayed = vb.fw.telem_parser.counters.replayed
