@@ -34,11 +34,12 @@ from groundstation.hil.ground import GroundSession, SeqCounter, SyncLink, WaitHe
 from groundstation.hil.port import FdPort
 from groundstation.link import commands
 from groundstation.link.client import STAGED_PATH
-from groundstation.link.commands import MAV_CMD_B2_CLEAR_FAULTS, CommandService
+from groundstation.link.commands import CommandService
 from groundstation.link.ftp import FtpUpload
 from groundstation.link.params import ParamReadAll
 from groundstation.telemetry.tlog import ReadReport, TlogWriter, read_frames
 from protocols import b2r, dialect
+from protocols.wire import B2Command
 
 REF_SAMPLES = 2000  # 20 s at 100 Hz, 5 channels: 40 KB, inside the 64 KiB store
 
@@ -134,7 +135,7 @@ def fly_cycles(b: Bench, minutes: float, rss: Any) -> dict[str, Any]:
         b.throw()
         _wait(b, lambda: _state(b.session) in (5, 6), REF_SAMPLES / 100 + 10)
         flights += _state(b.session) == 5
-        _run_service(b, "clear", CommandService(MAV_CMD_B2_CLEAR_FAULTS))
+        _run_service(b, "clear", CommandService(B2Command.CLEAR_FAULTS))
         _wait(b, lambda: _state(b.session) == 2, 5.0)
         b.session.observer.control.clear()  # the ground keeps per-flight lists: per flight
         b.session.observer.texts.clear()
