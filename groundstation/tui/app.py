@@ -153,7 +153,6 @@ class B2App(App[int]):
         self.message_log = MessageLog()
         self.board = NoticeBoard()
         self.keys = KeyGate()
-        self._settling: asyncio.Task[None] | None = None
         self.session = 0
         #: every notice shown, as "title: message" (the notice line fades; this does not)
         self.notices: list[str] = []
@@ -281,34 +280,47 @@ class B2App(App[int]):
     async def _pump_keys(self, *, force: bool = False) -> None:
         """Deliver the next key if the gate lets it through; its handling is followed by
         :class:`KeyHandled` (then the next one)."""
-        key = self.keys.next_key(self._focus_context(), self.focused is not None, force=force)
-        if key is None:
+        released = self.keys.next_key(self._focus_context(), self.focused is not None,
+                                      force=force)  # fmt: skip
+        if released is None:
             if self.keys.pending and not self.keys.in_flight:
                 self.set_timer(self.keys.HOLD_S, self._release_keys)
             return
+        key, settle_first = released
+        target = self.focused or self.screen
+        if settle_first:  # a new focus context: let it finish landing, then deliver
+            self._after_key(target, HANDLED_CYCLES, deliver=key)
+        else:
+            await self._deliver(key)
+
+    async def _deliver(self, key: events.Key) -> None:
         target = self.focused or self.screen
         await super().on_event(key)  # priority bindings run now; else to the focused widget
         self._after_key(target, HANDLED_CYCLES)
 
-    def _after_key(self, target: Widget, cycles: int) -> None:
+    def _after_key(self, target: Widget, cycles: int, deliver: events.Key | None = None) -> None:
         """Let the widgets from ``target`` up to its screen handle what is queued to them,
         then the app (where a key that bubbled up runs its binding): one cycle."""
         chain = [target, *(a for a in target.ancestors if isinstance(a, Widget))]
 
         async def rounds() -> None:
-            for _round in range(len(chain) + 1):
-                if not await settle(chain, KEY_SETTLE_S):
-                    break
-            self.post_message(KeyHandled(target, cycles - 1))
+            try:
+                for _round in range(len(chain) + 1):
+                    if not await settle(chain, KEY_SETTLE_S):
+                        break
+            finally:  # whatever happened, the keyboard goes on (an error is the worker's)
+                self.post_message(KeyHandled(target, cycles - 1, deliver))
 
-        self._settling = asyncio.get_running_loop().create_task(rounds())
+        self.run_worker(rounds(), group="keys", exit_on_error=True)
 
     async def on_key_handled(self, message: KeyHandled) -> None:
         if message.cycles > 0:
-            self._after_key(message.target, message.cycles)
-            return
-        self.keys.handled()
-        await self._pump_keys()
+            self._after_key(message.target, message.cycles, message.deliver)
+        elif message.deliver is not None:
+            await self._deliver(message.deliver)
+        else:
+            self.keys.handled()
+            await self._pump_keys()
 
     async def _release_keys(self) -> None:
         await self._pump_keys(force=True)

@@ -38,6 +38,7 @@ class KeyGate:
         self.context: Hashable = None
         self.settling_until = 0.0
         self.delivered = 0  # keys delivered (for tests and the benchmark)
+        self.delivered_in: Hashable = None  # the context the last key was delivered in
 
     def _moved(self, context: Hashable, now: float) -> bool:
         if context == self.context:
@@ -51,10 +52,15 @@ class KeyGate:
 
     def next_key(
         self, context: Hashable, focused: bool, *, force: bool = False
-    ) -> events.Key | None:
-        """The next key to deliver now, or None: none is pending, one is in flight, or the
-        focus context changed and nothing has the focus there yet (unless the hold time is
-        over, or ``force``: the hold timer fired and the context did not change since)."""
+    ) -> tuple[events.Key, bool] | None:
+        """The next key to deliver now and whether the widgets must settle first, or None:
+        none is pending, one is in flight, or the focus context changed and nothing has the
+        focus there yet (unless the hold time is over, or ``force``: the hold timer fired and
+        the context did not change since).
+
+        Settle first: the context is new since the last key. The focus that just landed
+        there has messages of its own still queued (Textual's tabs switch to the pane of a
+        widget that gets the focus), which must run before the key does what it does."""
         now = time.monotonic()
         moved = self._moved(context, now)
         if not self.pending or self.in_flight:
@@ -62,7 +68,9 @@ class KeyGate:
         if focused or now >= self.settling_until or (force and not moved):
             self.in_flight = True
             self.delivered += 1
-            return self.pending.popleft()
+            fresh = self.context != self.delivered_in
+            self.delivered_in = self.context
+            return self.pending.popleft(), fresh
         return None
 
     def handled(self) -> None:

@@ -42,7 +42,12 @@ async def wait_until(
     while not predicate():
         if time.monotonic() > deadline:
             notes = notifications(pilot)
-            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}; {notes}")
+            app = pilot.app
+            keys = vars(app.keys) if hasattr(app, "keys") else None
+            where = f"focus {app.focused!r}, screen {app.screen!r}, keys {keys}"
+            raise AssertionError(
+                f"timed out after {timeout:g} s waiting for {what} ({where}); {notes}"
+            )
         await pilot.pause(0.05)
 
 
