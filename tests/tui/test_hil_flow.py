@@ -1,7 +1,9 @@
 """Pilot test of a whole HIL session (``b2gs tui --hil``): the app starts ``b2fc`` on ptys
 and the plant in real-time lockstep; record, upload, arm, disarm, arm, a refused upload while
-armed, throw the hand launch, watch the live plots keep up with the 100 Hz telemetry, then
-export and plot the recorded flight from the Logs screen."""
+armed, throw the hand launch, watch the live plots keep up with the 100 Hz telemetry; the hint
+after the flight, a second flight in the same log, zoom and pause; the two flights in the
+Logs screen, export and plot (asked before replacing the plot); disconnecting asks, and the
+fresh flight computer the next connect starts shows nothing of the old one."""
 
 from __future__ import annotations
 
@@ -11,8 +13,10 @@ from pathlib import Path
 
 from textual.widgets import DataTable, Input, Select
 
+from groundstation.telemetry.plots import load_flights
 from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
+from groundstation.tui.screens.confirm import ConfirmScreen
 from groundstation.tui.widgets.plot import BraillePlot
 from protocols import b2r
 from tests.tui.conftest import notifications, run_async, wait_until
@@ -85,14 +89,56 @@ async def test_hil_session_upload_arm_fly_record_export(plan_dir: Path, tmp_path
         plot = app.flight_pane.query_one("#plot-flight-pitch", BraillePlot)
         assert plot.x_range is not None
         assert abs(plot.x_range[1] - ring.snapshot(1)[1][-1].t) < 1e-9
+        # the next step is said; arming now is refused with what to do
+        assert any("c clears it, then a arms" in n for n in notifications(pilot))
+        await pilot.press("a")
+        await wait_until(
+            pilot, lambda: any("Arm failed" in n for n in notifications(pilot)), "arm refused"
+        )
+        assert "c clears it, then a arms" in notifications(pilot)[-1]
+
+        # a second flight in the same log: clear, arm, throw
+        await pilot.press("c")
+        await wait_until(pilot, lambda: status(app) == "REFERENCE_LOADED", "cleared")
+        await pilot.press("a")
+        await wait_until(pilot, lambda: status(app) == "ARMED", "armed for the second")
+        await pilot.press("l")
+        await wait_until(pilot, lambda: history.count("FLYING") == 2, "the second trigger", 20)
+        await wait_until(pilot, lambda: status(app) in ("DONE", "ABORT"), "its end", 20)
+        # zoom onto the last flight: the plot spans it, from its trigger
+        await pilot.press("z")
+        await wait_until(pilot, lambda: app.flight_pane.zoomed, "zoomed")
+        flying = [s for s in ring.snapshot()[1] if s.state == "FLYING"]
+        assert plot.x_range is not None and plot.x_range[1] - plot.x_range[0] < 3.0
+        assert plot.x_range[0] < flying[-1].t - flying[-1].t_ref < plot.x_range[1]
+        await pilot.press("p")
+        await wait_until(pilot, lambda: app.flight_pane.paused, "paused")
+        frozen = app.flight_pane.drawn_seq
+        await wait_until(pilot, lambda: ring.seq > frozen + 20, "telemetry goes on")
+        assert app.flight_pane.drawn_seq == frozen  # the view does not move
+        await pilot.press("p", "z")
 
         # stop recording, then export and plot from the Logs screen
         await pilot.press("ctrl+r")
         await wait_until(pilot, lambda: app.backend.status().recording is None, "recorder off")
         await pilot.press("f6")
-        table = app.logs_pane.query_one(DataTable)
+        table = app.logs_pane.query_one("#logs-table", DataTable)
         await wait_until(pilot, lambda: table.row_count == 1, "the recorded flight listed")
         await wait_until(pilot, lambda: app.focused is table, "focus on the log table")
+        # the log holds two flights, each from its own trigger to its own end
+        await pilot.press("enter")
+        await wait_until(pilot, lambda: len(app.logs_pane.flights) == 2, "two flights")
+        ends = [f.info.outcome for f in app.logs_pane.flights]
+        assert all(e in ("DONE", "ABORT") for e in ends), ends
+        for f in app.logs_pane.flights:
+            assert f.t[0] < 0.05 and all(b > a for a, b in itertools.pairwise(f.t))
+            assert 0.4 < f.info.duration_s < 2.0
+        log = app.backend.recordings()[0].path
+        assert len(load_flights(log)) == 2  # the PNG plots two flights, not one sawtooth
+        await pilot.press("space", "up", "space")  # mark both: overlaid
+        await wait_until(pilot, lambda: len(app.logs_pane.plotted) == 2, "the overlay")
+        await pilot.press("shift+tab")
+        await wait_until(pilot, lambda: app.focused is table, "back on the logs")
         assert app.logs_pane.query_one(Select).value == "csv"
         await pilot.press("e")
         await wait_until(pilot, lambda: app.logs_pane.last_output is not None, "export")
@@ -106,3 +152,23 @@ async def test_hil_session_upload_arm_fly_record_export(plan_dir: Path, tmp_path
         await wait_until(pilot, lambda: app.logs_pane.last_output is not None, "plot", 30)
         png = app.logs_pane.last_output
         assert png is not None and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        # once more: the plot exists, so it asks; No keeps the first
+        before = png.read_bytes()
+        await pilot.press("p")
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the question")
+        await pilot.press("n")
+        assert png.read_bytes() == before
+
+        # disconnecting discards this b2fc (and its active table): asked first; the next
+        # connect starts a fresh one, and nothing the old one confirmed is shown
+        await pilot.press("ctrl+o")
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the question")
+        question = str(app.screen.query_one("#confirm-question").render())
+        assert "uploaded plan" in question and f"{crc:08x}" in question
+        await pilot.press("y")
+        await wait_until(pilot, lambda: app.backend.status().link == "disconnected", "closed")
+        await pilot.press("ctrl+o")
+        await wait_until(pilot, lambda: app.backend.status().connected, "a fresh b2fc", 60)
+        await wait_until(pilot, lambda: status(app) == "IDLE", "IDLE, no table")
+        assert app.backend.status().ref_id == 0 and app.upload_pane.outcome is None
+        await wait_until(pilot, lambda: len(app.params_pane.rows) > 5, "params re-read")
