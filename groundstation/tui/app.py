@@ -206,13 +206,13 @@ class B2App(App[int]):
             "messages": MessagesPane(self.message_log, self.config.log_dir),
         }
         yield self.bar
-        yield Footer(compact=True)
-        yield self.notice_line
-        yield self.log_pane
         with TabbedContent(initial="plan", id="tabs"):
             for tab, title, key in PANES:
                 with TabPane(f"{key.upper()} {title}", id=tab):
                     yield self.panes[tab]
+        yield self.log_pane
+        yield self.notice_line
+        yield Footer(compact=True)
 
     @property
     def tabs(self) -> TabbedContent:

@@ -14,6 +14,7 @@ from groundstation.planning.pfl3d import STATE_NAMES
 from groundstation.planning.turn import TurnPlan
 from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
+from groundstation.tui.screens.confirm import ConfirmScreen
 from groundstation.tui.screens.help import HelpScreen
 from groundstation.tui.widgets.plot import BraillePlot
 from protocols import b2r
@@ -83,6 +84,18 @@ async def test_plan_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         assert math.isclose(table.column("alt")[-1], summary.alt[-1], abs_tol=1e-3)
         # the Upload screen is ready to send it
         assert app.upload_pane.query_one("#b2r-path", Input).value == str(target)
+        # saving again asks before replacing the file; No keeps it
+        before = target.read_bytes()
+        await pilot.press("f2")
+        await wait_until(pilot, lambda: app.focused is not None, "focus in the plan pane")
+        await pilot.press("ctrl+s")
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the question")
+        assert "Replace it with this launch?" in str(
+            app.screen.query_one("#confirm-question").render()
+        )
+        await pilot.press("n")
+        await wait_until(pilot, lambda: not isinstance(app.screen, ConfirmScreen), "no")
+        assert target.read_bytes() == before
 
 
 TURN_KNOTS = 21
@@ -134,6 +147,19 @@ async def test_turn_refusal_progress_plot_and_save(tmp_path: Path) -> None:
         tail = pane.query_one("#plot-tail", BraillePlot)
         assert [s.name for s in tail.series] == ["tail", "rot"]
 
+        # "Save as" edited to a launch file that exists: saving the turn there asks first
+        launch_file = tmp_path / "launch.b2r"
+        launch_file.write_bytes(b"a launch the user keeps")
+        save_as = pane.query_one("#save-path", Input)
+        save_as.value = str(launch_file)
+        await pilot.press("ctrl+s")
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the question")
+        question = str(app.screen.query_one("#confirm-question").render())
+        assert str(launch_file) in question and "banked turn" in question
+        await pilot.press("n")
+        await wait_until(pilot, lambda: not isinstance(app.screen, ConfirmScreen), "no")
+        assert launch_file.read_bytes() == b"a launch the user keeps"
+        save_as.value = str(tmp_path / "turn.b2r")
         await pilot.press("ctrl+s")
         target = tmp_path / "turn.b2r"
         await wait_until(pilot, lambda: any("saved" in n for n in notifications(pilot)), "save")

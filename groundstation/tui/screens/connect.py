@@ -105,14 +105,12 @@ class ConnectScreen(ModalScreen[tuple[str, int] | None]):
         if not self.ports:
             options.add_option(Option("no serial ports found: type a port or URL", disabled=True))
             return
-        options.add_options(
-            Option(f"{p.device}  {p.description}".rstrip(", "), id=p.device) for p in self.ports
-        )
+        options.add_options(Option(f"{p.device}  {p.description}".rstrip()) for p in self.ports)
 
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
-        if event.option.id is not None:
+        if 0 <= event.option_index < len(self.ports):
             box = self.query_one("#connect-port", Input)
-            box.value = event.option.id
+            box.value = self.ports[event.option_index].device
             box.focus()
 
     def on_input_submitted(self, event: Input.Submitted) -> None:

@@ -83,7 +83,9 @@ class MessagesPane(Pane):
     def compose(self) -> ComposeResult:
         yield Static("", id="link-health")
         yield Static("", id="messages-filter")
-        yield RichLog(id="messages-log", wrap=True, markup=False, highlight=False)
+        # min_width 1: wrap at the widget's own width (the default 78 hides the last column
+        # under the scrollbar at 80 columns)
+        yield RichLog(id="messages-log", wrap=True, markup=False, highlight=False, min_width=1)
 
     def on_mount(self) -> None:
         self._show_filter()

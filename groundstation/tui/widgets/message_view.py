@@ -31,6 +31,9 @@ def record_text(record: LogRecord) -> Text:
     return out
 
 
+PANE_ROWS = 6
+
+
 class LogPane(Static):
     """The newest records of the log, newest at the bottom (shown and hidden with ctrl+l)."""
 
@@ -47,11 +50,27 @@ class LogPane(Static):
         self.log_ = log
         self.drawn = -1
 
+    def on_resize(self) -> None:
+        self.drawn = -1
+        self.redraw()
+
     def redraw(self) -> None:
         """Redraw if the log changed since the last time (cheap when it did not)."""
         if self.drawn == self.log_.version or not self.has_class("-shown"):
             return
         self.drawn = self.log_.version
-        rows = max(self.size.height, 6)
-        text = Text("\n").join(record_text(r) for r in self.log_.tail(rows))
-        self.update(text if len(self.log_) else Text("no messages yet", style="dim"))
+        if not len(self.log_):
+            self.update(Text("no messages yet", style="dim"))
+            return
+        rows = self.content_size.height or PANE_ROWS  # before its first layout
+        width = max(self.content_size.width or self.app.size.width, 20)
+        # the newest records that fit, wrapped at this width, newest at the bottom
+        shown: list[Text] = []
+        used = 0
+        for record in reversed(self.log_.tail(rows)):
+            text = record_text(record)
+            used += len(text.wrap(self.app.console, width))
+            if used > rows and shown:
+                break
+            shown.append(text)
+        self.update(Text("\n").join(reversed(shown)))
