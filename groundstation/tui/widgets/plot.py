@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from rich.text import Text
+from rich.text import Span, Text
 from textual.widget import Widget
 
 BRAILLE_BASE = 0x2800
@@ -81,6 +81,77 @@ def _line(x0: int, y0: int, x1: int, y1: int) -> list[tuple[int, int]]:
             y0 += sy
 
 
+#: Dot weights by (dot row 0..3, dot column 0..1), for packing a pixel image into cells.
+_WEIGHTS = np.array([[_DOT[c][r] for c in range(2)] for r in range(4)], dtype=np.int32)
+
+
+def _series_pixels(
+    s: Series, px_w: int, px_h: int, x_range: tuple[float, float], y_range: tuple[float, float]
+) -> np.ndarray:
+    """The dots ``s`` lights, as a boolean (px_h, px_w) image (row 0 at the top).
+
+    Consecutive finite points are joined: a segment one dot column wide or less (dense data,
+    the usual case at 100 Hz) fills the column between its ends, vectorised; a longer one is
+    drawn with Bresenham (few: sparse data has few points). A point that is not finite breaks
+    the line; points outside the ranges are clipped to the border."""
+    image = np.zeros((px_h, px_w), dtype=bool)
+    n = min(len(s.x), len(s.y))
+    if n == 0:
+        return image
+    x_lo, x_hi = x_range
+    y_lo, y_hi = y_range
+    x_span = (x_hi - x_lo) or 1.0
+    y_span = (y_hi - y_lo) or 1.0
+    xs = np.asarray(s.x[:n], dtype=float)
+    ys = np.asarray(s.y[:n], dtype=float)
+    good = np.isfinite(xs) & np.isfinite(ys)
+    with np.errstate(invalid="ignore"):
+        px = np.clip(np.rint((xs - x_lo) / x_span * (px_w - 1)), 0, px_w - 1)
+        py = np.clip(np.rint((y_hi - ys) / y_span * (px_h - 1)), 0, px_h - 1)
+    px = np.where(good, px, 0).astype(np.int64)
+    py = np.where(good, py, 0).astype(np.int64)
+    image[py[good], px[good]] = True  # every point, joined or not
+    joined = good[:-1] & good[1:]
+    x0, x1, y0, y1 = px[:-1], px[1:], py[:-1], py[1:]
+    dense = joined & (np.abs(x1 - x0) <= 1)
+    # dense segments: each end's column from its end to the middle of the segment
+    mid = (y0 + y1) // 2
+    cols = np.concatenate([x0[dense], x1[dense]])
+    lo = np.concatenate([np.minimum(y0, mid)[dense], np.minimum(y1, mid)[dense]])
+    hi = np.concatenate([np.maximum(y0, mid)[dense], np.maximum(y1, mid)[dense]])
+    if cols.size:
+        fill = np.zeros((px_h + 1, px_w), dtype=np.int32)
+        np.add.at(fill, (lo, cols), 1)
+        np.add.at(fill, (hi + 1, cols), -1)
+        image |= np.cumsum(fill, axis=0)[:px_h] > 0
+    for i in np.flatnonzero(joined & ~dense):
+        for qx, qy in _line(int(x0[i]), int(y0[i]), int(x1[i]), int(y1[i])):
+            image[qy, qx] = True
+    return image
+
+
+def raster_arrays(
+    series: Sequence[Series],
+    width: int,
+    height: int,
+    x_range: tuple[float, float],
+    y_range: tuple[float, float],
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(bits, owner)``: each cell's braille dot bits and the index of the last series that
+    touched it (-1: none), both (height, width)."""
+    width, height = max(width, 1), max(height, 1)
+    bits = np.zeros((height, width), dtype=np.int32)
+    owner = np.full((height, width), -1, dtype=np.int32)
+    for k, s in enumerate(series):
+        image = _series_pixels(s, 2 * width, 4 * height, x_range, y_range)
+        cell_bits = (image.reshape(height, 4, width, 2) * _WEIGHTS[None, :, None, :]).sum(
+            axis=(1, 3)
+        )
+        bits |= cell_bits
+        owner[cell_bits > 0] = k
+    return bits, owner
+
+
 def raster(
     series: Sequence[Series],
     width: int,
@@ -93,67 +164,14 @@ def raster(
     Row 0 is the top. A cell takes the colour of the last series that touched it. Points that
     are not finite break the line; points outside the ranges are clipped to the border.
     """
-    width, height = max(width, 1), max(height, 1)
-    px_w, px_h = 2 * width, 4 * height
-    bits = [[0] * width for _ in range(height)]
-    colors: list[list[str | None]] = [[None] * width for _ in range(height)]
-    x_lo, x_hi = x_range
-    y_lo, y_hi = y_range
-    x_span = (x_hi - x_lo) or 1.0
-    y_span = (y_hi - y_lo) or 1.0
-
-    for s in series:
-        n = min(len(s.x), len(s.y))
-        if n == 0:
-            continue
-        xs = np.asarray(s.x[:n], dtype=float)
-        ys = np.asarray(s.y[:n], dtype=float)
-        good = np.isfinite(xs) & np.isfinite(ys)
-        px_all = np.clip(np.rint((xs - x_lo) / x_span * (px_w - 1)), 0, px_w - 1)
-        py_all = np.clip(np.rint((y_hi - ys) / y_span * (px_h - 1)), 0, px_h - 1)
-        px_list = np.where(good, px_all, -1).astype(int).tolist()
-        py_list = np.where(good, py_all, -1).astype(int).tolist()
-        prev: tuple[int, int] | None = None
-        for px, py in zip(px_list, py_list, strict=True):
-            if px < 0:  # not finite: the line breaks here
-                prev = None
-                continue
-            if prev is not None and prev == (px, py):
-                continue  # many samples per dot column: draw each dot once
-            if prev is None or (abs(px - prev[0]) <= 1 and abs(py - prev[1]) <= 1):
-                points = [(px, py)]
-            else:
-                points = _line(prev[0], prev[1], px, py)
-            for qx, qy in points:
-                row, col = qy // 4, qx // 2
-                bits[row][col] |= _DOT[qx % 2][qy % 4]
-                colors[row][col] = s.color
-            prev = (px, py)
+    bits, owner = raster_arrays(series, width, height, x_range, y_range)
     return [
         [
-            Cell(chr(BRAILLE_BASE + bits[r][c]) if bits[r][c] else " ", colors[r][c])
-            for c in range(width)
+            Cell(chr(BRAILLE_BASE + b) if b else " ", series[o].color if o >= 0 else None)
+            for b, o in zip(brow.tolist(), orow.tolist(), strict=True)
         ]
-        for r in range(height)
+        for brow, orow in zip(bits, owner, strict=True)
     ]
-
-
-def _runs(row: list[Cell]) -> list[tuple[str, str | None]]:
-    """Blank cells joined into one span each; a lit cell is a span of its own (so an SVG
-    export places every braille glyph in its own cell whatever the fallback font's width)."""
-    runs: list[tuple[str, str | None]] = []
-    blanks = 0
-    for cell in row:
-        if cell.char == " ":
-            blanks += 1
-            continue
-        if blanks:
-            runs.append((" " * blanks, None))
-            blanks = 0
-        runs.append((cell.char, cell.color))
-    if blanks:
-        runs.append((" " * blanks, None))
-    return runs
 
 
 def fmt(value: float) -> str:
@@ -221,20 +239,34 @@ class BraillePlot(Widget):
             return out
         x_range = self.x_range or data_range(self.series, "x")
         y_range = self.fixed_y or data_range(self.series, "y")
-        cells = raster(self.series, cols, rows, x_range, y_range)
+        bits, owner = raster_arrays(self.series, cols, rows, x_range, y_range)
+        colors = [s.color for s in self.series]
         y_mid = (y_range[0] + y_range[1]) / 2
-        for r, row in enumerate(cells):
-            out.append("\n")
+        # one Text from a plain string and its spans (much cheaper than an append per cell);
+        # a lit cell is a span of its own, so an SVG export places every braille glyph in its
+        # own cell whatever the fallback font's width
+        parts: list[str] = [out.plain]
+        spans: list[Span] = list(out.spans)
+        pos = len(out.plain)
+        for r in range(rows):
             if r == 0:
-                out.append(_label(y_range[1]), style="dim")
+                label = _label(y_range[1])
             elif r == rows - 1:
-                out.append(_label(y_range[0]), style="dim")
+                label = _label(y_range[0])
             elif r == rows // 2 and rows > 2:
-                out.append(_label(y_mid), style="dim")
+                label = _label(y_mid)
             else:
-                out.append(" " * (LABEL_WIDTH - 1) + "│", style="dim")
-            for chars, color in _runs(row):
-                out.append(chars, style=color or "")
+                label = " " * (LABEL_WIDTH - 1) + "│"
+            parts.append("\n" + label)
+            spans.append(Span(pos + 1, pos + 1 + len(label), "dim"))
+            pos += 1 + len(label)
+            orow = owner[r].tolist()
+            row_chars = "".join(chr(BRAILLE_BASE + b) if b else " " for b in bits[r].tolist())
+            parts.append(row_chars)
+            for c in np.flatnonzero(bits[r]).tolist():
+                spans.append(Span(pos + c, pos + c + 1, colors[orow[c]]))
+            pos += len(row_chars)
+        out = Text("".join(parts), spans=spans, no_wrap=True, overflow="crop")
         left = fmt(x_range[0])
         right = f"{fmt(x_range[1])} s"
         gap = max(cols - len(left) - len(right), 1)
