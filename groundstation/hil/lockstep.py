@@ -143,11 +143,9 @@ class LockstepDriver:
     def _encode_pair(self, sample: SensorSample) -> bytes:
         """HIL_SENSOR + HIL_STATE_QUATERNION bytes, packed straight from the sample's values
         (:mod:`hilframes`; the generic ``MavCodec.encode`` path costs ~40 us for the pair)."""
-        mav = self.codec.mav
-        seq = mav.seq
+        seq = self.codec.reserve_seq(2)
         out = self._sensor_writer.frame(seq, sample.hil_sensor_values(self.temperature_c))
         out += self._state_writer.frame((seq + 1) % 256, sample.hil_state_values(self.sensors.p))
-        mav.seq = (seq + 2) % 256
         return out
 
     def _answers(self, data: bytes) -> list[Actuators]:

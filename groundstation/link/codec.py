@@ -178,6 +178,18 @@ class MavCodec:
         self.stats.sent += 1
         return buf
 
+    def reserve_seq(self, n: int = 1) -> int:
+        """Take the next ``n`` sequence numbers for frames packed elsewhere (the HIL fast
+        path, :mod:`groundstation.hil.hilframes`); returns the first, the others follow it
+        modulo 256. Counted as sent, like frames from :meth:`encode`."""
+        if not 1 <= n <= 256:
+            raise ValueError(f"reserve 1..256 sequence numbers, not {n}")
+        mav = self.mav
+        first = int(mav.seq)
+        mav.seq = (first + n) % 256
+        self.stats.sent += n
+        return first
+
     def _pack_exact_float(self, pm: Any, bits: int) -> bytes:
         """Pack PARAM_SET with ``bits`` as the float field's bytes (framing by pymavlink)."""
         if pm.ordered_fieldnames[0] != "param_value":

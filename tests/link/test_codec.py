@@ -105,6 +105,21 @@ def test_dataclasses_carry_the_values_and_si_view() -> None:
         ctl.pitch_meas = 0  # type: ignore[misc]
 
 
+def test_reserved_sequence_numbers_are_skipped_by_the_encoder_across_the_wrap() -> None:
+    """Frames packed outside the codec (the HIL fast path) take their numbers from
+    ``reserve_seq``; the codec's own frames continue after them, as pymavlink sees it."""
+    codec = MavCodec(sysid=1, compid=26)
+    for _ in range(253):
+        codec.encode(Heartbeat(6, 8, 0, 0, 4))
+    assert codec.reserve_seq(2) == 253  # 253, 254 go to frames packed elsewhere
+    assert codec.reserve_seq(1) == 255
+    decoded = fc_mav().parse_buffer(codec.encode(Heartbeat(6, 8, 0, 0, 4)))
+    assert [d.get_seq() for d in decoded] == [0]
+    assert codec.stats.sent == 253 + 3 + 1
+    with pytest.raises(ValueError, match="1..256"):
+        codec.reserve_seq(0)
+
+
 def test_sent_messages_decode_in_pymavlink() -> None:
     codec = MavCodec()
     msgs = [
