@@ -30,12 +30,13 @@ from bench.reliability.proc import FcChild, open_raw
 from bench.reliability.rig import rss_kib
 from bench.reliability.vrig import VirtualBench
 from firmware_emulator.mavlink import Dialect, Parser
-from groundstation.hil.ground import GroundSession, SeqCounter, SyncLink, WaitHeartbeat
+from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
 from groundstation.hil.port import FdPort
 from groundstation.link import commands
 from groundstation.link.client import STAGED_PATH
 from groundstation.link.commands import MAV_CMD_B2_CLEAR_FAULTS, CommandService
 from groundstation.link.ftp import FtpUpload
+from groundstation.link.monitor import SequenceLoss
 from groundstation.link.params import ParamReadAll
 from groundstation.telemetry.tlog import ReadReport, TlogWriter, read_frames
 from protocols import b2r, dialect
@@ -147,7 +148,7 @@ def fly_cycles(b: Bench, minutes: float, rss: Any) -> dict[str, Any]:
 
 def _log_figures(log: Path) -> dict[str, Any]:
     report = ReadReport()
-    seq = SeqCounter()
+    seq = SequenceLoss()
     ctl = 0
     for rec, f in read_frames(log, report):
         if rec.link == 0 and (f.sysid, f.compid) == (1, 1):

@@ -26,11 +26,12 @@ from firmware_emulator.board.clock import HostClock
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import memory_pair
 from firmware_emulator.firmware import Firmware, FirmwareConfig
-from groundstation.hil.ground import GroundSession, SeqCounter, Step
+from groundstation.hil.ground import GroundSession, Step
 from groundstation.link.codec import FC_COMPID, FC_SYSID, MavCodec
 from groundstation.link.connection import GCS_HEARTBEAT
 from groundstation.link.events import MessageEvent
 from groundstation.link.messages import Message, SetupSigning
+from groundstation.link.monitor import SequenceLoss
 from groundstation.telemetry.tlog import LINK_RX, LINK_TX, TlogWriter
 from protocols import dialect
 from protocols.vlink import DuplexLink, FaultConfig, VirtualClock
@@ -46,7 +47,7 @@ class VirtualLink:
         self.bench = bench
         self.recorder = recorder
         self.codec = MavCodec()
-        self.seq = SeqCounter()
+        self.seq = SequenceLoss()
         self.now_us = 0
         self.received: dict[str, int] = {}
         self.sent: list[bytes] = []  # the last frames sent (what an eavesdropper captures)

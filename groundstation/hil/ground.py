@@ -29,6 +29,7 @@ from groundstation.link.codec import FC_COMPID, FC_SYSID, MavCodec
 from groundstation.link.connection import GCS_HEARTBEAT
 from groundstation.link.events import MessageEvent
 from groundstation.link.messages import B2Control, B2FcStatus, Heartbeat, Message, StatusText
+from groundstation.link.monitor import SequenceLoss
 from groundstation.link.service import Outgoing, Service
 from groundstation.telemetry.tlog import LINK_RX, LINK_TX
 
@@ -55,7 +56,7 @@ class SyncLink:
         self.port = port
         self.recorder = recorder
         self.codec = MavCodec()
-        self.seq = SeqCounter()
+        self.seq = SequenceLoss()  # the flight computer's frames
         self.epoch_us = epoch_us
         self.now_us = 0
         self._hb_period_us = None if heartbeat_period_s is None else round(heartbeat_period_s * 1e6)
@@ -90,48 +91,6 @@ class SyncLink:
     def lost_frames(self) -> int:
         """Frames of the flight computer missing from the sequence numbers (dropped)."""
         return self.seq.lost
-
-
-class SeqCounter:
-    """Frames missing from one sender's 8-bit MAVLink sequence, tolerating reordering.
-
-    The flight computer numbers frames when it queues them and sends priority frames (ACKs,
-    FTP, parameters) ahead of queued telemetry, so sequence numbers can arrive out of order
-    without loss. Each number is unwrapped to the nearest value of a running counter; lost =
-    numbers in the covered span never seen. Numbers more than ``WINDOW`` below the top are
-    only counted (no frame is overtaken by that many), so memory stays bounded however long
-    the session.
-    """
-
-    WINDOW = 1024
-
-    def __init__(self) -> None:
-        self.top: int | None = None
-        self.first = 0
-        self.seen: set[int] = set()
-        self.folded = 0  # distinct numbers >= first seen and dropped from ``seen``
-
-    def add(self, seq: int) -> None:
-        if self.top is None:
-            self.top = self.first = seq
-            self.seen.add(seq)
-            return
-        delta = (seq - self.top) % 256
-        value = self.top + delta if delta < 128 else self.top + delta - 256
-        self.top = max(self.top, value)
-        self.seen.add(value)
-        if len(self.seen) > 4 * self.WINDOW:
-            floor = self.top - self.WINDOW
-            old = {v for v in self.seen if v < floor}
-            self.folded += sum(1 for v in old if v >= self.first)
-            self.seen -= old
-
-    @property
-    def lost(self) -> int:
-        if self.top is None:
-            return 0
-        seen = self.folded + sum(1 for v in self.seen if v >= self.first)
-        return self.top - self.first + 1 - seen
 
 
 class WaitHeartbeat(Service[Heartbeat]):

@@ -6,7 +6,9 @@ QGroundControl do: a jump of ``k`` in the 8-bit sequence means ``k - 1`` frames 
 Unlike them, a missing number that arrives late (a sender whose priority queue lets an ACK
 or a heartbeat overtake queued telemetry, as the flight computer's does) is taken back: a
 frame counts as lost only once it is ``REORDER_WINDOW`` numbers overdue. A step back that
-fills no gap is a duplicate or a restarted sender, not loss.
+fills no gap is a duplicate or a restarted sender, not loss. :class:`SequenceLoss` is that
+count for one sender, and the only one in the project (the HIL ground and the benches use
+it too).
 """
 
 from __future__ import annotations
@@ -33,34 +35,53 @@ class SourceStats:
         return self.lost / total if total else 0.0
 
 
-@dataclass(slots=True)
-class _Source:
-    next_seq: int
-    received: int = 0
-    lost: int = 0  # confirmed: overdue by more than REORDER_WINDOW
-    missing: dict[int, int] = field(default_factory=dict)  # seq -> arrival count when missed
+class SequenceLoss:
+    """Frames missing from one sender's 8-bit MAVLink sequence numbers: the project's one
+    packet-loss measure (the link monitor per source, the HIL ground, the benches).
 
-    def on_seq(self, seq: int) -> None:
+    A jump of ``k`` is ``k - 1`` numbers missing; a missing number that arrives later is
+    taken back (reordering); one still missing ``REORDER_WINDOW`` frames later is lost for
+    good and forgotten, so memory stays bounded however long the session. A step back that
+    fills no gap is a duplicate or a restarted sender, not loss.
+    """
+
+    __slots__ = ("_missing", "_next", "confirmed", "received")
+
+    def __init__(self) -> None:
+        self._next: int | None = None
+        self.received = 0
+        self.confirmed = 0  # overdue by more than REORDER_WINDOW frames
+        self._missing: dict[int, int] = {}  # seq -> frames received when it was missed
+
+    def add(self, seq: int) -> None:
         self.received += 1
-        gap = (seq - self.next_seq) % 256
+        if self._next is None:
+            self._next = (seq + 1) % 256
+            return
+        gap = (seq - self._next) % 256
         if gap == 0:
-            self.next_seq = (seq + 1) % 256
+            self._next = (seq + 1) % 256
         elif gap <= 128:
             for k in range(gap):
-                self.missing[(self.next_seq + k) % 256] = self.received
-            self.next_seq = (seq + 1) % 256
-        elif self.missing.pop(seq, None) is not None:
+                self._missing[(self._next + k) % 256] = self.received
+            self._next = (seq + 1) % 256
+        elif self._missing.pop(seq, None) is not None:
             return  # a late frame: reordered, not lost
-        if self.missing:
-            overdue = [m for m, at in self.missing.items() if self.received - at > REORDER_WINDOW]
+        if self._missing:
+            overdue = [m for m, at in self._missing.items() if self.received - at > REORDER_WINDOW]
             for m in overdue:
-                del self.missing[m]
-            self.lost += len(overdue)
+                del self._missing[m]
+            self.confirmed += len(overdue)
 
     @property
-    def lost_so_far(self) -> int:
-        """Confirmed losses plus the numbers still missing (overdue or not)."""
-        return self.lost + len(self.missing)
+    def pending(self) -> int:
+        """Numbers missing but not yet overdue (they may still arrive)."""
+        return len(self._missing)
+
+    @property
+    def lost(self) -> int:
+        """Confirmed losses plus the numbers still missing."""
+        return self.confirmed + len(self._missing)
 
 
 @dataclass
@@ -68,7 +89,7 @@ class LinkMonitor:
     lost_after_s: float = LOST_AFTER_S
     state: LinkState = LinkState.CONNECTING
     last_rx_s: float | None = None
-    _sources: dict[tuple[int, int], _Source] = field(default_factory=dict)
+    _sources: dict[tuple[int, int], SequenceLoss] = field(default_factory=dict)
 
     def _change(self, state: LinkState, reason: str, now: float) -> list[LinkStateEvent]:
         if state is self.state:
@@ -81,9 +102,8 @@ class LinkMonitor:
         self.last_rx_s = now
         src = self._sources.get((sysid, compid))
         if src is None:
-            self._sources[(sysid, compid)] = _Source(next_seq=(seq + 1) % 256, received=1)
-        else:
-            src.on_seq(seq)
+            src = self._sources[(sysid, compid)] = SequenceLoss()
+        src.add(seq)
         if self.state is LinkState.CLOSED:
             return []
         reason = "packets arriving again" if self.state is LinkState.LOST else "first packet"
@@ -112,6 +132,6 @@ class LinkMonitor:
 
     def sources(self) -> tuple[SourceStats, ...]:
         return tuple(
-            SourceStats(sysid, compid, s.received, s.lost_so_far)
+            SourceStats(sysid, compid, s.received, s.lost)
             for (sysid, compid), s in sorted(self._sources.items())
         )

@@ -192,14 +192,14 @@ def test_a_chunked_refusal_is_quoted_whole() -> None:
 
 
 def test_sequence_counter_memory_is_bounded_and_still_exact() -> None:
-    """SeqCounter (the HIL ground's loss count) kept every sequence number ever seen: a
-    30-minute session held ~250,000 of them."""
-    from groundstation.hil.ground import SeqCounter  # noqa: PLC0415
+    """The HIL ground's loss count (now the link's one counter, ``SequenceLoss``) kept every
+    sequence number ever seen: a 30-minute session held ~250,000 of them."""
+    from groundstation.link.monitor import SequenceLoss  # noqa: PLC0415
 
     def skipped(v: int) -> bool:
         return v % 97 == 5 or v % 1013 == 0
 
-    c = SeqCounter()
+    c = SequenceLoss()
     lost = 0
     for v in range(1, 250_000):  # (0 would be skipped: loss before the first is unseen)
         if skipped(v):
@@ -208,5 +208,5 @@ def test_sequence_counter_memory_is_bounded_and_still_exact() -> None:
         c.add(v % 256)
         if v % 50 == 0 and v > 3 and not skipped(v - 3):
             c.add((v - 3) % 256)  # a repeat behind the top: not loss, not counted twice
+        assert c.pending <= 2  # only the last gap or two are still awaited
     assert c.lost == lost
-    assert len(c.seen) <= 4 * SeqCounter.WINDOW + 1
