@@ -116,7 +116,7 @@ def test_reserved_sequence_numbers_are_skipped_by_the_encoder_across_the_wrap() 
     decoded = fc_mav().parse_buffer(codec.encode(Heartbeat(6, 8, 0, 0, 4)))
     assert [d.get_seq() for d in decoded] == [0]
     assert codec.stats.sent == 253 + 3 + 1
-    with pytest.raises(ValueError, match="1..256"):
+    with pytest.raises(ValueError, match=r"1\.\.256"):
         codec.reserve_seq(0)
 
 
