@@ -3,7 +3,7 @@
 Upload: the ground station's sans-I/O FTP client (``groundstation.link.ftp.FtpUpload``)
 against the flight computer's own FTP server, parser and serializer
 (``firmware_emulator.services.ftp_server``, ``firmware_emulator.mavlink``) over
-``protocols.vlink.DuplexLink`` on a ``VirtualClock``. bench/ is neither side, so it may
+``groundstation.hil.line.DuplexLink`` on a ``VirtualClock``. bench/ is neither side, so it may
 import both. The reference is 2,000 samples x 6 channels (48,156 bytes). The figure of
 merit is ``raw_time / upload_time`` with ``raw_time = bytes * 10 / baud``: 1.0 would be
 the file's bytes alone at the full 8N1 line rate, with no framing and no round trips.
@@ -27,12 +27,12 @@ from typing import Any
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.mavlink import Dialect, Parser, Serializer
 from firmware_emulator.services.ftp_server import FtpServer
+from groundstation.hil.line import DuplexLink, FaultConfig, VirtualClock
 from groundstation.link.codec import MavCodec
 from groundstation.link.events import MessageEvent
 from groundstation.link.ftp import FtpUpload
 from groundstation.telemetry.tlog import TlogWriter, read_frames
 from protocols import b2r, dialect
-from protocols.vlink import DuplexLink, FaultConfig, VirtualClock
 
 BAUD = 115200
 PATH = "/ref/staged.b2r"

@@ -27,10 +27,10 @@ from typing import NoReturn
 
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import FdPort, HostPort, NullPort
+from firmware_emulator.board.pty import PtyPair, open_pty_pair
 from firmware_emulator.firmware import Firmware, FirmwareConfig
 from protocols.errors import DialectError, ProtocolError
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD
-from protocols.vlink import PtyPair, open_pty_pair
 
 _BAUD_CONSTANTS = {
     b: getattr(termios, f"B{b}")

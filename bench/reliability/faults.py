@@ -1,7 +1,7 @@
 """Faults campaign: uploads and flights through a damaged line, and the link lost mid-flight.
 
 Everything runs on :class:`~bench.reliability.vrig.VirtualBench` (one virtual clock, the
-firmware in-process, ``protocols.vlink`` LinkModels with seeded faults both ways):
+firmware in-process, ``groundstation.hil.line`` LinkModels with seeded faults both ways):
 
 * **upload**: the previous reference is active; the ground's FTP upload (adaptive chunks,
   pipelined writes, CRC32 check) then ``MAV_CMD_B2_ACTIVATE_REFERENCE`` through the faulty
@@ -30,12 +30,12 @@ from typing import Any
 from bench.reliability.vrig import VirtualBench
 from groundstation.errors import B2Error, LinkTimeout
 from groundstation.hil.ground import Step, WaitHeartbeat
+from groundstation.hil.line import FaultConfig
 from groundstation.link import commands
 from groundstation.link.ftp import FtpUpload
 from groundstation.link.params import ParamReadAll
 from groundstation.telemetry.tlog import ReadReport, TlogWriter, read_frames
 from protocols import b2r
-from protocols.vlink import FaultConfig
 
 STAGED = "/ref/staged.b2r"
 B2_CONTROL_BYTES = 12 + 50  # header+CRC and payload of B2_CONTROL (unsigned)

@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from firmware_emulator.board.pty import PtyPair, open_pty_pair
 from groundstation.hil import refsim
 from groundstation.hil.flight import shared_plant
 from groundstation.hil.launch_profile import HandLaunch
@@ -37,7 +38,6 @@ from groundstation.link.events import (
 )
 from groundstation.link.messages import B2Control, B2FcStatus
 from groundstation.telemetry.tlog import ReadReport, TlogWriter, read_frames
-from protocols.vlink import PtyPair, open_pty_pair
 
 
 class PtyRelay:

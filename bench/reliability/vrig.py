@@ -27,6 +27,7 @@ from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import memory_pair
 from firmware_emulator.firmware import Firmware, FirmwareConfig
 from groundstation.hil.ground import GroundSession, Step
+from groundstation.hil.line import DuplexLink, FaultConfig, VirtualClock
 from groundstation.link.codec import FC_COMPID, FC_SYSID, MavCodec
 from groundstation.link.connection import GCS_HEARTBEAT
 from groundstation.link.events import MessageEvent
@@ -34,7 +35,6 @@ from groundstation.link.messages import Message, SetupSigning
 from groundstation.link.monitor import SequenceLoss
 from groundstation.telemetry.tlog import LINK_RX, LINK_TX, TlogWriter
 from protocols import dialect
-from protocols.vlink import DuplexLink, FaultConfig, VirtualClock
 
 TICK_US = 10_000
 EPOCH_US = 1_767_225_600_000_000  # .tlog time of virtual t = 0 (2026-01-01, as b2gs hil)

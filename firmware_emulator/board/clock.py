@@ -19,14 +19,25 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from protocols.vlink import VirtualClock
 
+class BoardClock:
+    """TIM2 as ``micros()``: integer microseconds from 0 at power-on, never going back."""
 
-class BoardClock(VirtualClock):
-    """Monotonic integer microseconds (``now_us``); ``advance_to`` never goes back.
+    __slots__ = ("now_us",)
 
-    A :class:`protocols.vlink.VirtualClock`, so a ``LinkModel`` can run on board time.
-    """
+    def __init__(self) -> None:
+        self.now_us = 0
+
+    def advance_to(self, t_us: int) -> int:
+        """Move to ``t_us`` if it is later than now; returns now."""
+        self.now_us = max(self.now_us, t_us)
+        return self.now_us
+
+    def advance(self, us: int) -> int:
+        """Let ``us`` >= 0 microseconds pass (tests: a loop that stalled)."""
+        if us < 0:
+            raise ValueError(f"board time cannot go back ({us} us)")
+        return self.advance_to(self.now_us + us)
 
 
 def monotonic_us() -> int:

@@ -15,11 +15,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from groundstation.hil.line import DuplexLink, FaultConfig, VirtualClock
 from groundstation.link.codec import MavCodec
 from groundstation.link.events import MessageEvent
 from groundstation.link.service import Service
 from protocols import dialect
-from protocols.vlink import DuplexLink, FaultConfig, VirtualClock
 
 FTP_HDR = struct.Struct("<HBBBBBxI")
 
@@ -159,7 +159,7 @@ class Peer:
 
 
 class SimLink:
-    """Virtual-time serial link (``protocols.vlink.DuplexLink``, byte-level faults) between a
+    """Virtual-time serial link (``groundstation.hil.line.DuplexLink``, byte-level faults) between a
     ground-station service (end ``a``) and the peer (end ``b``).
 
     ``drop_up(i, frame)`` / ``drop_down(i, frame)`` additionally lose whole frames by index

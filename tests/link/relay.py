@@ -23,7 +23,8 @@ import threading
 import time
 from pathlib import Path
 
-from protocols.vlink import FaultConfig, LinkModel, VirtualClock, open_pty_pair
+from firmware_emulator.board.pty import open_pty_pair
+from groundstation.hil.line import FaultConfig, LinkModel, VirtualClock
 
 B2FC = shutil.which("b2fc", path=str(Path(sys.executable).parent)) or "b2fc"
 

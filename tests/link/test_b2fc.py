@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from groundstation.errors import CommandRefused, LinkError, LinkTimeout
+from groundstation.hil.line import FaultConfig
 from groundstation.link import commands
 from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
@@ -22,7 +23,6 @@ from groundstation.link.messages import B2FcStatus
 from groundstation.link.service import run_service
 from protocols import b2r
 from protocols.ftp import file_crc32
-from protocols.vlink import FaultConfig
 from tests.link.relay import B2fc, Relay
 
 pytestmark = pytest.mark.slow

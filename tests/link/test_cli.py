@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
+from firmware_emulator.board.pty import PtyPair, open_pty_pair
 from groundstation.cli import main
 from groundstation.link.signing import key_from_passphrase, read_key_file
 from groundstation.telemetry.tlog import read_frames
 from protocols import b2r
-from protocols.vlink import PtyPair, open_pty_pair
 from tests.link.relay import B2fc, Relay
 from tests.link.test_b2fc import reference
 

@@ -14,11 +14,11 @@ from collections.abc import Iterator
 
 import pytest
 
+from firmware_emulator.board.pty import PtyPair, open_pty_pair
 from groundstation.errors import LinkTimeout
 from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
 from protocols import dialect
-from protocols.vlink import PtyPair, open_pty_pair
 
 MAV = dialect.load()
 ARM = 400

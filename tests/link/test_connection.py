@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 
+from firmware_emulator.board.pty import PtyPair, open_pty_pair
 from groundstation.link.clock import ManualClock
 from groundstation.link.connection import Connection
 from groundstation.link.events import (
@@ -24,7 +25,6 @@ from groundstation.link.events import (
 )
 from groundstation.link.messages import B2Control, Heartbeat, StatusText
 from groundstation.telemetry.tlog import TlogWriter, read_frames
-from protocols.vlink import PtyPair, open_pty_pair
 from tests.link.peer import pym
 
 

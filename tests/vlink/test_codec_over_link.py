@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from firmware_emulator.mavlink import Dialect, Parser, Serializer
-from protocols.vlink import DuplexLink, FaultConfig, VirtualClock
+from groundstation.hil.line import DuplexLink, FaultConfig, VirtualClock
 
 DIALECT = Dialect.load()
 

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from protocols.vlink import (
+from groundstation.hil.line import (
     DuplexLink,
     FaultConfig,
     LinkConfigError,

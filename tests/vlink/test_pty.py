@@ -9,7 +9,7 @@ import stat
 import pytest
 import serial
 
-from protocols.vlink import open_pty_pair
+from firmware_emulator.board.pty import open_pty_pair
 
 ALL_BYTES = bytes(range(256)) * 4  # every value, including ^C, ^D, CR, LF, XON/XOFF, 0xFD
 

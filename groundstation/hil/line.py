@@ -1,13 +1,5 @@
-"""Virtual serial links: real pseudo-terminal pairs, and a paced, faulty line on a virtual clock.
-
-Two independent tools, both pure Python and cheap:
-
-* :func:`open_pty_pair` opens a real pseudo-terminal pair (``os.openpty``) with the line in
-  raw mode (``tty.setraw``: no echo, no CR/LF translation, no signals, every byte value passes
-  unchanged) and a non-blocking master fd. ``b2fc --pty`` serves its links on the master and
-  prints the slave path (``/dev/pts/N``), which the ground station opens like any serial port
-  (pyserial takes the path). The pair keeps its slave fd open so the master never reads EIO
-  while the peer closes and reopens the path.
+"""Virtual serial lines: a paced, faulty 8N1 line on a virtual clock (test and bench
+infrastructure, not a wire contract).
 
 * :class:`LinkModel` is one direction of an 8N1 serial line on a :class:`VirtualClock`
   (integer microseconds, advanced by its owner; nothing here sleeps). ``write(data)`` queues
@@ -34,70 +26,37 @@ Two independent tools, both pure Python and cheap:
 
 * :class:`DuplexLink` is two LinkModels on one clock, seen from two :class:`Endpoint` ends
   ``a`` and ``b``: ``link.a.write(x)`` is read by ``link.b.read()``.
+
+Its users are the link tests (the ground's services against a scripted peer over a damaged
+line), the fault-injecting relay between ``b2fc`` and the ground, and the link and
+reliability benches. It lives beside the rest of the plant-side simulation (``hil/``); the
+flight computer does not import it (its UARTs model their own wire, ``board/uart.py``).
 """
 
 from __future__ import annotations
 
 import bisect
-import os
 import random
-import tty
 from collections import deque
-from dataclasses import dataclass, field
-from types import TracebackType
+from dataclasses import dataclass
+from typing import Protocol
 
-from protocols.errors import ProtocolError
+from groundstation.errors import B2Error
 
 #: Bit-times per byte of an 8N1 frame: start bit, 8 data bits, stop bit.
 BITS_PER_BYTE = 10
 _US = 1_000_000
 
 
-class LinkConfigError(ProtocolError):
+class LinkConfigError(B2Error, ValueError):
     """A link model or fault configuration that cannot be simulated."""
 
 
-@dataclass
-class PtyPair:
-    """A pseudo-terminal pair: ``master_fd`` (non-blocking) and the slave's path and fd."""
+class Clock(Protocol):
+    """What a line reads its time from: integer microseconds."""
 
-    master_fd: int
-    slave_fd: int
-    slave_path: str
-    closed: bool = field(default=False, init=False)
-
-    def close(self) -> None:
-        """Close both fds once (a second call does nothing: the numbers may be reused)."""
-        if self.closed:
-            return
-        self.closed = True
-        os.close(self.master_fd)
-        os.close(self.slave_fd)
-
-    def __enter__(self) -> PtyPair:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
-
-
-def open_pty_pair() -> PtyPair:
-    """Open a raw-mode pseudo-terminal pair with a non-blocking master."""
-    master, slave = os.openpty()
-    try:
-        tty.setraw(slave)  # the line discipline is shared: this makes both ends raw
-        os.set_blocking(master, False)
-        path = os.ttyname(slave)
-    except OSError:
-        os.close(master)
-        os.close(slave)
-        raise
-    return PtyPair(master_fd=master, slave_fd=slave, slave_path=path)
+    @property
+    def now_us(self) -> int: ...
 
 
 class VirtualClock:
@@ -174,7 +133,7 @@ class LinkModel:
     def __init__(
         self,
         baud: int,
-        clock: VirtualClock,
+        clock: Clock,
         faults: FaultConfig | None = None,
         seed: int | str = 0,
     ) -> None:
@@ -320,7 +279,7 @@ class DuplexLink:
     def __init__(
         self,
         baud: int,
-        clock: VirtualClock,
+        clock: Clock,
         faults_ab: FaultConfig | None = None,
         faults_ba: FaultConfig | None = None,
         seed: int = 0,
