@@ -21,9 +21,6 @@ import argparse
 import dataclasses
 import json
 import os
-import select
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -37,6 +34,7 @@ from firmware_emulator.board.hostport import memory_pair
 from firmware_emulator.firmware import Firmware, FirmwareConfig
 from firmware_emulator.mavlink import Serializer
 from firmware_emulator.mavlink.dialect import Dialect
+from groundstation.hil.fcproc import HIL_ARGS, FcProcess
 from protocols import b2r
 
 N_REF = 4_000  # 40 s (64 KB, the RAM budget's worth): the timed run stays in FLYING
@@ -143,21 +141,9 @@ def run_pty(ticks: int) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         flash = Path(tmp) / "flash"
         FlashStore(flash).write_atomic("/ref/active.b2r", _reference())
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "firmware_emulator.cli", "--pty", "--hil-pty", "--lockstep",
-             "--flash", str(flash)],
-            stdout=subprocess.PIPE, bufsize=0,
-        )  # fmt: skip
-        try:
-            assert proc.stdout is not None
-            buf = b""
-            while buf.count(b"\n") < 2:
-                if not select.select([proc.stdout], [], [], 30)[0]:
-                    raise RuntimeError("b2fc did not print its ptys")
-                buf += os.read(proc.stdout.fileno(), 4096)
-            paths = dict(line.split(": ", 1) for line in buf.decode().splitlines())
-            tel = serial.Serial(paths["telemetry"], timeout=0)
-            hil = serial.Serial(paths["hil"], timeout=1.0)
+        with FcProcess(flash, HIL_ARGS, start_timeout_s=30.0) as proc:
+            tel = serial.Serial(proc.telemetry_path, timeout=0)
+            hil = serial.Serial(proc.hil_path, timeout=1.0)
             g = Ground()
 
             def exchange(frame: bytes, tel_bytes: bytes = b"") -> None:
@@ -183,9 +169,6 @@ def run_pty(ticks: int) -> dict[str, Any]:
             tel.close()
             hil.close()
             return {"ticks": ticks, "wall_s": round(wall, 4), "ticks_per_s": round(ticks / wall, 1)}
-        finally:
-            proc.terminate()
-            proc.wait(10)
 
 
 def main() -> None:

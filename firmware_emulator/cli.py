@@ -8,6 +8,9 @@ per line and flushed::
 
 then serves them until SIGINT or SIGTERM (exit 0; flash is always consistent because every
 flash write is atomic). ``--port PATH`` / ``--hil-port PATH`` use existing devices instead.
+``--stdin-watchdog`` also ends it (exit 0) when its stdin reaches end of file: a parent that
+started it with a pipe on stdin is gone, however it ended (SIGKILL included), since the kernel
+closes the parent's end of the pipe with the parent.
 Bad arguments: one line on stderr, exit 2. Runtime failures: one line, exit 1.
 """
 
@@ -71,6 +74,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="control core: Python, or the C core run as Cortex-M4 code (Unicorn); "
         "arm-checked also runs the Python core and stops on the first difference",
     )  # fmt: skip
+    p.add_argument(
+        "--stdin-watchdog",
+        action="store_true",
+        help="exit when stdin reaches end of file (the parent holding the pipe is gone)",
+    )
     p.add_argument(
         "--profile", type=Path, default=None, metavar="FILE",
         help="profile the main loop with cProfile and write the stats to FILE at exit",
@@ -146,10 +154,11 @@ def _run(args: argparse.Namespace) -> int:
         for line in ready:
             print(line)
         sys.stdout.flush()
+        watchdog = sys.stdin.fileno() if args.stdin_watchdog else None
         if args.profile is not None:
-            _serve_profiled(fw, fds, args.profile)
+            _serve_profiled(fw, fds, watchdog, args.profile)
         else:
-            _serve(fw, fds)
+            _serve(fw, fds, watchdog)
         fw.shutdown()
         if arm is not None:
             print(arm.summary(), flush=True)
@@ -161,8 +170,9 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _serve(fw: Firmware, fds: list[int]) -> None:
-    """Select on the links (and a self-pipe woken by SIGINT/SIGTERM) and step the firmware."""
+def _serve(fw: Firmware, fds: list[int], watchdog: int | None) -> None:
+    """Select on the links (and a self-pipe woken by SIGINT/SIGTERM) and step the firmware;
+    return when ``watchdog`` (stdin) reaches end of file."""
     wake_r, wake_w = os.pipe()
     os.set_blocking(wake_w, False)
     stop = [False]
@@ -173,9 +183,11 @@ def _serve(fw: Firmware, fds: list[int]) -> None:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        watch = [*fds, wake_r]
+        watch = [*fds, wake_r] + ([] if watchdog is None else [watchdog])
         while not stop[0]:
-            select.select(watch, [], [], fw.wait_hint_s())
+            ready, _, _ = select.select(watch, [], [], fw.wait_hint_s())
+            if watchdog in ready and not os.read(watchdog, 4096):
+                return  # the parent's end of the pipe closed: it is gone
             fw.step()
     finally:
         for s, h in old.items():
@@ -184,14 +196,14 @@ def _serve(fw: Firmware, fds: list[int]) -> None:
         os.close(wake_w)
 
 
-def _serve_profiled(fw: Firmware, fds: list[int], path: Path) -> None:
+def _serve_profiled(fw: Firmware, fds: list[int], watchdog: int | None, path: Path) -> None:
     """:func:`_serve` under cProfile; the stats go to ``path`` (``python -m pstats PATH``)."""
     import cProfile  # noqa: PLC0415 (only for --profile)
 
     prof = cProfile.Profile()
     prof.enable()
     try:
-        _serve(fw, fds)
+        _serve(fw, fds, watchdog)
     finally:
         prof.disable()
         prof.dump_stats(path)

@@ -56,7 +56,7 @@ class ProcBench:
     """The real ``b2fc --lockstep``: a still plant on its HIL pty, the ground on telemetry."""
 
     def __init__(self, flash: Path, recorder: TlogWriter) -> None:
-        self.fc = FcChild(flash, "--pty", "--hil-pty", "--lockstep", wait_paths=2)
+        self.fc = FcChild(flash, "--pty", "--hil-pty", "--lockstep")
         self.hil = open_raw(self.fc.paths["hil"])
         self.port = FdPort(self.fc.paths["telemetry"])
         self.ground = SyncLink(self.port, recorder=recorder)

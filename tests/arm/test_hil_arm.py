@@ -41,7 +41,7 @@ def _fly(ref: reference.Reference, core: str, log: Path) -> tuple[FlightResult, 
     procs: list[FcProcess] = []
     res = fly(ref, FlightConfig(seed=5, b2fc=(B2FC, "--core", core)), log_path=log,
               on_started=procs.append)  # fmt: skip
-    return res, procs[0]._stdout_lines
+    return res, procs[0].stdout_lines
 
 
 def test_hil_flight_checked_tick_by_tick_against_the_python_core(

@@ -1,18 +1,15 @@
 """The ground side of the b2fc tests: pymavlink's generated bindings over a pyserial pty.
 
-Nothing here imports the firmware: the tests talk to a running ``b2fc`` process the way the
-ground station does. Waiting is always on frames with a deadline (pyserial reads block for at
+Nothing here imports the firmware: the tests talk to a running ``b2fc`` process (started by
+the ground station's launcher, :mod:`groundstation.hil.fcproc`) the way the ground station
+does. Waiting is always on frames with a deadline (pyserial reads block for at
 most ``READ_TIMEOUT_S``), never a sleep.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import select
 import struct
-import subprocess
-import sys
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -22,6 +19,7 @@ from typing import Any
 
 import serial
 
+from groundstation.hil.fcproc import FcProcess
 from protocols import b2r, dialect
 
 MAV = dialect.load()
@@ -166,58 +164,15 @@ def upload(peer: Peer, path: str, data: bytes, seq0: int = 100) -> int:
     return seq + 2
 
 
-class B2fc:
-    """A running ``b2fc --pty --hil-pty`` process and its two pty paths (real time, or with
-    ``lockstep`` on the plant's clock: then nothing happens until the plant steps)."""
+class B2fc(FcProcess):
+    """``b2fc --pty --hil-pty`` (real time, or with ``lockstep`` on the plant's clock: then
+    nothing happens until the plant steps), started at once by the project's one launcher;
+    ``paths`` holds its two pty paths."""
 
     def __init__(self, flash: Path, *extra: str, lockstep: bool = False) -> None:
-        args = [sys.executable, "-m", "firmware_emulator.cli", "--pty", "--hil-pty"]
-        args += ["--flash", str(flash)]
-        if lockstep:
-            args.append("--lockstep")
-        self.proc = subprocess.Popen(
-            [*args, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0
-        )
-        self.paths = self._read_paths(timeout=30.0)
-
-    def _read_paths(self, timeout: float) -> dict[str, str]:
-        """The ``telemetry: PATH`` / ``hil: PATH`` lines, read unbuffered with a deadline."""
-        assert self.proc.stdout is not None
-        fd = self.proc.stdout.fileno()
-        buf = b""
-        deadline = time.monotonic() + timeout
-        while buf.count(b"\n") < 2:
-            left = deadline - time.monotonic()
-            if left <= 0 or not select.select([fd], [], [], left)[0]:
-                raise TimeoutError("b2fc did not print its pty paths")
-            chunk = os.read(fd, 4096)
-            if not chunk:
-                err = self.proc.stderr.read() if self.proc.stderr else b""
-                raise RuntimeError(f"b2fc exited early: {err!r}")
-            buf += chunk
-        paths = {}
-        for line in buf.decode().splitlines():
-            key, _, value = line.partition(": ")
-            paths[key] = value
-        return paths
-
-    def stop(self, timeout: float = 10.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-        try:
-            return self.proc.wait(timeout)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-                self.proc.wait()
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
-        for f in (self.proc.stdout, self.proc.stderr):
-            if f:
-                f.close()
+        args = ("--pty", "--hil-pty", *(("--lockstep",) if lockstep else ()), *extra)
+        super().__init__(flash, args, start_timeout_s=30.0, stop_timeout_s=10.0)
+        self.start()
 
 
 FcHandles = tuple["B2fc", Peer, Peer]

@@ -28,7 +28,7 @@ def test_prints_pty_paths_and_stops_cleanly(tmp_path: Path, sig: signal.Signals)
             tel.close()
         fc.proc.send_signal(sig)
         assert fc.proc.wait(timeout=10) == 0
-        assert fc.proc.stderr is not None and fc.proc.stderr.read() == b""
+        assert fc.stderr_text() == ""
     finally:
         fc.kill()
     # flash is consistent: no temporaries, and the next boot reads the value back

@@ -1,5 +1,6 @@
 """Test plumbing for the b2fc integration tests: a fault-injecting relay between two ptys and
-a b2fc child process.
+a b2fc child process
+(:mod:`groundstation.hil.fcproc`).
 
 ::
 
@@ -16,17 +17,13 @@ from __future__ import annotations
 
 import os
 import select
-import shutil
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 from firmware_emulator.board.pty import open_pty_pair
+from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.line import FaultConfig, LinkModel, VirtualClock
-
-B2FC = shutil.which("b2fc", path=str(Path(sys.executable).parent)) or "b2fc"
 
 
 class Relay:
@@ -114,33 +111,26 @@ def _write_all(fd: int, data: bytes) -> None:
 
 
 class B2fc:
-    """A ``b2fc --port PATH --flash DIR`` child; ``restart()`` replaces it on the same port."""
+    """A ``b2fc --port PATH --flash DIR`` child (the project's one launcher);
+    ``restart()`` replaces it on the same port."""
 
     def __init__(self, port: str, flash: Path, *extra: str) -> None:
         self.port = port
         self.flash = flash
         self.extra = extra
-        self.proc = self._start()
+        self.fc = self._start()
 
-    def _start(self) -> subprocess.Popen[bytes]:
-        return subprocess.Popen(
-            [B2FC, "--port", self.port, "--flash", str(self.flash), *self.extra],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-        )
+    def _start(self) -> FcProcess:
+        return FcProcess(
+            self.flash, ("--port", self.port, *self.extra), stop_timeout_s=10.0
+        ).start()
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=10)
+        self.fc.stop()
 
     def restart(self) -> None:
         self.stop()
-        self.proc = self._start()
+        self.fc = self._start()
 
     def __enter__(self) -> B2fc:
         return self
