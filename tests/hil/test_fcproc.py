@@ -65,6 +65,7 @@ def test_no_b2fc_outlives_its_parent_however_the_parent_ends(
         stdout=subprocess.PIPE,
         text=True,
     )
+    b2fc_pid = 0
     try:
         assert parent.stdout is not None
         b2fc_pid = int(parent.stdout.readline())
@@ -73,6 +74,8 @@ def test_no_b2fc_outlives_its_parent_however_the_parent_ends(
         assert parent.wait(timeout=30) == -sig
         assert exits_within(b2fc_pid, 30.0), "b2fc outlived the process that started it"
     finally:
+        if b2fc_pid and not exits_within(b2fc_pid, 0.0):
+            os.kill(b2fc_pid, signal.SIGKILL)  # the test failed: do not leave it behind
         if parent.poll() is None:
             parent.kill()
             parent.wait()
