@@ -1,57 +1,64 @@
-"""One HIL flight, end to end: ``b2fc`` started, set up over telemetry, flown in lockstep.
+"""One HIL flight, end to end: the flight computer made ready over telemetry, flown in lockstep.
 
-Sequence (all on the virtual clock, the vehicle held still in the hand meanwhile):
+Sequence (all on the virtual clock):
 
 1. the reference is checked locally (before anything is started);
-2. ``b2fc --pty --hil-pty --lockstep --flash <tmp>`` is started (:mod:`fcproc`);
-3. lockstep ticks begin; the ground station, pumped once per tick (:mod:`ground`), waits for a
-   heartbeat, reads the parameters, uploads the reference by FTP (CRC checked), activates it
-   and arms. A refused reference or arming is raised here, before any throw;
-4. ``delay_s`` after the arm ACK the hand throws; the flight computer's trigger starts the
-   reference (the first tick with throttle on is the trigger as the plant sees it);
+2. the flight flies on a :class:`~groundstation.hil.session.HilSession`: one given by the
+   caller (a ``b2fc`` kept across flights, :mod:`groundstation.campaign`), or one started for
+   this flight alone (``b2fc --pty --hil-pty --lockstep --flash <tmp>``, :mod:`fcproc`);
+3. **setup**, the vehicle held still in the hand, sensed with noise of its own: the session
+   gets the flight computer ready (heartbeat, parameters, FTP upload, activation; or, when it
+   flew before, a reboot) and sets the flight's parameters. A refused reference is raised
+   here, before any throw;
+4. **flight epoch**: from here the flight is a function of its seed and inputs alone. The
+   plant's state is reset, the vehicle is put in the hand again and the flight's own sensors
+   (biases drawn with the launch) take over; after ``settle_s`` (longer than the flight
+   computer's barometer window, so nothing it filtered during setup is left) the ground
+   arms, and ``delay_s`` after the arm command the hand throws. A refused arming is raised.
+   The flight computer's trigger starts the reference (the first tick with throttle on is the
+   trigger as the plant sees it);
 5. the flight ends when the vehicle reaches the floor, or at the time limit: the reference's
-   end plus ``after_s``, or ``trigger_timeout_s`` after release when the trigger never fired;
-6. ``b2fc`` is stopped (SIGTERM, then SIGKILL) whatever happened; the ``.tlog`` keeps every
-   record written up to the end or the failure.
+   end plus ``after_s``, or ``trigger_timeout_s`` after release when the trigger never fired.
+   The plant then ticks on (those ticks are not part of the result) until the flight
+   computer's verdict has reached the ground: its DONE or ABORT status, which trails its
+   state by a tick or two of telemetry;
+6. a ``b2fc`` started for this flight is stopped (end of stdin, SIGTERM, SIGKILL) whatever
+   happened; the ``.tlog`` keeps every record written up to the end or the failure.
+
+Times in the result count from the flight epoch, so a flight on a kept ``b2fc`` and the same
+flight on a fresh one give the same result (``tests/hil/test_session.py``); what the setup
+took shows in ``total_wall_s`` and the ``.tlog``.
 
 Seeds: one ``numpy.random.Generator`` per flight draws the launch perturbation first, then
-the sensor biases and noise, so a seed fixes the whole flight.
+the sensor biases and noise, so a seed fixes the whole flight (setup noise comes from a
+second generator of the same seed).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable
-from contextlib import ExitStack
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
-from groundstation.errors import HilError
 from groundstation.hil.analysis import Tracking, tracking
 from groundstation.hil.fcproc import FcProcess
-from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
 from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed
-from groundstation.hil.lockstep import LockstepDriver, TickRecord
+from groundstation.hil.lockstep import TickRecord
 from groundstation.hil.model import PlantModel, planning_model
 from groundstation.hil.plant import Plant
-from groundstation.hil.port import FdPort
 from groundstation.hil.reference import Reference
 from groundstation.hil.sensors import SensorModel, SensorParams
+from groundstation.hil.session import HilSession
 from groundstation.hil.vehicle import HAND_HEIGHT_M, Vehicle
 from groundstation.link import commands
-from groundstation.link.client import STAGED_PATH
-from groundstation.link.ftp import FtpUpload
-from groundstation.link.params import ParamReadAll
-from groundstation.telemetry.tlog import TlogWriter
-from protocols.hil import TELEMETRY_BAUD
+from groundstation.link.messages import B2FcStatus
+from protocols.wire import FcState
 
-FC_STATE_NAMES = {0: "BOOT", 1: "IDLE", 2: "REFERENCE_LOADED", 3: "ARMED", 4: "FLYING",
-                  5: "DONE", 6: "ABORT"}  # fmt: skip
+_FINAL = (FcState.DONE, FcState.ABORT)
 
 
 @dataclass(frozen=True)
@@ -60,15 +67,19 @@ class FlightConfig:
     spread: LaunchSpread = field(default_factory=LaunchSpread)
     sensors: SensorParams = field(default_factory=SensorParams)
     speed_ms: float = 9.0
+    angle_offset_deg: float = 0.0  # launch angle: the reference's first pitch plus this
     throw_duration_s: float = 0.10
-    delay_s: float = 0.30  # held still after the arm ACK, before the throw
+    delay_s: float = 0.30  # held still after the arm command, before the throw
+    settle_s: float = 0.30  # held still after the flight epoch, before the arm command
     hand_height_m: float = HAND_HEIGHT_M
     after_s: float = 2.0  # flown on after the reference's end (throttle cut) at most
     trigger_timeout_s: float = 2.0
-    setup_timeout_s: float = 60.0  # virtual seconds to get from boot to armed
+    setup_timeout_s: float = 60.0  # virtual seconds to get the flight computer ready
     reply_timeout_s: float = 2.0
     b2fc: tuple[str, ...] | None = None
     integrator: str = "auto"
+    #: flight computer parameters set for this flight (name, value), sorted by name
+    fc_params: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -76,8 +87,8 @@ class FlightResult:
     seed: int
     launch: HandLaunch
     outcome: str  # "landed", "time limit", "trigger never fired"
-    fc_state: str  # last state the flight computer reported
-    armed_at_s: float | None
+    fc_state: str  # the flight computer's state when its verdict reached the ground
+    armed_at_s: float | None  # times from the flight epoch (module docstring)
     release_s: float | None
     trigger_s: float | None  # virtual time of the first tick with throttle on
     fc_trigger_time_ms: int | None  # the flight computer's own B2_FC_STATUS.trigger_time_ms
@@ -85,16 +96,18 @@ class FlightResult:
     tracking: Tracking
     servo_end_stop_s: float  # time with a servo command at 1000 or 2000 us
     servo_rate_limit_s: float  # time a servo was rate limited
+    # link health over the flight (from the epoch; they depend on the setup's traffic too)
     telemetry_frames: int
     telemetry_lost: int  # FC frames missing from the sequence numbers
     fc_tx_dropped: int  # frames the FC's TX queue dropped (B2_FC_STATUS)
     throttle_max: float
     sim_s: float
-    wall_s: float  # the lockstep loop: both processes, pty links, tlog recording
-    total_wall_s: float  # also starting and stopping b2fc
+    wall_s: float  # the lockstep loop from the epoch: both processes, pty links, tlog
+    total_wall_s: float  # also the setup, and starting and stopping a b2fc of its own
     fc_wait_s: float  # of wall_s, waiting for the flight computer's answers
     integrator: str
     tlog: str | None
+    fc_texts: tuple[str, ...]  # the flight computer's STATUSTEXTs from the epoch on
     # per tick (virtual s, planner frame: origin at the release point): t, true pitch,
     # measured pitch, px, pz, altitude above the barometer's zero (the hand before the
     # throw, see analysis.py), tail, throttle
@@ -130,36 +143,54 @@ def shared_plant(model: PlantModel | None = None, integrator: str = "auto") -> P
     return _PLANTS[key]
 
 
-def _setup_steps(ref: Reference) -> list[tuple[str, object]]:
-    return [
-        ("heartbeat", WaitHeartbeat(timeout_s=10.0)),
-        ("params", ParamReadAll()),
-        ("upload", FtpUpload(ref.data, STAGED_PATH, baud=TELEMETRY_BAUD)),
-        ("activate", commands.activate_reference(ref.identity)),
-        ("arm", commands.arm(True)),
-    ]
-
-
 class _Flight:
     """The mutable state of one flight while it runs (see :func:`fly`)."""
 
     def __init__(self, ref: Reference, cfg: FlightConfig, plant: Plant) -> None:
-        self.ref, self.cfg = ref, cfg
+        self.ref, self.cfg, self.plant = ref, cfg, plant
         rng = np.random.default_rng(cfg.seed)
-        nominal = HandLaunch(ref.launch_angle_rad, cfg.speed_ms, cfg.throw_duration_s, cfg.delay_s)
+        angle = ref.launch_angle_rad + math.radians(cfg.angle_offset_deg)
+        nominal = HandLaunch(angle, cfg.speed_ms, cfg.throw_duration_s, cfg.delay_s)
         self.launch = perturbed(nominal, cfg.spread, rng)
-        self.sensors = SensorModel(
-            cfg.sensors, rng, gravity=plant.model.gravity, release_height_m=cfg.hand_height_m
-        )
-        plant.set_state(np.zeros(plant.x.size))
-        self.vehicle = Vehicle(plant, self.launch, hand_height_m=cfg.hand_height_m)
+        self.sensors = self._sensor_model(rng)
+        self.vehicle = self._in_hand()  # replaced at the epoch
+        self.epoch_us = 0
         self.armed_at: float | None = None
         self.trigger_s: float | None = None
+        self.end_tick = 0  # records of the flight; after it, ticks only await the verdict
+
+    def _sensor_model(self, rng: np.random.Generator) -> SensorModel:
+        cfg = self.cfg
+        gravity = self.plant.model.gravity
+        return SensorModel(cfg.sensors, rng, gravity=gravity, release_height_m=cfg.hand_height_m)
+
+    def _in_hand(self) -> Vehicle:
+        self.plant.set_state(np.zeros(self.plant.x.size))
+        return Vehicle(self.plant, self.launch, hand_height_m=self.cfg.hand_height_m)
+
+    def standby(self) -> tuple[Vehicle, SensorModel]:
+        """The vehicle in the hand during setup, sensed with noise of its own."""
+        return self.vehicle, self._sensor_model(np.random.default_rng((self.cfg.seed, 1)))
+
+    def begin(self) -> tuple[Vehicle, SensorModel]:
+        """The flight epoch: the plant and the vehicle as at the start, the flight's sensors."""
+        self.vehicle = self._in_hand()
+        return self.vehicle, self.sensors
 
     def on_step_done(self, name: str, _result: object) -> None:
         if name == "arm":
             self.armed_at = self.vehicle.t
-            self.vehicle.schedule_throw(self.vehicle.t + self.launch.delay_s)
+
+    def verdict_heard(self, status: B2FcStatus | None) -> bool:
+        """Whether the flight computer's own end of the flight has reached the ground: its
+        status after the trigger is DONE or ABORT (the report trails the state by a tick or
+        two of telemetry), or the trigger never fired (then it is still ARMED), or the time
+        limit has passed (a vehicle that landed early while the reference still ran)."""
+        if self.trigger_s is None:
+            return True
+        if status is not None and status.state in _FINAL:
+            return True
+        return self.vehicle.t >= self.trigger_s + self.ref.duration_s + self.cfg.after_s
 
     def finished(self) -> str | None:
         v, cfg = self.vehicle, self.cfg
@@ -170,19 +201,7 @@ class _Flight:
                 return "time limit"
         elif v.release is not None and v.t >= v.release.t_s + cfg.trigger_timeout_s:
             return "trigger never fired"
-        if self.armed_at is None and v.t >= cfg.setup_timeout_s:
-            raise HilError(
-                f"the flight computer was not armed after {cfg.setup_timeout_s:g} s of setup"
-            )
         return None
-
-
-def _scratch_dir() -> str | None:
-    """Where a flight's throwaway flash directory goes: RAM (``/dev/shm``) when there is
-    one, so the flight computer's atomic flash writes (fsync) cost nothing; else the
-    default temporary directory."""
-    shm = Path("/dev/shm")
-    return str(shm) if shm.is_dir() and os.access(shm, os.W_OK | os.X_OK) else None
 
 
 def fly(
@@ -191,68 +210,80 @@ def fly(
     *,
     log_path: str | Path | None = None,
     plant: Plant | None = None,
+    session: HilSession | None = None,
     on_started: Callable[[FcProcess], None] | None = None,
     on_tick: Callable[[TickRecord], None] | None = None,
 ) -> FlightResult:
     """Fly ``ref`` once in HIL (see the module docstring); raises HilError on failures.
 
-    ``on_started(fc)`` is called once ``b2fc`` is ready and ``on_tick(record)`` after every
-    tick (the terminal UI's live view, tests that interfere with a flight).
+    ``session``: fly on this flight computer (kept across flights); without one, a ``b2fc``
+    is started for this flight and stopped after it. ``on_started(fc)`` is called once that
+    ``b2fc`` is ready and ``on_tick(record)`` after every tick, setup included (the terminal
+    UI's live view, tests that interfere with a flight).
     """
     cfg = cfg or FlightConfig()
     plant = plant or shared_plant(integrator=cfg.integrator)
-    fl = _Flight(ref, cfg, plant)
+    if session is None:
+        total0 = time.perf_counter()
+        own = HilSession(command=cfg.b2fc, reply_timeout_s=cfg.reply_timeout_s,
+                         setup_timeout_s=cfg.setup_timeout_s)  # fmt: skip
+        with own:
+            if on_started is not None:
+                assert own.fc is not None
+                on_started(own.fc)
+            res = fly(ref, cfg, log_path=log_path, plant=plant, session=own, on_tick=on_tick)
+        return replace(res, total_wall_s=time.perf_counter() - total0)
     total0 = time.perf_counter()
-    with ExitStack() as stack:
-        flash = stack.enter_context(
-            tempfile.TemporaryDirectory(prefix="b2fc-flash-", dir=_scratch_dir())
-        )
-        fc = stack.enter_context(FcProcess(flash, command=list(cfg.b2fc) if cfg.b2fc else None))
-        recorder = None
-        if log_path is not None:
-            recorder = stack.enter_context(TlogWriter(log_path, exclusive=False))
-        if on_started is not None:
-            on_started(fc)
-        hil = stack.enter_context(FdPort(fc.hil_path))
-        tel = stack.enter_context(FdPort(fc.telemetry_path))
-        link = SyncLink(tel, recorder=recorder)
-        session = GroundSession(link, _setup_steps(ref))  # type: ignore[arg-type]
-        session.on_done = fl.on_step_done
-        driver = LockstepDriver(
-            hil, fl.vehicle, fl.sensors, after_tick=session.on_tick,
-            reply_timeout_s=cfg.reply_timeout_s, temperature_c=cfg.sensors.temperature_c,
-        )  # fmt: skip
+    fl = _Flight(ref, cfg, plant)
+    with session.recording(log_path):
+        session.hold(*fl.standby())
+        session.prepare(ref, dict(cfg.fc_params), on_tick=on_tick)
+        fl.epoch_us = session.hold(*fl.begin())
+        link, ground, driver = session.link, session.ground, session.driver
+        assert link is not None and ground is not None and driver is not None
+        st0 = ground.observer.status
+        health0 = (link.codec.stats.frames, link.lost_frames(), st0.tx_dropped if st0 else 0)
+        ground.on_done = fl.on_step_done
+        settle_ticks = round(cfg.settle_s * 1e6 / driver.tick_us)
         outcome = None
         wall0 = time.perf_counter()
-        try:
-            while outcome is None:
-                rec = driver.step()
-                if on_tick is not None:
-                    on_tick(rec)
-                if fl.trigger_s is None and rec.act.throttle > 0.0:
-                    fl.trigger_s = rec.time_usec / 1e6 - driver.start_us / 1e6
+        while outcome is None:
+            if len(driver.records) == settle_ticks:  # arm, then the throw delay_s later
+                ground.add("arm", commands.arm(True))
+                fl.vehicle.schedule_throw(fl.vehicle.t + fl.launch.delay_s)
+            rec = session.tick()
+            if on_tick is not None:
+                on_tick(rec)
+            if fl.trigger_s is None and rec.act.throttle > 0.0:
+                fl.trigger_s = (rec.time_usec - fl.epoch_us) / 1e6
+            if len(driver.records) > settle_ticks:
                 outcome = fl.finished()
-        except HilError as exc:
-            code = fc.proc.poll() if fc.proc is not None else None
-            tail = fc.stderr_tail(4)
-            detail = f" (b2fc exit code {code})" if code is not None else ""
-            raise HilError(f"{exc}{detail}{': ' + tail if tail else ''}") from exc
+        fl.end_tick = len(driver.records)
+        while not fl.verdict_heard(ground.observer.status):  # the flight computer's word on it
+            rec = session.tick()
+            if on_tick is not None:
+                on_tick(rec)
         wall = time.perf_counter() - wall0
+        ground.on_done = None
+        st = ground.observer.status
+        health = (link.codec.stats.frames - health0[0], link.lost_frames() - health0[1],
+                  (st.tx_dropped if st else 0) - health0[2])  # fmt: skip
     times = (wall, time.perf_counter() - total0)
-    return _result(fl, driver, session, outcome, times, plant, log_path)
+    return _result(fl, session, outcome, times, health, log_path)
 
 
 def _result(  # noqa: PLR0917
     fl: _Flight,
-    driver: LockstepDriver,
-    session: GroundSession,
+    session: HilSession,
     outcome: str,
     times: tuple[float, float],
-    plant: Plant,
+    health: tuple[int, int, int],
     log_path: str | Path | None,
 ) -> FlightResult:
-    recs = driver.records
-    t = np.array([(r.time_usec - driver.start_us) / 1e6 for r in recs])
+    driver, ground = session.driver, session.ground
+    assert driver is not None and ground is not None
+    recs = driver.records[: fl.end_tick]
+    t = np.array([(r.time_usec - fl.epoch_us) / 1e6 for r in recs])
     tr = [r.sample.truth for r in recs]
     pitch = np.array([x.pitch for x in tr])
     pz = np.array([x.pz for x in tr])
@@ -260,13 +291,14 @@ def _result(  # noqa: PLR0917
     alt = pz - fl.launch.start_position[1]
     thr = np.array([r.act.throttle for r in recs])
     dt = driver.tick_us / 1e6
-    status = session.observer.status
+    status = ground.observer.status
     v = fl.vehicle
+    plant = fl.plant
     return FlightResult(
         seed=fl.cfg.seed,
         launch=fl.launch,
         outcome=outcome,
-        fc_state=FC_STATE_NAMES.get(status.state, str(status.state)) if status else "unknown",
+        fc_state=FcState.name_of(status.state) if status else "unknown",
         armed_at_s=fl.armed_at,
         release_s=None if v.release is None else v.release.t_s,
         trigger_s=fl.trigger_s,
@@ -283,9 +315,9 @@ def _result(  # noqa: PLR0917
         ),
         servo_end_stop_s=dt * sum(1 for r in recs if r.act.saturated),
         servo_rate_limit_s=dt * sum(r.servo_rate_sat for r in recs),
-        telemetry_frames=session.link.codec.stats.frames,
-        telemetry_lost=session.link.lost_frames(),
-        fc_tx_dropped=status.tx_dropped if status else 0,
+        telemetry_frames=health[0],
+        telemetry_lost=health[1],
+        fc_tx_dropped=health[2],
         throttle_max=float(thr.max()) if thr.size else 0.0,
         sim_s=float(t[-1] + dt) if t.size else 0.0,
         wall_s=times[0],
@@ -293,6 +325,7 @@ def _result(  # noqa: PLR0917
         fc_wait_s=driver.wait_s,
         integrator=plant.integrator,
         tlog=None if log_path is None else str(log_path),
+        fc_texts=tuple(text for _, text in ground.observer.texts),
         t=t,
         pitch=pitch,
         pitch_meas=np.array([r.sample.pitch_meas for r in recs]),

@@ -89,8 +89,10 @@ class SyncLink:
         return events
 
     def lost_frames(self) -> int:
-        """Frames of the flight computer missing from the sequence numbers (dropped)."""
-        return self.seq.lost
+        """Frames of the flight computer lost for good: missing from the sequence numbers
+        with ``REORDER_WINDOW`` later frames received (one overtaken by a reply just before
+        the count is read is not loss yet)."""
+        return self.seq.confirmed
 
 
 class WaitHeartbeat(Service[Heartbeat]):

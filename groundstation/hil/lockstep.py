@@ -126,12 +126,23 @@ class LockstepDriver:
         self._partial = b""  # an incomplete answer frame, for the fast path
         self._via_codec = False
         self.records: list[TickRecord] = []
+        self.ticks = 0  # answered, over the driver's life (records: since begin())
         self.stale_replies = 0
         self.last_act: Actuators | None = None
         #: host seconds spent waiting for the flight computer's answers, and in ``step``
         self.wait_s = 0.0
         self.step_s = 0.0
         self._throw_requested = threading.Event()
+
+    def begin(self, vehicle: Vehicle, sensors: SensorModel) -> int:
+        """Fly a new vehicle with new sensors from the next tick on, on the same link and
+        clock (a flight computer kept across flights): records and the wait and step times
+        start afresh. Returns the ``time_usec`` of the new flight's first sample."""
+        self.vehicle, self.sensors = vehicle, sensors
+        self.records = []
+        self.wait_s = self.step_s = 0.0
+        self._throw_requested.clear()
+        return self.time_us
 
     @property
     def t_s(self) -> float:
@@ -170,7 +181,7 @@ class LockstepDriver:
         ]
 
     def _await_reply(self, t_us: int) -> Actuators:
-        timeout = self.first_reply_timeout_s if not self.records else self.reply_timeout_s
+        timeout = self.first_reply_timeout_s if not self.ticks else self.reply_timeout_s
         deadline = time.monotonic() + timeout
         port = self.port
         while True:
@@ -219,6 +230,7 @@ class LockstepDriver:
         sat = self.vehicle.advance(act.left_rad, act.right_rad, act.throttle, self.tick_us / 1e6)
         rec = TickRecord(t_us, sample, act, sat.servo_rate_sat)
         self.records.append(rec)
+        self.ticks += 1
         self.time_us = t_us + self.tick_us
         if self.after_tick is not None:
             self.after_tick(self.time_us)

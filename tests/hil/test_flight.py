@@ -74,7 +74,8 @@ def test_a_nominal_flight_tracks_its_reference(
     # and the telemetry link was recorded in both directions
     recs = list(read_records(res.tlog))
     assert {r.link for r in recs} == {0, 3}
-    assert len(recs) == res.telemetry_frames + sum(1 for r in recs if r.link == 3)
+    # every frame received is in it: those of the flight (from its epoch) and the setup's
+    assert sum(1 for r in recs if r.link == 0) > res.telemetry_frames
 
 
 def test_a_throw_too_gentle_never_triggers(sim_ref: reference.Reference, tmp_path: Path) -> None:

@@ -1,24 +1,21 @@
-"""Fixtures of the TUI tests: a real ``b2fc`` on a pseudo-terminal, a small reference table,
-and a helper that waits on app state (polling with a timeout, never sleep-and-hope)."""
+"""Fixtures of the TUI tests: a real ``b2fc`` on a pseudo-terminal (the project's one launcher,
+:mod:`groundstation.hil.fcproc`), a small reference table, and a helper that waits on app
+state (polling with a timeout, never sleep-and-hope)."""
 
 from __future__ import annotations
 
 import asyncio
 import functools
 import math
-import os
-import select
-import subprocess
 import time
 from collections.abc import Callable, Coroutine, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ParamSpec
 
 import pytest
 from textual.pilot import Pilot
 
-from groundstation.hil.fcproc import default_command
+from groundstation.hil.fcproc import FcProcess
 from protocols import b2r
 
 P = ParamSpec("P")
@@ -51,52 +48,21 @@ def notifications(pilot: Pilot[int]) -> list[str]:
     return list(pilot.app.notices)  # type: ignore[attr-defined]
 
 
-@dataclass
-class FlightComputerProcess:
-    proc: subprocess.Popen[bytes]
-    telemetry: str
-    flash: Path
+class FlightComputerProcess(FcProcess):
+    """``b2fc --pty --flash DIR`` (host clock, no HIL link), started at once by the project's
+    one launcher; ``telemetry`` is its pty path."""
 
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-        self.proc.wait(timeout=10)
-
-
-def start_b2fc(flash: Path, timeout: float = 30.0) -> FlightComputerProcess:
-    """``b2fc --pty --flash DIR`` (host clock, no HIL link); waits for its ``telemetry:`` line."""
-    flash.mkdir(parents=True, exist_ok=True)
-    errors = flash.parent / "b2fc.stderr"
-    with errors.open("wb") as err:  # a file, never a pipe nobody drains
-        proc = subprocess.Popen(
-            [*default_command(), "--pty", "--flash", str(flash)],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=err,
-        )
-    assert proc.stdout is not None
-    deadline = time.monotonic() + timeout
-    buf = b""
-    while b"\n" not in buf:
-        remaining = deadline - time.monotonic()
-        ready, _, _ = select.select([proc.stdout], [], [], max(remaining, 0))
-        if not ready:
-            proc.kill()
-            raise AssertionError(f"b2fc printed no pty path within {timeout:g} s")
-        chunk = os.read(proc.stdout.fileno(), 4096)
-        if not chunk:
-            raise AssertionError(f"b2fc exited before it was ready: {errors.read_text()}")
-        buf += chunk
-    key, _, path = buf.split(b"\n")[0].decode().partition(":")
-    assert key == "telemetry", buf
-    return FlightComputerProcess(proc, path.strip(), flash)
+    def __init__(self, flash: Path) -> None:
+        super().__init__(flash, ("--pty",), start_timeout_s=30.0, stop_timeout_s=10.0)
+        self.flash = flash
+        self.start()
+        self.telemetry = self.telemetry_path
 
 
 @pytest.fixture
 def b2fc(tmp_path: Path) -> Iterator[FlightComputerProcess]:
-    fc = start_b2fc(tmp_path / "flash")
-    yield fc
-    fc.kill()
+    with FlightComputerProcess(tmp_path / "flash") as fc:
+        yield fc
 
 
 def reference_bytes(duration_s: float = 0.6) -> bytes:
