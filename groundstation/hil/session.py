@@ -132,8 +132,10 @@ class HilSession:
         self.ground: GroundSession | None = None
         self.driver: LockstepDriver | None = None
         self._hil: FdPort | None = None
-        #: the flight computer's parameters as it holds them (read once, then as set)
+        #: the flight computer's parameters as it holds them (read once, then as set), and
+        #: as it came (a flight's parameters are these but for the ones it names)
         self.params: dict[str, Param] = {}
+        self.initial: dict[str, Param] = {}
         self.identity: int | None = None  # the active reference's, once confirmed
         self.flights = 0  # prepared so far
         self.broken = False
@@ -250,8 +252,9 @@ class HilSession:
         *,
         on_tick: Callable[[TickRecord], None] | None = None,
     ) -> None:
-        """Make the flight computer ready to arm with ``ref`` active and ``fc_params`` set
-        (see the module docstring); call with the vehicle already in the hand (:meth:`hold`)."""
+        """Make the flight computer ready to arm with ``ref`` active, ``fc_params`` set and
+        every other parameter as the flight computer came (see the module docstring); call
+        with the vehicle already in the hand (:meth:`hold`)."""
         if self.broken:
             raise HilError("this HIL session failed before; start a new one")
         steps: list[Step] = []
@@ -262,9 +265,15 @@ class HilSession:
         res = self.run(steps, on_tick=on_tick)
         if "params" in res:
             self.params = dict(res["params"])
+            self.initial = dict(self.params)
+        wanted = {name: p.value for name, p in self.initial.items()}
+        for name, value in (fc_params or {}).items():
+            if name not in wanted:
+                raise UnknownParameter(unknown_parameter(name, self.params))
+            wanted[name] = value
         if self.identity != ref.identity:
             self._load(ref, on_tick)
-        self.set_params(fc_params or {}, on_tick=on_tick)
+        self.set_params(wanted, on_tick=on_tick)
         self.flights += 1
 
     def _reset_steps(self) -> list[Step]:
