@@ -3,8 +3,9 @@
 ``b2gs hil [--ref FILE.b2r] [--seed S] [--log FILE.tlog] [--runs N] [--executor SPEC]``
 starts ``b2fc`` on pseudo-terminals, sets it up over telemetry (params, FTP upload, CRC,
 activate, arm), flies the hand launch in lockstep and prints a summary. ``--runs N`` flies N
-perturbed launches in parallel and draws Fig. 6 (planned, mean and min-max of the flown
-pitch and altitude).
+perturbed launches as a campaign (:func:`groundstation.cli.sweep.hil_runs`: the table in
+``--out``, resumable) and draws Fig. 6 (planned, mean and min-max of the flown pitch and
+altitude).
 
 ``b2gs demo [--out DIR]`` plans the default launch (cached after the first time), flies it,
 and writes into ``DIR`` (``./b2gs-demo``): the plan ``launch.b2r``, the ``flight.tlog``, its
@@ -69,7 +70,6 @@ def _fly_one(ref: Reference, cfg: FlightConfig, log: Path | None) -> FlightResul
 def _run_hil(args: argparse.Namespace) -> int:
     ref = _reference(args)
     cfg = _config(args)
-    out = Path(args.out)
     if args.runs == 1:
         res = _fly_one(ref, cfg, Path(args.log) if args.log else None)
         if args.plot:
@@ -77,44 +77,9 @@ def _run_hil(args: argparse.Namespace) -> int:
 
             print(f"plot: {figure6(ref, [res], args.plot)}")
         return 0
-    return _monte_carlo(args, ref, cfg, out)
+    from groundstation.cli.sweep import hil_runs  # noqa: PLC0415
 
-
-def _monte_carlo(args: argparse.Namespace, ref: Reference, cfg: FlightConfig, out: Path) -> int:
-    from groundstation.hil import montecarlo  # noqa: PLC0415
-    from groundstation.hil.plots import figure6  # noqa: PLC0415
-
-    log_dir = out / "tlogs" if args.log_all else None
-    if log_dir is not None:
-        log_dir.mkdir(parents=True, exist_ok=True)
-
-    def progress(r: FlightResult | montecarlo.FailedFlight) -> None:
-        if isinstance(r, montecarlo.FailedFlight):
-            print(f"  seed {r.seed}: FAILED: {r.error}")
-            return
-        tk = r.tracking
-        trig = "no trigger" if r.trigger_s is None else (
-            f"pitch RMS {tk.rms_pitch_deg:.1f} deg (avg {tk.rms_pitch_avg_deg:.1f}), "
-            f"alt RMS {tk.rms_alt_m:.3f} m"
-        )  # fmt: skip
-        print(f"  seed {r.seed}: {r.outcome}, {trig}, {r.realtime_factor:.1f}x real time")
-
-    print(f"flying {args.runs} launches (seeds {cfg.seed}..{cfg.seed + args.runs - 1}) ...")
-    with montecarlo.executor(args.executor, args.workers) as ex:
-        camp = montecarlo.campaign(ref, cfg, args.runs, ex=ex, log_dir=log_dir, on_result=progress)
-    flown = camp.triggered
-    if flown:
-        rp = [f.tracking.rms_pitch_deg for f in flown]
-        ra = [f.tracking.rms_alt_m for f in flown]
-        print(
-            f"{len(flown)}/{args.runs} flights triggered: pitch RMS error "
-            f"{min(rp):.2f}..{max(rp):.2f} deg, altitude RMS error {min(ra):.3f}..{max(ra):.3f} m"
-        )
-    plot = Path(args.plot) if args.plot else out / "fig6.png"
-    print(f"plot: {figure6(ref, camp.flights, plot, title=f'{len(flown)} HIL launches')}")
-    if camp.failed:
-        raise HilError(f"{len(camp.failed)} of {args.runs} flights failed (see above)")
-    return 0
+    return hil_runs(args, ref, cfg)
 
 
 def _run_demo(args: argparse.Namespace) -> int:
@@ -192,6 +157,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=".", help="directory for Monte Carlo outputs (.)")
     p.add_argument("--plot", metavar="FILE.png", help="draw Fig. 6 to FILE")
     p.add_argument("--log-all", action="store_true", help="Monte Carlo: keep every .tlog")
+    p.add_argument("--force", action="store_true",
+                   help="Monte Carlo: start afresh where --out holds a campaign")  # fmt: skip
     p.set_defaults(func=_run_hil)
 
     d = sub.add_parser("demo", help="plan the default launch, fly it in HIL, export and plot")

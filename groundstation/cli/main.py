@@ -13,12 +13,23 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from groundstation.cli import dialect, flight, hil, params, plan, signing, telemetry, tui, upload
+from groundstation.cli import (
+    dialect,
+    flight,
+    hil,
+    params,
+    plan,
+    signing,
+    sweep,
+    telemetry,
+    tui,
+    upload,
+)
 from groundstation.errors import B2Error
 from protocols.errors import DialectError, ProtocolError
 
 #: Command groups, in the order ``b2gs --help`` lists them.
-COMMAND_GROUPS = (dialect, plan, upload, params, flight, signing, telemetry, hil, tui)
+COMMAND_GROUPS = (dialect, plan, upload, params, flight, signing, telemetry, hil, sweep, tui)
 
 
 def build_parser() -> argparse.ArgumentParser:

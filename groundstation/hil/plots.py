@@ -13,11 +13,25 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-from groundstation.hil.flight import FlightResult
 from groundstation.hil.reference import Reference
+
+
+class Flown(Protocol):
+    """What Fig. 6 reads of a flight (a :class:`~groundstation.hil.flight.FlightResult`, or
+    a campaign's trace): per-tick time, true pitch and altitude, and the trigger time."""
+
+    @property
+    def trigger_s(self) -> float | None: ...
+    @property
+    def t(self) -> np.ndarray: ...
+    @property
+    def pitch(self) -> np.ndarray: ...
+    @property
+    def alt(self) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -33,7 +47,7 @@ class Band:
         return int(self.pitch.shape[0])
 
 
-def band(ref: Reference, flights: Sequence[FlightResult]) -> Band:
+def band(ref: Reference, flights: Sequence[Flown]) -> Band:
     """Flights whose trigger fired, resampled at the reference's samples."""
     t = ref.t
     rows_p, rows_a = [], []
@@ -56,7 +70,7 @@ def band(ref: Reference, flights: Sequence[FlightResult]) -> Band:
 
 
 def figure6(
-    ref: Reference, flights: Sequence[FlightResult], path: str | Path, *, title: str | None = None
+    ref: Reference, flights: Sequence[Flown], path: str | Path, *, title: str | None = None
 ) -> Path:
     """Draw planned vs flown pitch and altitude to ``path`` (PNG, or any matplotlib format)."""
     import matplotlib  # noqa: PLC0415 (plotting is optional at import time)
