@@ -43,17 +43,15 @@ MAX_AXIS_VALUES = 10_000
 def parse_values(text: str, what: str) -> tuple[float, ...]:
     """``START:STOP:STEP`` (ends included), ``A,B,C`` or ``A``; InputError naming ``what``."""
     text = text.strip()
+    parts = text.split(":") if ":" in text else text.split(",")
     try:
-        if ":" in text:
-            parts = [float(p) for p in text.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            return _range(*parts, what=what)
-        values = tuple(float(p) for p in text.split(","))
+        values = tuple(float(p) for p in parts)
     except ValueError:
-        raise InputError(
-            f"{what} {text!r}: give START:STOP:STEP, a list A,B,C or one number"
-        ) from None
+        values = ()
+    if not values or (":" in text and len(values) != 3):
+        raise InputError(f"{what} {text!r}: give START:STOP:STEP, a list A,B,C or one number")
+    if ":" in text:
+        return _range(*values, what=what)
     if not all(math.isfinite(v) for v in values):
         raise InputError(f"{what} {text!r}: values must be finite")
     if len(set(values)) != len(values):

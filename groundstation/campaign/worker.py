@@ -90,11 +90,16 @@ def _cpu_s(session: HilSession) -> float:
     return cpu
 
 
+def log_name(spec: FlightSpec) -> str:
+    """``flight-SEED.tlog``; at a point of a sweep (where seeds repeat) with its key."""
+    return f"flight-{spec.seed:04d}{'-' + spec.key[:8] if spec.point else ''}.tlog"
+
+
 def fly_row(spec: FlightSpec, ref_data: bytes, log_dir: str | None = None) -> Row:
     """Fly ``spec`` on this thread's ``b2fc``; the flight's table row (see the module)."""
     ref = _reference(ref_data)
     plant = plants.plant_for(dict(spec.plant), spec.config.integrator)
-    log = None if log_dir is None else str(Path(log_dir) / f"{spec.seed:04d}-{spec.key[:8]}.tlog")
+    log = None if log_dir is None else str(Path(log_dir) / log_name(spec))
     for attempt in (1, 2):
         session = _session(spec)
         cpu0 = _cpu_s(session)

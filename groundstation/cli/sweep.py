@@ -247,8 +247,16 @@ def hil_runs(args: argparse.Namespace, ref: Reference, cfg: FlightConfig) -> int
     sweep = Sweep((), args.runs, cfg.seed, replace(cfg, seed=0))
     out = Path(args.out)
     print(f"flying {args.runs} launches (seeds {cfg.seed}..{cfg.seed + args.runs - 1}) ...")
-    fly_campaign(sweep, ref, out, executor=args.executor, workers=args.workers,
-                 force=args.force, log_all=args.log_all, observer=FlightLines(),
-                 command=["b2gs", "hil", *sys.argv[2:]],
-                 figure=Path(args.plot) if args.plot else None)  # fmt: skip
+    res = fly_campaign(sweep, ref, out, executor=args.executor, workers=args.workers,
+                       force=args.force, log_all=args.log_all, observer=FlightLines(),
+                       command=["b2gs", "hil", *sys.argv[2:]],
+                       figure=Path(args.plot) if args.plot else None)  # fmt: skip
+    rows = res.table.to_pylist()
+    flown = [r for r in rows if r["trigger_s"] is not None and not math.isnan(r["trigger_s"])]
+    if flown:
+        rp = [r["rms_pitch_deg"] for r in flown]
+        ra = [r["rms_alt_m"] for r in flown]
+        print(f"{len(flown)}/{args.runs} flights triggered: pitch RMS error "
+              f"{min(rp):.2f}..{max(rp):.2f} deg, altitude RMS error "
+              f"{min(ra):.3f}..{max(ra):.3f} m")  # fmt: skip
     return 0
