@@ -39,6 +39,8 @@ from groundstation.errors import HilError, InputError
 
 POOL_RESTARTS = 3
 FLUSH_EVERY_S = 10.0
+#: how long to try reaching a Dask scheduler before saying it cannot be reached
+CONNECT_TIMEOUT_S = 10.0
 
 
 class Backend(Protocol):
@@ -105,7 +107,7 @@ class DaskCluster:
 
     name = "dask"
 
-    def __init__(self, address: str, *, timeout_s: float = 10.0) -> None:
+    def __init__(self, address: str) -> None:
         try:
             from distributed import Client  # noqa: PLC0415 (optional extra)
         except ImportError as exc:
@@ -114,7 +116,7 @@ class DaskCluster:
             ) from exc
         self.address = address
         try:
-            self.client = Client(address, timeout=timeout_s)
+            self.client = Client(address, timeout=CONNECT_TIMEOUT_S)
         except (OSError, TimeoutError) as exc:
             raise HilError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
         self.workers = sum(self.client.nthreads().values())

@@ -174,7 +174,9 @@ def _draw(sweep: Sweep, ref: Reference, out: Path, res: runner.Outcome, *,
 
 
 def _sweep(args: argparse.Namespace) -> Sweep:
-    axes: list[Axis] = [parse_axis(n, getattr(args, n)) for n in LAUNCH_AXES if getattr(args, n)]
+    axes: list[Axis] = [
+        parse_axis(n, getattr(args, n)) for n in LAUNCH_AXES if getattr(args, n) is not None
+    ]
     axes += [parse_assignment(t, FC_PREFIX) for t in args.fc]
     axes += [parse_assignment(t, PLANT_PREFIX) for t in args.plant]
     base = FlightConfig(
