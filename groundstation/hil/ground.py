@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from groundstation.errors import HilError, LinkError, LinkTimeout
 from groundstation.hil.port import FdPort
@@ -95,43 +95,75 @@ class SyncLink:
         return self.seq.confirmed
 
 
-class WaitHeartbeat(Service[Heartbeat]):
-    """Done at the flight computer's first heartbeat; LinkTimeout after ``timeout_s``."""
+M = TypeVar("M", bound=Message)
 
-    def __init__(self, timeout_s: float = 5.0) -> None:
-        self.timeout = timeout_s
+
+class WaitFor(Service[M]):
+    """Done at the flight computer's first ``kind`` message that ``accept`` takes;
+    LinkTimeout after ``timeout_s`` of virtual time, naming ``what`` was awaited and (with
+    ``describe``) the last such message heard."""
+
+    def __init__(
+        self,
+        kind: type[M],
+        what: str,
+        timeout_s: float,
+        accept: Callable[[M], bool] | None = None,
+        describe: Callable[[M], str] | None = None,
+    ) -> None:
+        self.kind, self.what, self.timeout = kind, what, timeout_s
+        self.accept, self.describe = accept, describe
         self.done = False
         self.deadline = None
-        self._hb: Heartbeat | None = None
-        self._error: Exception | None = None
+        self._got: M | None = None
+        self._last: M | None = None
 
     def start(self, now: float) -> Outgoing:
         self.deadline = now + self.timeout
         return []
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
-        if isinstance(event.message, Heartbeat) and (event.sysid, event.compid) == (
-            FC_SYSID,
-            FC_COMPID,
+        m = event.message
+        if (
+            self.done
+            or not isinstance(m, self.kind)
+            or (event.sysid, event.compid)
+            != (
+                FC_SYSID,
+                FC_COMPID,
+            )
         ):
-            self._hb = event.message
+            return []
+        self._last = m
+        if self.accept is None or self.accept(m):
+            self._got = m
             self.done = True
+            self.deadline = None
         return []
 
     def poll(self, now: float) -> Outgoing:
         if not self.done and self.deadline is not None and now >= self.deadline:
-            self._error = LinkTimeout(
-                f"no heartbeat from the flight computer within {self.timeout:g} s of virtual "
-                "time on the telemetry link"
-            )
             self.done = True
         return []
 
-    def result(self) -> Heartbeat:
-        if self._error is not None:
-            raise self._error
-        assert self._hb is not None
-        return self._hb
+    def result(self) -> M:
+        if self._got is None:
+            heard = ""
+            if self.describe is not None:
+                last = self._last
+                heard = f" ({'none heard' if last is None else 'last: ' + self.describe(last)})"
+            raise LinkTimeout(
+                f"no {self.what} within {self.timeout:g} s of virtual time on the telemetry "
+                f"link{heard}"
+            )
+        return self._got
+
+
+class WaitHeartbeat(WaitFor[Heartbeat]):
+    """Done at the flight computer's first heartbeat; LinkTimeout after ``timeout_s``."""
+
+    def __init__(self, timeout_s: float = 5.0) -> None:
+        super().__init__(Heartbeat, "heartbeat from the flight computer", timeout_s)
 
 
 @dataclass

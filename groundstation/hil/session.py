@@ -30,9 +30,9 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
-from groundstation.errors import HilError, LinkTimeout
+from groundstation.errors import HilError
 from groundstation.hil.fcproc import FcProcess
-from groundstation.hil.ground import GroundSession, Step, SyncLink, WaitHeartbeat
+from groundstation.hil.ground import GroundSession, Step, SyncLink, WaitFor, WaitHeartbeat
 from groundstation.hil.lockstep import LockstepDriver, TickRecord
 from groundstation.hil.port import FdPort
 from groundstation.hil.reference import Reference
@@ -40,11 +40,9 @@ from groundstation.hil.sensors import SensorModel
 from groundstation.hil.vehicle import Vehicle
 from groundstation.link import commands
 from groundstation.link.commands import CommandService
-from groundstation.link.events import MessageEvent
 from groundstation.link.ftp import FtpUpload
 from groundstation.link.messages import B2FcStatus
 from groundstation.link.params import Param, ParamReadAll, ParamWrite
-from groundstation.link.service import Outgoing, Service
 from groundstation.telemetry.tlog import TlogWriter
 from protocols.hil import TELEMETRY_BAUD
 from protocols.wire import STAGED_PATH, FcState, MavCmd
@@ -60,51 +58,14 @@ class UnknownParameter(HilError, KeyError):
         return str(self.args[0])
 
 
-class WaitStatus(Service[B2FcStatus]):
-    """Done at the first ``B2_FC_STATUS`` for which ``accept`` holds; LinkTimeout after
-    ``timeout_s`` (``what`` says what was awaited)."""
+def wait_status(accept: Callable[[B2FcStatus], bool], what: str, timeout_s: float
+                ) -> WaitFor[B2FcStatus]:  # fmt: skip
+    """The first ``B2_FC_STATUS`` that ``accept`` takes (LinkTimeout naming the last one)."""
 
-    def __init__(
-        self, accept: Callable[[B2FcStatus], bool], what: str, timeout_s: float = 2.0
-    ) -> None:
-        self.accept = accept
-        self.what = what
-        self.timeout = timeout_s
-        self.done = False
-        self.deadline = None
-        self._status: B2FcStatus | None = None
-        self._last: B2FcStatus | None = None
+    def describe(s: B2FcStatus) -> str:
+        return f"{FcState.name_of(s.state)}, table 0x{s.ref_id:08x}, up {s.time_boot_ms} ms"
 
-    def start(self, now: float) -> Outgoing:
-        self.deadline = now + self.timeout
-        return []
-
-    def handle(self, event: MessageEvent, now: float) -> Outgoing:
-        m = event.message
-        if isinstance(m, B2FcStatus) and not self.done:
-            self._last = m
-            if self.accept(m):
-                self._status = m
-                self.done = True
-                self.deadline = None
-        return []
-
-    def poll(self, now: float) -> Outgoing:
-        if not self.done and self.deadline is not None and now >= self.deadline:
-            self.done = True
-        return []
-
-    def result(self) -> B2FcStatus:
-        if self._status is None:
-            last = self._last
-            seen = (
-                "no B2_FC_STATUS at all"
-                if last is None
-                else f"last {FcState.name_of(last.state)}, table 0x{last.ref_id:08x}, "
-                f"up {last.time_boot_ms} ms"
-            )
-            raise LinkTimeout(f"{self.what} not seen within {self.timeout:g} s ({seen})")
-        return self._status
+    return WaitFor(B2FcStatus, what, timeout_s, accept, describe)
 
 
 def reboot() -> CommandService:
@@ -292,8 +253,8 @@ class HilSession:
                 and s.ref_id == identity
             )
 
-        what = "the flight computer back from its reboot with the reference active"
-        steps += [("reboot", reboot()), ("rebooted", WaitStatus(rebooted, what, REBOOT_TIMEOUT_S))]
+        what = "B2_FC_STATUS of a new boot with the reference active"
+        steps += [("reboot", reboot()), ("rebooted", wait_status(rebooted, what, REBOOT_TIMEOUT_S))]
         return steps
 
     def _load(self, ref: Reference, on_tick: Callable[[TickRecord], None] | None) -> None:
@@ -306,7 +267,7 @@ class HilSession:
             [
                 ("upload", FtpUpload(ref.data, STAGED_PATH, baud=TELEMETRY_BAUD)),
                 ("activate", commands.activate_reference(identity)),
-                ("active", WaitStatus(active, f"table 0x{identity:08x} active", 2.0)),
+                ("active", wait_status(active, f"B2_FC_STATUS with table 0x{identity:08x}", 2.0)),
             ],
             on_tick=on_tick,
         )

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import os
-import select
 import signal
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,6 +20,7 @@ from groundstation.campaign.table import Row
 from groundstation.cli.sweep import fly_campaign
 from groundstation.hil import reference, refsim
 from groundstation.hil.flight import FlightConfig, shared_plant
+from tests.processes import exits_within
 
 distributed = pytest.importorskip("distributed", reason="the 'cluster' extra is not installed")
 pytestmark = pytest.mark.slow
@@ -75,17 +75,6 @@ def test_local_pool_and_dask_give_the_same_table(
     assert delay[(8.0, 3.0)] - delay[(8.0, 5.0)] == pytest.approx(0.02, abs=1e-9)
     assert (tmp_path / "dask" / "maps.png").stat().st_size > 10_000
     assert not list((tmp_path / "dask" / table.PARTS).iterdir())  # compacted
-
-
-def exits_within(pid: int, timeout_s: float) -> bool:
-    try:
-        fd = os.pidfd_open(pid)
-    except ProcessLookupError:
-        return True
-    try:
-        return bool(select.select([fd], [], [], timeout_s)[0])
-    finally:
-        os.close(fd)
 
 
 class KillAWorker(Quiet):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import select
 import signal
 import subprocess
 import sys
@@ -13,6 +12,7 @@ import pytest
 
 from groundstation.errors import HilError
 from groundstation.hil.fcproc import FcProcess
+from tests.processes import exits_within
 
 pytestmark = pytest.mark.slow
 
@@ -20,23 +20,11 @@ pytestmark = pytest.mark.slow
 PARENT = """
 import sys
 from groundstation.hil.fcproc import FcProcess
+from tests.processes import exits_within
 fc = FcProcess(sys.argv[1]).start()
 print(fc.pid, flush=True)
 sys.stdin.read()
 """
-
-
-def exits_within(pid: int, timeout_s: float) -> bool:
-    """Whether process ``pid`` (not our child) ends within ``timeout_s``: a pidfd becomes
-    readable when it does (no polling)."""
-    try:
-        fd = os.pidfd_open(pid)
-    except ProcessLookupError:
-        return True
-    try:
-        return bool(select.select([fd], [], [], timeout_s)[0])
-    finally:
-        os.close(fd)
 
 
 def test_waits_for_the_links_it_was_asked_for(tmp_path: Path) -> None:
