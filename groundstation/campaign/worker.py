@@ -99,7 +99,10 @@ def fly_row(spec: FlightSpec, ref_data: bytes, log_dir: str | None = None) -> Ro
     """Fly ``spec`` on this thread's ``b2fc``; the flight's table row (see the module)."""
     ref = _reference(ref_data)
     plant = plants.plant_for(dict(spec.plant), spec.config.integrator)
-    log = None if log_dir is None else str(Path(log_dir) / log_name(spec))
+    log = None
+    if log_dir is not None:  # on a worker of another machine, made there
+        Path(log_dir).mkdir(parents=True, exist_ok=True)
+        log = str(Path(log_dir) / log_name(spec))
     for attempt in (1, 2):
         session = _session(spec)
         cpu0 = _cpu_s(session)

@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from groundstation.campaign import plots, preflight, runner, table
+from groundstation.campaign import plants, plots, preflight, runner, table
 from groundstation.campaign.space import (
     FC_PREFIX,
     LAUNCH_AXES,
@@ -117,7 +117,7 @@ def fly_campaign(
     bands: Sequence[dict[str, float]] = ({},),
     log_all: bool = False,
     observer: runner.Observer | None = None,
-    command: Sequence[str] = (),
+    command: dict[str, Any] | None = None,
     figure: Path | None = None,
 ) -> runner.Outcome:
     """Check everything, fly what is not recorded in ``out``, compact, draw; prints a
@@ -126,9 +126,11 @@ def fly_campaign(
     try:
         preflight.check_plant(sweep)
         preflight.check_fc(sweep, ref, sweep.base.b2fc)
+        if backend.name == "local" and not sweep.names(PLANT_PREFIX):
+            plants.plant_for({}, sweep.base.integrator)  # compiled once: workers load it
         specs = sweep.flights(ref.identity)
         describe: dict[str, Any] = {
-            "command": list(command), "reference": f"0x{ref.identity:08x}",
+            "command": command or {}, "reference": f"0x{ref.identity:08x}",
             "reference_path": ref.path, "axes": {a.name: list(a.values) for a in sweep.axes},
             "runs": sweep.runs, "seed": sweep.seed, "flights": len(specs),
         }  # fmt: skip
@@ -137,8 +139,9 @@ def fly_campaign(
         if log_dir is not None:
             log_dir.mkdir(exist_ok=True)
         params = [a.name for a in sweep.axes if a.name.startswith((FC_PREFIX, PLANT_PREFIX))]
+        points = f"{sweep.n_points} point{'s' if sweep.n_points != 1 else ''}"
         print(f"{'resuming' if resumed else 'flying'} {len(specs)} launches "
-              f"({sweep.n_points} points x {sweep.runs} runs) on {backend.name} "
+              f"({points} x {sweep.runs} runs) on {backend.name} "
               f"({backend.workers} workers) into {out}")  # fmt: skip
         res = runner.run(specs, ref.data, backend, out, params=params, log_dir=log_dir,
                          observer=observer or runner.Progress())  # fmt: skip
@@ -187,6 +190,11 @@ def _sweep(args: argparse.Namespace) -> Sweep:
     return Sweep(tuple(axes), args.runs, args.seed, base)
 
 
+def _arguments(args: argparse.Namespace) -> dict[str, Any]:
+    """The command's arguments as campaign.json keeps them."""
+    return {k: v for k, v in vars(args).items() if k != "func"}
+
+
 def _run_sweep(args: argparse.Namespace) -> int:
     sweep = _sweep(args)
     preflight.check_size(sweep, args.max_flights, args.yes)
@@ -194,7 +202,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     ref = reference(args.ref)
     fly_campaign(sweep, ref, Path(args.out), executor=args.executor, workers=args.workers,
                  force=args.force, bands=bands, log_all=args.log_all,
-                 command=["b2gs", "sweep", *sys.argv[2:]])  # fmt: skip
+                 command=_arguments(args))  # fmt: skip
     return 0
 
 
@@ -248,10 +256,9 @@ def hil_runs(args: argparse.Namespace, ref: Reference, cfg: FlightConfig) -> int
     in ``--out``; Fig. 6 to ``--plot`` or ``OUT/fig6.png``."""
     sweep = Sweep((), args.runs, cfg.seed, replace(cfg, seed=0))
     out = Path(args.out)
-    print(f"flying {args.runs} launches (seeds {cfg.seed}..{cfg.seed + args.runs - 1}) ...")
     res = fly_campaign(sweep, ref, out, executor=args.executor, workers=args.workers,
                        force=args.force, log_all=args.log_all, observer=FlightLines(),
-                       command=["b2gs", "hil", *sys.argv[2:]],
+                       command=_arguments(args),
                        figure=Path(args.plot) if args.plot else None)  # fmt: skip
     rows = res.table.to_pylist()
     flown = [r for r in rows if r["trigger_s"] is not None and not math.isnan(r["trigger_s"])]
