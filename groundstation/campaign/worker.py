@@ -9,7 +9,8 @@ lockstep ticks and a reboot. The ``b2fc`` ends with its worker however the worke
 Outcomes become rows, never exceptions: a refusal by the flight computer (an arming refused,
 say) is ``REFUSED`` with its reason and the session flies on; a flight computer that stalled
 or died is flown again once on a fresh ``b2fc`` and is ``FAILED`` (with the error) if it
-fails again. Anything else is a bug and propagates with its traceback.
+fails again; a plant that diverged is ``FAILED`` at once. Anything else is a bug and
+propagates with its traceback.
 """
 
 from __future__ import annotations
@@ -57,9 +58,10 @@ def _reference(data: bytes) -> Reference:
 
 def _session(spec: FlightSpec) -> HilSession:
     s: HilSession | None = getattr(_local, "session", None)
-    if s is None or s.broken:
-        if s is not None:
-            _drop(s)
+    if s is not None and s.broken:
+        _drop()
+        s = None
+    if s is None:
         cfg = spec.config
         s = HilSession(command=cfg.b2fc, reply_timeout_s=cfg.reply_timeout_s,
                        setup_timeout_s=cfg.setup_timeout_s).start()  # fmt: skip
@@ -69,12 +71,15 @@ def _session(spec: FlightSpec) -> HilSession:
     return s
 
 
-def _drop(s: HilSession) -> None:
-    s.close()
-    with _lock:
-        if s in _sessions:
-            _sessions.remove(s)
+def _drop() -> None:
+    """Stop this thread's session (its b2fc), if it has one."""
+    s: HilSession | None = getattr(_local, "session", None)
     _local.session = None
+    if s is not None:
+        s.close()
+        with _lock:
+            if s in _sessions:
+                _sessions.remove(s)
 
 
 def _cpu_s(session: HilSession) -> float:
@@ -104,17 +109,20 @@ def fly_row(spec: FlightSpec, ref_data: bytes, log_dir: str | None = None) -> Ro
         Path(log_dir).mkdir(parents=True, exist_ok=True)
         log = str(Path(log_dir) / log_name(spec))
     for attempt in (1, 2):
-        session = _session(spec)
-        cpu0 = _cpu_s(session)
         try:
+            session = _session(spec)  # a b2fc that will not start fails here
+            cpu0 = _cpu_s(session)
             res = fly(ref, spec.config, plant=plant, session=session, log_path=log)
         except CommandRefused as exc:
             return failed_row(spec, "REFUSED", str(exc), attempt)
         except (HilError, LinkError) as exc:
-            _drop(session)
+            _drop()
             if attempt == 2:
                 return failed_row(spec, "FAILED", str(exc), attempt)
             continue
+        except FloatingPointError as exc:  # the plant diverged: the same again if flown again
+            _drop()
+            return failed_row(spec, "FAILED", f"the plant diverged: {exc}", attempt)
         return flown_row(spec, ref, res, _cpu_s(session) - cpu0, attempt)
     raise AssertionError("unreachable: the second attempt returns")
 

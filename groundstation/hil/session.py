@@ -30,7 +30,7 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
-from groundstation.errors import HilError
+from groundstation.errors import CommandRefused, HilError
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.ground import GroundSession, Step, SyncLink, WaitFor, WaitHeartbeat
 from groundstation.hil.lockstep import LockstepDriver, TickRecord
@@ -157,8 +157,10 @@ class HilSession:
         except HilError as exc:
             self.broken = True
             raise HilError(f"{exc}{self._fc_detail()}") from exc
+        except CommandRefused:
+            raise  # it answered, and said no: the session goes on
         except Exception:
-            self.broken = True  # a refusal or timeout of a service: state unknown
+            self.broken = True  # a service timed out, the plant diverged: state unknown
             raise
 
     def _fc_detail(self) -> str:
