@@ -109,15 +109,30 @@ def test_a_worker_killed_mid_campaign_leaves_the_table_complete_each_flight_once
     assert set(res.table.column("outcome").to_pylist()) == {"DONE"}
 
 
+class Interrupt(Quiet):
+    """Ctrl-C after ``n`` rows."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def row(self, row: Row) -> None:
+        self.n -= 1
+        if self.n == 0:
+            raise KeyboardInterrupt
+
+
 def test_a_rerun_flies_only_what_is_not_recorded(
     ref: reference.Reference, cluster: Any, tmp_path: Path
 ) -> None:
     out, on = tmp_path / "out", cluster.scheduler_address
     first = Sweep((parse_axis("speed", "8,9"),), runs=2, seed=0)
-    res = fly_campaign(first, ref, out, executor=on, observer=Quiet())
-    assert (res.flown, res.skipped) == (4, 0)
-    wider = Sweep((parse_axis("speed", "8,9,10"),), runs=2, seed=0)
+    with pytest.raises(KeyboardInterrupt):  # interrupted: what was flown is kept
+        fly_campaign(first, ref, out, executor=on, observer=Interrupt(2))
+    assert len(table.recorded(out)) == 2
     seen = Quiet()
+    res = fly_campaign(first, ref, out, executor=on, observer=seen)
+    assert (res.flown, res.skipped, seen.todo) == (2, 2, 2)
+    wider = Sweep((parse_axis("speed", "8,9,10"),), runs=2, seed=0)
     res = fly_campaign(wider, ref, out, executor=on, observer=seen)
     assert (res.flown, res.skipped, seen.todo) == (2, 4, 2)
     assert res.table.num_rows == 6 and len(set(res.table.column("key").to_pylist())) == 6
@@ -126,3 +141,32 @@ def test_a_rerun_flies_only_what_is_not_recorded(
     again = fly_campaign(wider, ref, out, executor=on, observer=Quiet())
     assert (again.flown, again.skipped) == (0, 6)
     assert table.recorded(out) == set(res.table.column("key").to_pylist())
+
+
+class KillTheFirstWorker(Quiet):
+    """SIGKILLs the local pool worker that flew the first row (it is flying the next)."""
+
+    def __init__(self) -> None:
+        self.rows = 0
+        self.b2fc: list[int] = []
+
+    def row(self, row: Row) -> None:
+        self.rows += 1
+        if self.rows == 1:
+            pid = int(row.values["worker"].rpartition(":")[2])
+            self.b2fc = [p.pid for p in psutil.Process(pid).children(recursive=True)]
+            os.kill(pid, signal.SIGKILL)
+
+
+def test_a_local_pool_that_loses_a_worker_is_replaced(
+    ref: reference.Reference, tmp_path: Path
+) -> None:
+    sweep = Sweep((parse_axis("angle", "-2,2"),), runs=2, seed=3)
+    killer = KillTheFirstWorker()
+    res = fly_campaign(sweep, ref, tmp_path / "out", workers=2, observer=killer)
+    assert killer.b2fc and all(exits_within(pid, 30.0) for pid in killer.b2fc)
+    assert sorted(res.table.column("key").to_pylist()) == sorted(
+        s.key for s in sweep.flights(ref.identity)
+    )
+    assert res.flown == 4 and res.duplicates == 0
+    assert set(res.table.column("outcome").to_pylist()) == {"DONE"}
