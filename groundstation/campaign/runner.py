@@ -61,9 +61,9 @@ class LocalPool:
     name = "local"
 
     def __init__(self, workers: int | None = None) -> None:
-        self.workers = workers or max(1, os.cpu_count() or 1)
-        if self.workers < 1:
-            raise InputError(f"workers must be >= 1, got {self.workers}")
+        if workers is not None and workers < 1:
+            raise InputError(f"--workers must be >= 1, got {workers}")
+        self.workers = workers or os.cpu_count() or 1
         self.restarts = 0
         self._pool: cf.ProcessPoolExecutor | None = None
 
@@ -119,13 +119,20 @@ class DaskCluster:
             self.client = Client(address, timeout=CONNECT_TIMEOUT_S)
         except (OSError, TimeoutError) as exc:
             raise HilError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
+        try:
+            self.client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
+        except TimeoutError:
+            self.client.close()
+            raise HilError(
+                f"the Dask scheduler at {address} has no workers (start some: "
+                f"dask worker {address} --nworkers auto --nthreads 1)"
+            ) from None
         self.workers = sum(self.client.nthreads().values())
         self.run_id = secrets.token_hex(4)
 
     def rows(self, specs: Sequence[FlightSpec], ref_data: bytes, log_dir: str | None
              ) -> Iterator[Row]:  # fmt: skip
         from distributed import as_completed  # noqa: PLC0415
-        from distributed.client import FutureCancelledError  # noqa: PLC0415
         from distributed.scheduler import KilledWorker  # noqa: PLC0415
 
         ref = self.client.scatter(ref_data, broadcast=True, hash=False)
@@ -142,7 +149,7 @@ class DaskCluster:
                 except KilledWorker as exc:
                     yield failed_row(spec, "FAILED", f"killed the workers that flew it: {exc}", 0)
                 fut.release()
-        except (GeneratorExit, KeyboardInterrupt, FutureCancelledError):
+        except BaseException:  # interrupted, or a flight raised (a bug): fly no more
             self.client.cancel(list(futures))
             raise
 

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import distributed
 import psutil
 import pyarrow as pa
 import pytest
@@ -22,7 +23,6 @@ from groundstation.hil import reference, refsim
 from groundstation.hil.flight import FlightConfig, shared_plant
 from tests.processes import exits_within
 
-distributed = pytest.importorskip("distributed", reason="the 'cluster' extra is not installed")
 pytestmark = pytest.mark.slow
 
 

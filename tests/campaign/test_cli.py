@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import distributed
 import pytest
 
 from groundstation.campaign import runner
@@ -80,6 +81,10 @@ def test_an_unreachable_scheduler_is_named(
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err
     err = refused(capsys, tmp_path / "out", "--ref", str(ref_file), "--executor", "cluster9")
     assert "executor 'cluster9': use 'local' or a Dask scheduler address" in err
+    with distributed.LocalCluster(n_workers=0, dashboard_address=None) as empty:
+        err = refused(capsys, tmp_path / "out", "--ref", str(ref_file),
+                      "--executor", empty.scheduler_address)  # fmt: skip
+    assert f"the Dask scheduler at {empty.scheduler_address} has no workers" in err
 
 
 def test_an_output_holding_files_of_ours_but_no_campaign_is_refused(
