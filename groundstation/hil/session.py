@@ -30,6 +30,8 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from groundstation.errors import CommandRefused, HilError
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.ground import GroundSession, Step, SyncLink, WaitFor, WaitHeartbeat
@@ -41,7 +43,7 @@ from groundstation.hil.vehicle import Vehicle
 from groundstation.link import commands
 from groundstation.link.commands import CommandService
 from groundstation.link.ftp import FtpUpload
-from groundstation.link.messages import B2FcStatus
+from groundstation.link.messages import MAV_PARAM_TYPE_REAL32, B2FcStatus
 from groundstation.link.params import Param, ParamReadAll, ParamWrite
 from groundstation.telemetry.tlog import TlogWriter
 from protocols.hil import TELEMETRY_BAUD
@@ -285,11 +287,19 @@ class HilSession:
             have = self.params.get(name)
             if have is None:
                 raise UnknownParameter(unknown_parameter(name, self.params))
-            if have.value != value:
+            if not holds(have, value):
                 changed.append((name, ParamWrite(name, value, param_type=have.type)))
         for name, echoed in self.run(changed, on_tick=on_tick).items():
             self.params[name] = echoed
         return [name for name, _ in changed]
+
+
+def holds(param: Param, value: float) -> bool:
+    """Whether the flight computer's ``param`` already has ``value`` (a REAL32 compared as
+    the float32 it would store, so 0.1 is what it echoes for 0.1)."""
+    if param.type == MAV_PARAM_TYPE_REAL32:
+        return bool(np.float32(param.value) == np.float32(value))
+    return bool(param.value == value)
 
 
 def unknown_parameter(name: str, known: Mapping[str, object]) -> str:

@@ -10,7 +10,9 @@ import pytest
 
 from groundstation.hil import reference, refsim
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
-from groundstation.hil.session import HilSession, UnknownParameter
+from groundstation.hil.session import HilSession, UnknownParameter, holds
+from groundstation.link.messages import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
+from groundstation.link.params import Param
 
 pytestmark = pytest.mark.slow
 
@@ -71,3 +73,11 @@ def test_an_unknown_parameter_is_named_before_the_flight(sim_ref: reference.Refe
         assert session.driver is not None and session.driver.records
         assert all(r.sample.truth.held for r in session.driver.records)  # never thrown
         assert session.identity is None  # refused before the upload
+
+
+def test_a_value_is_held_as_the_flight_computer_stores_it() -> None:
+    """A REAL32 parameter echoes 0.1 as the float32 nearest it: that is 0.1, not a change."""
+    real = Param("X", float(np.float32(0.1)), MAV_PARAM_TYPE_REAL32, 0)
+    assert holds(real, 0.1) and not holds(real, 0.1000001)
+    integer = Param("N", 3, MAV_PARAM_TYPE_INT32, 1)
+    assert holds(integer, 3.0) and not holds(integer, 4.0)
