@@ -46,6 +46,7 @@ class Fault(enum.IntFlag):
     TX_DROP = 8
     DISARMED_IN_FLIGHT = 16
     FLASH = 32
+    ROLL_LIMIT = 64
 
     @classmethod
     def describe(cls, bits: int) -> str:
@@ -120,3 +121,7 @@ STAGED_PATH = "/ref/staged.b2r"
 ACTIVE_PATH = "/ref/active.b2r"
 #: The signing key: never readable over FTP.
 SIGNING_PATH = "/signing.bin"
+#: The flight computer's reference store (the RAM copy of the active table, and the bound of
+#: a staged one), bytes: the largest ``.b2r`` it accepts. The ground refuses a larger table
+#: before sending a byte; the firmware's RAM budget (``firmware_emulator.board``) reserves it.
+REF_STORE_BYTES = 64 * 1024

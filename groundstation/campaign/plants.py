@@ -1,99 +1,79 @@
 """The one seam through which a campaign flight gets its plant: :func:`plant_for`.
 
-A plant parameter is named ``SECTION.FIELD``: a section of the planner's B2 parameters
-(``body.mass_kg``, ``aero.lift_scale``, ...; :mod:`groundstation.planning.params`, validated
-there), or the actuators the plant adds, ``servo.rate_max_rads`` / ``servo.tau_pos_s`` /
-``servo.tau_vel_s`` and ``motor.tau_s`` / ``motor.deadband`` (:mod:`groundstation.hil.servo`).
+A campaign's plant parameters are the 3D plant's physical parameters
+(:class:`groundstation.hil.plant3d.PlantParameters`: ``payload_kg``, ``flap_amplitude_rad``,
+``pronation_amplitude_rad``, ``omega_nominal_rads``, ``wing_aero_scale``,
+``tail_aero_scale``, the servo, fold and motor time constants and rate limits), which are
+inputs of its compiled tick: a sweep point sets them (:meth:`Plant3D.set_parameters`) and
+costs no compile. So a flight that names plant parameters flies on the 3D plant, a launch
+with the lateral states at rest included, and so does every flight of a sweep with a
+``plant.`` axis (its nominal point too: the points differ by their values only). A flight
+that names none flies on the plant its reference is flown on everywhere else
+(:func:`groundstation.hil.flight.plant_for`: the longitudinal plant for a launch, the 3D one
+for a turn), so a campaign without plant axes reproduces ``b2gs hil`` flight for flight.
 
-Today a plant is built and compiled for each distinct set of values (the compiled tick is
-cached on disk by its generated C, so a set costs its compile once per machine, ~2 s) and kept
-per worker thread. The plant with physical parameters as inputs of the compiled function
-(a sweep point then costs no compile) replaces the body of :func:`plant_for` and nothing else.
+Plants are kept per worker thread (each holds its state; building one is the slow part).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import threading
-from collections import OrderedDict
 from collections.abc import Iterable, Mapping
 
-from groundstation.errors import InputError, ParameterError
+from groundstation.errors import InputError
 from groundstation.hil.model import planning_model
 from groundstation.hil.plant import Plant
-from groundstation.hil.servo import MotorParams, ServoParams
-from groundstation.planning.params import B2Params, load_params
+from groundstation.hil.plant3d import PARAMETERS, Plant3D, PlantParameters, planning_model_3d
+from groundstation.hil.reference import Reference
 
-_ACTUATORS: dict[str, type] = {"servo": ServoParams, "motor": MotorParams}
-#: plants kept per thread (each holds its compiled tick and its own state)
-KEEP = 8
 _local = threading.local()
 
 
 def known_names() -> list[str]:
-    names = [f"{s}.{f.name}" for s, cls in _ACTUATORS.items() for f in dataclasses.fields(cls)]
-    for sec in dataclasses.fields(B2Params):
-        cls = type(getattr(B2Params(), sec.name))
-        names += [f"{sec.name}.{f.name}" for f in dataclasses.fields(cls)]
-    return sorted(names)
+    return list(PARAMETERS)
 
 
-def _split(values: Mapping[str, float]) -> tuple[dict[str, dict[str, float]], dict[str, object]]:
-    planner: dict[str, dict[str, float]] = {}
-    actuators: dict[str, dict[str, float]] = {}
-    for name, value in values.items():
-        section, dot, field = name.partition(".")
-        if not dot or not field:
-            raise InputError(f"plant parameter {name!r}: write SECTION.FIELD (body.mass_kg)")
-        target = actuators if section in _ACTUATORS else planner
-        target.setdefault(section, {})[field] = value
-    built: dict[str, object] = {}
-    for section, fields in actuators.items():
-        cls = _ACTUATORS[section]
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(fields) - known)
-        if unknown:
-            raise InputError(
-                f"plant parameter {section}.{unknown[0]} does not exist "
-                f"({section} has {', '.join(sorted(known))})"
-            )
-        try:
-            built[section] = cls(**fields)
-        except ValueError as exc:
-            raise InputError(f"plant parameter {section}: {exc}") from exc
-    return planner, built
+def parameters(values: Mapping[str, float], nominal: PlantParameters) -> PlantParameters:
+    """``nominal`` with ``values`` (InputError naming an unknown name or a bad value)."""
+    unknown = sorted(set(values) - set(PARAMETERS))
+    if unknown:
+        raise InputError(
+            f"plant parameter {unknown[0]} does not exist (the plant has: {', '.join(PARAMETERS)})"
+        )
+    try:
+        return dataclasses.replace(nominal, **values)
+    except ValueError as exc:
+        raise InputError(str(exc)) from exc
 
 
 def check(points: Iterable[Mapping[str, float]]) -> None:
-    """Refuse unknown names and nonsensical values (InputError naming them), before any
-    flight: every point's parameters must make a plant."""
+    """Every point's plant parameters make a plant (before any flight)."""
+    nominal = PlantParameters()
     for values in points:
-        planner, _ = _split(values)
-        try:
-            load_params(overrides=planner)
-        except ParameterError as exc:
-            raise InputError(f"plant parameters: {exc}") from exc
+        parameters(values, nominal)
 
 
-def plant_for(values: Mapping[str, float], integrator: str = "auto") -> Plant:
-    """The plant with these parameter values (the others at their defaults), one per thread
-    and set of values (the least recently used beyond :data:`KEEP` dropped)."""
-    cache: OrderedDict[tuple[object, ...], Plant] | None = getattr(_local, "plants", None)
+def _plants() -> dict[tuple[str, str], Plant | Plant3D]:
+    cache: dict[tuple[str, str], Plant | Plant3D] | None = getattr(_local, "plants", None)
     if cache is None:
-        cache = _local.plants = OrderedDict()
-    key = (integrator, *sorted(values.items()))
+        cache = _local.plants = {}
+    return cache
+
+
+def plant_for(ref: Reference, values: Mapping[str, float], integrator: str = "auto"
+              ) -> Plant | Plant3D:  # fmt: skip
+    """The plant to fly ``ref`` with these plant parameter values (see the module)."""
+    cache = _plants()
+    lateral = ref.lateral or bool(values)
+    key = ("3d" if lateral else "longitudinal", integrator)
     plant = cache.get(key)
     if plant is None:
-        planner, actuators = _split(values)
-        model = planning_model(load_params(overrides=planner) if planner else None)
-        plant = Plant(
-            model,
-            servo=actuators.get("servo"),  # type: ignore[arg-type]
-            motor=actuators.get("motor"),  # type: ignore[arg-type]
-            integrator=integrator,
-        )
+        if lateral:
+            plant = Plant3D(planning_model_3d(), integrator=integrator)
+        else:
+            plant = Plant(planning_model(), integrator=integrator)
         cache[key] = plant
-        while len(cache) > KEEP:
-            cache.popitem(last=False)
-    cache.move_to_end(key)
+    if isinstance(plant, Plant3D):
+        plant.set_parameters(parameters(values, plant.model.nominal))
     return plant

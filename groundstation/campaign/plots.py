@@ -5,7 +5,8 @@
   that triggered), one cell per grid point, each cell labelled; one main axis gives curves
   instead, none gives no map;
 * :func:`bands`: the paper's Fig. 6 (planned, mean and min-max of the flown pitch and
-  altitude) for each chosen point, from the traces table.
+  altitude) for each chosen point, from the traces table; Fig. 5 (the path in 3D, roll and
+  yaw) for a banked turn.
 """
 
 from __future__ import annotations
@@ -21,18 +22,43 @@ import numpy as np
 from groundstation.campaign.space import LAUNCH_AXES, Axis, Sweep
 from groundstation.campaign.table import Trace
 from groundstation.fileio import atomic_path
+from groundstation.hil.analysis import LateralTracking
 from groundstation.hil.plots import figure6
 from groundstation.hil.reference import Reference
+from groundstation.hil.turn_plots import figure5
 
 
 @dataclass(frozen=True)
 class Flown:
-    """A trace as Fig. 6 takes a flight (time from the trigger, which is at 0)."""
+    """A trace as Fig. 6 and Fig. 5 take a flight (time from the trigger, which is at 0)."""
 
     t: np.ndarray
     pitch: np.ndarray
     alt: np.ndarray
+    roll: np.ndarray
+    yaw: np.ndarray
+    px: np.ndarray
+    py: np.ndarray
+    pz: np.ndarray
+    lateral: LateralTracking | None
     trigger_s: float = 0.0
+
+    @classmethod
+    def of(cls, trace: Trace, row: dict[str, Any]) -> Flown:
+        empty = np.zeros(0)
+        lat = trace.lateral or {}
+        tracked = None
+        if trace.lateral is not None:
+            tracked = LateralTracking(*(row[n] for n in _LATERAL_COLUMNS))
+        return cls(
+            t=trace.t, pitch=trace.pitch, alt=trace.alt, roll=lat.get("roll", empty),
+            yaw=lat.get("yaw", empty), px=lat.get("px", empty), py=lat.get("py", empty),
+            pz=lat.get("pz", empty), lateral=tracked,
+        )  # fmt: skip
+
+
+_LATERAL_COLUMNS = ("rms_roll_deg", "rms_roll_avg_deg", "max_abs_roll_deg", "rms_yaw_deg",
+                    "final_yaw_deg", "final_yaw_ref_deg")  # fmt: skip
 
 
 def _pyplot() -> Any:
@@ -125,9 +151,14 @@ def _extent(xs: Sequence[float], ys: Sequence[float]) -> tuple[float, float, flo
     return (xs[0] - half(xs), xs[-1] + half(xs), ys[0] - half(ys), ys[-1] + half(ys))
 
 
-def bands(ref: Reference, traces: Sequence[Trace], path: str | Path, title: str) -> Path:
-    """Fig. 6 for the flights of one point (their traces)."""
-    return figure6(ref, [Flown(tr.t, tr.pitch, tr.alt) for tr in traces], path, title=title)
+def bands(ref: Reference, flights: Sequence[tuple[Trace, dict[str, Any]]], path: str | Path,
+          title: str) -> Path:  # fmt: skip
+    """Fig. 6 (a launch) or Fig. 5 (a banked turn) for the flights of one point (their
+    traces and rows)."""
+    flown = [Flown.of(trace, row) for trace, row in flights]
+    if ref.lateral:
+        return figure5(ref, flown, path, title=title)
+    return figure6(ref, flown, path, title=title)
 
 
 def _save(fig: Any, plt: Any, path: str | Path) -> Path:

@@ -61,11 +61,13 @@ def check_fc(sweep: Sweep, ref: Reference, command: Sequence[str] | None = None)
             values.setdefault(a.name[len(FC_PREFIX) :], []).extend(a.values)
     if not values:
         return
-    plant = plants.plant_for({}, sweep.base.integrator)
+    plant = plants.plant_for(ref, {}, sweep.base.integrator)
     with HilSession(command=command) as session:
         launch = HandLaunch(ref.launch_angle_rad)
         rng = np.random.default_rng(0)
-        session.hold(Vehicle(plant, launch), SensorModel(SensorParams(), rng))
+        plant.set_state(plant.rest_state())
+        sensors = SensorModel(SensorParams(), rng, gravity=plant.gravity)
+        session.hold(Vehicle(plant, launch), sensors)
         session.prepare(ref)  # reads the parameters (and loads the reference)
         for name, vals in values.items():
             if name not in session.params:

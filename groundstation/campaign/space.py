@@ -80,7 +80,7 @@ def _range(start: float, stop: float, step: float, *, what: str) -> tuple[float,
 
 @dataclass(frozen=True)
 class Axis:
-    name: str  # "speed", "fc.TRIG_COUNT", "plant.servo.tau_pos_s"
+    name: str  # "speed", "fc.TRIG_COUNT", "plant.servo_tau_pos_s"
     values: tuple[float, ...]
 
     @property

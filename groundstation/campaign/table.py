@@ -62,6 +62,14 @@ RESULTS: tuple[tuple[str, pa.DataType], ...] = (
     ("max_alt_m", pa.float64()),
     ("rms_pitch_avg_deg", pa.float64()),
     ("rms_alt_avg_m", pa.float64()),
+    ("rms_roll_deg", pa.float64()),  # the banked turn's (NaN for a launch)
+    ("rms_roll_avg_deg", pa.float64()),
+    ("max_abs_roll_deg", pa.float64()),
+    ("rms_yaw_deg", pa.float64()),
+    ("final_yaw_deg", pa.float64()),
+    ("final_yaw_ref_deg", pa.float64()),
+    ("final_yaw_error_deg", pa.float64()),
+    ("fc_faults", pa.int64()),  # B2_FAULT bits latched when the verdict reached the ground
     ("servo_end_stop_s", pa.float64()),
     ("servo_rate_limit_s", pa.float64()),
     ("throttle_max", pa.float64()),
@@ -80,7 +88,14 @@ TRACE_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("t", pa.list_(pa.float32())),  # s since the trigger
     ("pitch", pa.list_(pa.float32())),  # rad, true
     ("alt", pa.list_(pa.float32())),  # m above the barometer's zero
+    # a banked turn's (null for a launch): true roll, yaw (rad), CoM position (m)
+    ("roll", pa.list_(pa.float32())),
+    ("yaw", pa.list_(pa.float32())),
+    ("px", pa.list_(pa.float32())),
+    ("py", pa.list_(pa.float32())),
+    ("pz", pa.list_(pa.float32())),
 )
+LATERAL_TRACE = ("roll", "yaw", "px", "py", "pz")
 #: columns that describe the run rather than the flight (they differ between executors and
 #: between a kept and a fresh b2fc: link health, cost, who flew it)
 RUN_COLUMNS = ("telemetry_frames", "telemetry_lost", "fc_tx_dropped", "wall_s",
@@ -89,9 +104,18 @@ RUN_COLUMNS = ("telemetry_frames", "telemetry_lost", "fc_tx_dropped", "wall_s",
 
 @dataclass(frozen=True)
 class Trace:
+    """A flight from its trigger (``t`` = 0), float32; ``lateral`` (roll, yaw, px, py, pz)
+    for a banked turn."""
+
     t: np.ndarray
     pitch: np.ndarray
     alt: np.ndarray
+    lateral: dict[str, np.ndarray] | None = None
+
+    def record(self, key: str) -> dict[str, Any]:
+        rec: dict[str, Any] = {"key": key, "t": self.t, "pitch": self.pitch, "alt": self.alt}
+        rec.update(self.lateral or {})
+        return rec
 
 
 @dataclass(frozen=True)
@@ -134,11 +158,7 @@ class PartWriter:
         name = f"{os.getpid()}-{next(self._n):06d}-{secrets.token_hex(3)}"
         rows, self._rows = self._rows, []
         flights = pa.Table.from_pylist([r.values for r in rows], schema=schema(self.params))
-        traces = [
-            {"key": r.key, "t": r.trace.t, "pitch": r.trace.pitch, "alt": r.trace.alt}
-            for r in rows
-            if r.trace is not None
-        ]
+        traces = [r.trace.record(r.key) for r in rows if r.trace is not None]
         # the traces first: a part's flights are only recorded once its traces are there
         if traces:
             _write(pa.Table.from_pylist(traces, schema=pa.schema(TRACE_COLUMNS)),
@@ -205,11 +225,14 @@ def read_traces(directory: Path, keys: Iterable[str]) -> dict[str, Trace]:
     wanted = pa.array(sorted(set(keys)), type=pa.string())
     table = pq.read_table(path)
     table = table.filter(pc.is_in(table.column("key"), value_set=wanted))
-    return {
-        rec["key"]: Trace(
-            np.asarray(rec["t"], dtype=float),
-            np.asarray(rec["pitch"], dtype=float),
-            np.asarray(rec["alt"], dtype=float),
-        )
-        for rec in table.to_pylist()
-    }
+    return {rec["key"]: _trace(rec) for rec in table.to_pylist()}
+
+
+def _trace(rec: dict[str, Any]) -> Trace:
+    def arr(name: str) -> np.ndarray:
+        return np.asarray(rec[name], dtype=float)
+
+    lateral = None
+    if rec.get("roll") is not None:
+        lateral = {name: arr(name) for name in LATERAL_TRACE}
+    return Trace(arr("t"), arr("pitch"), arr("alt"), lateral)

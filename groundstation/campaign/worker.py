@@ -103,7 +103,7 @@ def log_name(spec: FlightSpec) -> str:
 def fly_row(spec: FlightSpec, ref_data: bytes, log_dir: str | None = None) -> Row:
     """Fly ``spec`` on this thread's ``b2fc``; the flight's table row (see the module)."""
     ref = _reference(ref_data)
-    plant = plants.plant_for(dict(spec.plant), spec.config.integrator)
+    plant = plants.plant_for(ref, dict(spec.plant), spec.config.integrator)
     log = None
     if log_dir is not None:  # on a worker of another machine, made there
         Path(log_dir).mkdir(parents=True, exist_ok=True)
@@ -181,6 +181,8 @@ def flown_row(spec: FlightSpec, ref: Reference, res: FlightResult, cpu_s: float,
         "max_alt_m": tk.max_alt_m,
         "rms_pitch_avg_deg": tk.rms_pitch_avg_deg,
         "rms_alt_avg_m": tk.rms_alt_avg_m,
+        **_lateral(res),
+        "fc_faults": res.fc_faults,
         "servo_end_stop_s": res.servo_end_stop_s,
         "servo_rate_limit_s": res.servo_rate_limit_s,
         "throttle_max": res.throttle_max,
@@ -196,9 +198,23 @@ def flown_row(spec: FlightSpec, ref: Reference, res: FlightResult, cpu_s: float,
     trace = None
     if res.trigger_s is not None:
         sel = res.t >= res.trigger_s
-        trace = Trace(
-            (res.t[sel] - res.trigger_s).astype(np.float32),
-            res.pitch[sel].astype(np.float32),
-            res.alt[sel].astype(np.float32),
-        )
+
+        def f32(x: np.ndarray) -> np.ndarray:
+            return x[sel].astype(np.float32)
+
+        lateral = None
+        if ref.lateral:
+            lateral = {"roll": f32(res.roll), "yaw": f32(res.yaw), "px": f32(res.px),
+                       "py": f32(res.py), "pz": f32(res.pz)}  # fmt: skip
+        trace = Trace(f32(res.t - res.trigger_s), f32(res.pitch), f32(res.alt), lateral)
     return Row(values, trace)
+
+
+def _lateral(res: FlightResult) -> dict[str, float]:
+    lat = res.lateral
+    if lat is None:
+        return {}
+    return {"rms_roll_deg": lat.rms_roll_deg, "rms_roll_avg_deg": lat.rms_roll_avg_deg,
+            "max_abs_roll_deg": lat.max_abs_roll_deg, "rms_yaw_deg": lat.rms_yaw_deg,
+            "final_yaw_deg": lat.final_yaw_deg, "final_yaw_ref_deg": lat.final_yaw_ref_deg,
+            "final_yaw_error_deg": lat.final_yaw_error_deg}  # fmt: skip

@@ -99,6 +99,8 @@ class FlightLines:
             f"pitch RMS {v['rms_pitch_deg']:.1f} deg (avg {v['rms_pitch_avg_deg']:.1f}), "
             f"alt RMS {v['rms_alt_m']:.3f} m"
         )  # fmt: skip
+        if v.get("final_yaw_error_deg") is not None and not math.isnan(v["trigger_s"]):
+            trig += f", final yaw error {v['final_yaw_error_deg']:+.1f} deg"
         print(f"  seed {v['seed']}: {v['end']}, {v['outcome']}, {trig}, "
               f"{v['sim_s'] / v['wall_s']:.1f}x real time")  # fmt: skip
 
@@ -126,8 +128,9 @@ def fly_campaign(
     try:
         preflight.check_plant(sweep)
         preflight.check_fc(sweep, ref, sweep.base.b2fc)
-        if backend.name == "local" and not sweep.names(PLANT_PREFIX):
-            plants.plant_for({}, sweep.base.integrator)  # compiled once: workers load it
+        if backend.name == "local":  # compiled once here: the workers load the library
+            plants.plant_for(ref, {} if not sweep.names(PLANT_PREFIX) else {"payload_kg": 0.0},
+                             sweep.base.integrator)  # fmt: skip
         specs = sweep.flights(ref.identity)
         describe: dict[str, Any] = {
             "command": command or {}, "reference": f"0x{ref.identity:08x}",
@@ -166,14 +169,18 @@ def _draw(sweep: Sweep, ref: Reference, out: Path, res: runner.Outcome, *,
     drawn = plots.maps(rows, sweep, out / "maps.png")
     if drawn is not None:
         print(f"plot: {drawn}")
+    by_key = {r["key"]: r for r in rows}
     for i, point in enumerate(bands):
-        at = {s.key for s in specs if dict(s.point) == point}
+        at = [s.key for s in specs if dict(s.point) == point]
         traces = table.read_traces(out, at)
+        flights = [(traces[k], by_key[k]) for k in at if k in traces and k in by_key]
         where = ", ".join(f"{n} {v:g}" for n, v in point.items())
-        title = f"{len(at)} HIL launches" + (f" at {where}" if where else "")
-        name = "fig6.png" if len(bands) == 1 else f"fig6-{i + 1}.png"
+        what = "banked turns" if ref.lateral else "launches"
+        title = f"{len(at)} HIL {what}" + (f" at {where}" if where else "")
+        fig = "fig5" if ref.lateral else "fig6"
+        name = f"{fig}.png" if len(bands) == 1 else f"{fig}-{i + 1}.png"
         path = figure if figure is not None and len(bands) == 1 else out / name
-        print(f"plot: {plots.bands(ref, list(traces.values()), path, title=title)}")
+        print(f"plot: {plots.bands(ref, flights, path, title=title)}")
 
 
 def _sweep(args: argparse.Namespace) -> Sweep:
@@ -235,7 +242,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fc", action="append", default=[], metavar="NAME=SPEC",
                    help="a flight computer parameter axis (repeatable)")  # fmt: skip
     p.add_argument("--plant", action="append", default=[], metavar="NAME=SPEC",
-                   help="a plant parameter axis, e.g. servo.tau_pos_s=0.01:0.03:0.01")  # fmt: skip
+                   help="a 3D plant parameter axis, e.g. payload_kg=0:0.02:0.005")  # fmt: skip
     p.add_argument("--runs", type=int, default=10, help="flights per point (10)")
     p.add_argument("--seed", type=int, default=0, help="first seed (0)")
     add_launch_spread(p)
@@ -268,4 +275,7 @@ def hil_runs(args: argparse.Namespace, ref: Reference, cfg: FlightConfig) -> int
         print(f"{len(flown)}/{args.runs} flights triggered: pitch RMS error "
               f"{min(rp):.2f}..{max(rp):.2f} deg, altitude RMS error "
               f"{min(ra):.3f}..{max(ra):.3f} m")  # fmt: skip
+        ye = [r["final_yaw_error_deg"] for r in flown if r["final_yaw_error_deg"] is not None]
+        if ye:
+            print(f"final yaw error {min(ye):+.1f}..{max(ye):+.1f} deg (the plan's heading)")
     return 0

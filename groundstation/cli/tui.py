@@ -7,7 +7,19 @@ import signal
 from pathlib import Path
 from types import FrameType
 
+from groundstation.errors import InputError
+from groundstation.fileio import shown
 from groundstation.tui.config import DEFAULT_BAUD, TuiConfig
+
+
+def _directory(path: str, what: str, *, must_exist: bool) -> Path:
+    """``path`` resolved; InputError before the app starts if it cannot be that directory."""
+    p = Path(path).expanduser().resolve()
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{what} {shown(path)} is a file, not a directory")
+    if must_exist and not p.exists():
+        raise InputError(f"{what} {shown(path)} does not exist")
+    return p
 
 
 def config_from_args(args: argparse.Namespace) -> TuiConfig:
@@ -15,9 +27,11 @@ def config_from_args(args: argparse.Namespace) -> TuiConfig:
         port=args.port,
         baud=args.baud,
         hil=args.hil,
-        plan_dir=Path(args.plans).expanduser().resolve(),
-        log_dir=Path(args.logs).expanduser().resolve(),
-        flash_dir=None if args.flash is None else Path(args.flash).expanduser().resolve(),
+        plan_dir=_directory(args.plans, "plans directory", must_exist=True),
+        log_dir=_directory(args.logs, "logs directory", must_exist=False),
+        flash_dir=None
+        if args.flash is None
+        else _directory(args.flash, "flash directory", must_exist=False),
         record_on_connect=args.record,
     )
 

@@ -44,19 +44,20 @@ from pathlib import Path
 
 import numpy as np
 
-from groundstation.hil.analysis import Tracking, tracking
+from groundstation.hil.analysis import LateralTracking, Tracking, lateral_tracking, tracking
 from groundstation.hil.fcproc import FcProcess
-from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed
+from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed, perturbed_roll
 from groundstation.hil.lockstep import TickRecord
 from groundstation.hil.model import PlantModel, planning_model
 from groundstation.hil.plant import Plant
+from groundstation.hil.plant3d import Plant3D, planning_model_3d
 from groundstation.hil.reference import Reference
 from groundstation.hil.sensors import SensorModel, SensorParams
 from groundstation.hil.session import HilSession
 from groundstation.hil.vehicle import HAND_HEIGHT_M, Vehicle
 from groundstation.link import commands
 from groundstation.link.messages import B2FcStatus
-from protocols.wire import FcState
+from protocols.wire import Fault, FcState
 
 _FINAL = (FcState.DONE, FcState.ABORT)
 
@@ -78,7 +79,11 @@ class FlightConfig:
     reply_timeout_s: float = 2.0
     b2fc: tuple[str, ...] | None = None
     integrator: str = "auto"
-    #: flight computer parameters set for this flight (name, value), sorted by name
+    #: added to a lateral reference's launch bank (its first roll sample), deg
+    roll_offset_deg: float = 0.0
+    #: flight computer parameters set for this flight (PARAM_SET, confirmed by the echo;
+    #: every other parameter as the flight computer came), as (name, value) pairs in the
+    #: parameter's wire units, sorted by name, e.g. (("LAT_KP_ROLL", 0),)
     fc_params: tuple[tuple[str, float], ...] = ()
 
 
@@ -100,6 +105,7 @@ class FlightResult:
     telemetry_frames: int
     telemetry_lost: int  # FC frames missing from the sequence numbers
     fc_tx_dropped: int  # frames the FC's TX queue dropped (B2_FC_STATUS)
+    fc_faults: int  # the flight computer's latched B2_FAULT bits (B2_FC_STATUS.faults)
     throttle_max: float
     sim_s: float
     wall_s: float  # the lockstep loop from the epoch: both processes, pty links, tlog
@@ -108,6 +114,9 @@ class FlightResult:
     integrator: str
     tlog: str | None
     fc_texts: tuple[str, ...]  # the flight computer's STATUSTEXTs from the epoch on
+    #: virtual time of the epoch (the plant's time_usec / 1e6 at t = 0): on a b2fc started
+    #: for this flight, its board time, so its time_boot_ms is t + epoch_s
+    epoch_s: float
     # per tick (virtual s, planner frame: origin at the release point): t, true pitch,
     # measured pitch, px, pz, altitude above the barometer's zero (the hand before the
     # throw, see analysis.py), tail, throttle
@@ -119,6 +128,11 @@ class FlightResult:
     alt: np.ndarray
     tail: np.ndarray
     throttle: np.ndarray
+    # lateral, per tick (zeros on the longitudinal plant): true roll and yaw (rad), p_y (m)
+    roll: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    yaw: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    py: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lateral: LateralTracking | None = None
 
     @property
     def realtime_factor(self) -> float:
@@ -132,6 +146,7 @@ class FlightResult:
 
 
 _PLANTS: dict[tuple[str, str], Plant] = {}
+_PLANTS_3D: dict[str, Plant3D] = {}
 
 
 def shared_plant(model: PlantModel | None = None, integrator: str = "auto") -> Plant:
@@ -143,15 +158,31 @@ def shared_plant(model: PlantModel | None = None, integrator: str = "auto") -> P
     return _PLANTS[key]
 
 
+def shared_plant_3d(integrator: str = "auto") -> Plant3D:
+    """The 3D plant (the planner's 12-DoF model, default parameters), one per process."""
+    if integrator not in _PLANTS_3D:
+        _PLANTS_3D[integrator] = Plant3D(planning_model_3d(), integrator=integrator)
+    return _PLANTS_3D[integrator]
+
+
+def plant_for(ref: Reference, integrator: str = "auto") -> Plant | Plant3D:
+    """The plant a reference is flown on: the 3D one for a lateral reference (the banked
+    turn), the longitudinal one for a launch (its flights and figures as they were)."""
+    return shared_plant_3d(integrator) if ref.lateral else shared_plant(integrator=integrator)
+
+
 class _Flight:
     """The mutable state of one flight while it runs (see :func:`fly`)."""
 
-    def __init__(self, ref: Reference, cfg: FlightConfig, plant: Plant) -> None:
+    def __init__(self, ref: Reference, cfg: FlightConfig, plant: Plant | Plant3D) -> None:
         self.ref, self.cfg, self.plant = ref, cfg, plant
         rng = np.random.default_rng(cfg.seed)
         angle = ref.launch_angle_rad + math.radians(cfg.angle_offset_deg)
-        nominal = HandLaunch(angle, cfg.speed_ms, cfg.throw_duration_s, cfg.delay_s)
+        roll = ref.launch_roll_rad + math.radians(cfg.roll_offset_deg)
+        nominal = HandLaunch(angle, cfg.speed_ms, cfg.throw_duration_s, cfg.delay_s, roll)
         self.launch = perturbed(nominal, cfg.spread, rng)
+        if plant.lateral:  # from a child stream: rng's own draws stay those of a launch
+            self.launch = perturbed_roll(self.launch, cfg.spread, rng.spawn(1)[0])
         self.sensors = self._sensor_model(rng)
         self.vehicle = self._in_hand()  # replaced at the epoch
         self.epoch_us = 0
@@ -161,11 +192,11 @@ class _Flight:
 
     def _sensor_model(self, rng: np.random.Generator) -> SensorModel:
         cfg = self.cfg
-        gravity = self.plant.model.gravity
+        gravity = self.plant.gravity
         return SensorModel(cfg.sensors, rng, gravity=gravity, release_height_m=cfg.hand_height_m)
 
     def _in_hand(self) -> Vehicle:
-        self.plant.set_state(np.zeros(self.plant.x.size))
+        self.plant.set_state(self.plant.rest_state())
         return Vehicle(self.plant, self.launch, hand_height_m=self.cfg.hand_height_m)
 
     def standby(self) -> tuple[Vehicle, SensorModel]:
@@ -209,7 +240,7 @@ def fly(
     cfg: FlightConfig | None = None,
     *,
     log_path: str | Path | None = None,
-    plant: Plant | None = None,
+    plant: Plant | Plant3D | None = None,
     session: HilSession | None = None,
     on_started: Callable[[FcProcess], None] | None = None,
     on_tick: Callable[[TickRecord], None] | None = None,
@@ -222,7 +253,7 @@ def fly(
     UI's live view, tests that interfere with a flight).
     """
     cfg = cfg or FlightConfig()
-    plant = plant or shared_plant(integrator=cfg.integrator)
+    plant = plant or plant_for(ref, cfg.integrator)
     if session is None:
         total0 = time.perf_counter()
         own = HilSession(command=cfg.b2fc, reply_timeout_s=cfg.reply_timeout_s,
@@ -290,9 +321,18 @@ def _result(  # noqa: PLR0917
     # altitude as the flight computer zeroes it: above the hand before the throw
     alt = pz - fl.launch.start_position[1]
     thr = np.array([r.act.throttle for r in recs])
+    roll = np.array([x.roll for x in tr])
+    yaw = np.array([x.yaw for x in tr])
+    v = fl.vehicle
+    flap_period_s = 2 * math.pi / v.plant.omega_nominal
+    lateral = None
+    if fl.ref.lateral:
+        lateral = lateral_tracking(
+            fl.ref, t, roll, yaw, t_trigger=fl.trigger_s, t_end=v.landed_at,
+            flap_period_s=flap_period_s,
+        )  # fmt: skip
     dt = driver.tick_us / 1e6
     status = ground.observer.status
-    v = fl.vehicle
     plant = fl.plant
     return FlightResult(
         seed=fl.cfg.seed,
@@ -311,13 +351,14 @@ def _result(  # noqa: PLR0917
             alt,
             t_trigger=fl.trigger_s,
             t_end=v.landed_at,
-            flap_period_s=2 * math.pi / v.plant.model.omega_nominal,
+            flap_period_s=flap_period_s,
         ),
         servo_end_stop_s=dt * sum(1 for r in recs if r.act.saturated),
         servo_rate_limit_s=dt * sum(r.servo_rate_sat for r in recs),
         telemetry_frames=health[0],
         telemetry_lost=health[1],
         fc_tx_dropped=health[2],
+        fc_faults=status.faults if status else 0,
         throttle_max=float(thr.max()) if thr.size else 0.0,
         sim_s=float(t[-1] + dt) if t.size else 0.0,
         wall_s=times[0],
@@ -326,6 +367,7 @@ def _result(  # noqa: PLR0917
         integrator=plant.integrator,
         tlog=None if log_path is None else str(log_path),
         fc_texts=tuple(text for _, text in ground.observer.texts),
+        epoch_s=fl.epoch_us / 1e6,
         t=t,
         pitch=pitch,
         pitch_meas=np.array([r.sample.pitch_meas for r in recs]),
@@ -334,6 +376,10 @@ def _result(  # noqa: PLR0917
         alt=alt,
         tail=np.array([x.tail for x in tr]),
         throttle=thr,
+        roll=roll,
+        yaw=yaw,
+        py=np.array([x.py for x in tr]),
+        lateral=lateral,
     )
 
 
@@ -344,7 +390,8 @@ def summary(res: FlightResult) -> str:
     lines = [
         f"launch: {res.launch.speed_ms:.2f} m/s at {deg(res.launch.angle_rad):.1f} deg "
         f"(throw {res.launch.duration_s * 1e3:.0f} ms), seed {res.seed}",
-        f"outcome: {res.outcome}; flight computer state {res.fc_state}",
+        f"outcome: {res.outcome}; flight computer state {res.fc_state}"
+        + (f" (faults {Fault.describe(res.fc_faults)})" if res.fc_faults else ""),
     ]
     if res.trigger_s is None:
         lines.append("trigger: never fired (throttle never on)")
@@ -362,6 +409,16 @@ def summary(res: FlightResult) -> str:
             f"altitude error: RMS {tk.rms_alt_m:.3f} m, max {tk.max_alt_m:.3f} m "
             f"(wingbeat-averaged RMS {tk.rms_alt_avg_m:.3f} m)"
         )
+    lat = res.lateral
+    if lat is not None and res.trigger_s is not None:
+        lines.append(
+            f"roll error: RMS {lat.rms_roll_deg:.2f} deg (wingbeat-averaged "
+            f"{lat.rms_roll_avg_deg:.2f}); largest bank {lat.max_abs_roll_deg:.1f} deg"
+        )
+        lines.append(
+            f"yaw: final {lat.final_yaw_deg:.1f} deg (planned {lat.final_yaw_ref_deg:.1f}, "
+            f"error {lat.final_yaw_error_deg:+.1f} deg); RMS error {lat.rms_yaw_deg:.2f} deg"
+        )
     lines += [
         f"servo saturation: {res.servo_end_stop_s:.2f} s at an end stop, "
         f"{res.servo_rate_limit_s:.2f} s rate limited",
@@ -369,7 +426,7 @@ def summary(res: FlightResult) -> str:
         f"{res.fc_tx_dropped} dropped by the flight computer",
         f"simulated {res.sim_s:.2f} s in {res.wall_s:.2f} s wall "
         f"({res.realtime_factor:.1f}x real time, {res.integrator} integrator; "
-        f"{res.total_wall_s:.2f} s with b2fc start and stop)",
+        f"{res.total_wall_s:.2f} s with the setup)",
     ]
     if res.tlog:
         lines.append(f"log: {res.tlog}")

@@ -38,8 +38,8 @@ def refused(capsys: pytest.CaptureFixture[str], out: Path, *argv: str) -> str:
         (["--speed", ":"], "speed ':': give START:STOP:STEP"),
         (["--throw", ""], "throw '': give START:STOP:STEP"),
         (["--fc", "TRIG_COUNT"], "fc parameter 'TRIG_COUNT': write NAME=VALUES"),
-        (["--plant", "servo.tau=0.01"], "plant parameter servo.tau does not exist"),
-        (["--plant", "servo.tau_pos_s=-0.01"], "servo tau_pos_s must be > 0"),
+        (["--plant", "servo_tau=0.01"], "plant parameter servo_tau does not exist (the plant"),
+        (["--plant", "servo_tau_pos_s=-0.01"], "servo_tau_pos_s = -0.01 out of range"),
         (["--band", "spin=3", "--speed", "8,9"], "--band 'spin=3': name an axis of the sweep"),
     ],
 )

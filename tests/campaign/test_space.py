@@ -77,7 +77,7 @@ def test_grid_is_the_product_and_every_point_gets_the_same_seeds() -> None:
 
 
 def _spec(**changes: object) -> FlightSpec:
-    base = FlightSpec(0x1234, FlightConfig(seed=3), (("servo.tau_pos_s", 0.02),))
+    base = FlightSpec(0x1234, FlightConfig(seed=3), (("servo_tau_pos_s", 0.02),))
     return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
 
 
@@ -95,7 +95,7 @@ def test_the_key_is_every_input_of_the_flight_not_the_seed_alone() -> None:
         _spec(config=dataclasses.replace(cfg, sensors=SensorParams(baro_noise_hpa=0.02))),
         _spec(config=dataclasses.replace(cfg, fc_params=(("TRIG_COUNT", 4.0),))),
         _spec(config=dataclasses.replace(cfg, integrator="vm")),
-        _spec(plant=(("servo.tau_pos_s", 0.03),)),
+        _spec(plant=(("servo_tau_pos_s", 0.03),)),
         _spec(plant=()),
     ]
     keys = [s.key for s in other_inputs]
@@ -119,13 +119,11 @@ def test_a_sweep_above_the_stated_count_needs_yes() -> None:
 
 
 def test_plant_parameters_are_checked_by_name_and_value() -> None:
-    plants.check([{"servo.tau_pos_s": 0.03, "body.mass_kg": 0.09}])
-    with pytest.raises(InputError, match=r"servo.tau_poss does not exist \(servo has"):
-        plants.check([{"servo.tau_poss": 0.03}])
-    with pytest.raises(InputError, match="servo tau_pos_s must be > 0"):
-        plants.check([{"servo.tau_pos_s": 0.0}])
-    with pytest.raises(InputError, match="mass"):
-        plants.check([{"body.mass_kgg": 0.09}])
-    with pytest.raises(InputError, match=r"SECTION\.FIELD"):
-        plants.check([{"mass": 0.09}])
-    assert "servo.tau_pos_s" in plants.known_names() and "body.mass_kg" in plants.known_names()
+    plants.check([{"servo_tau_pos_s": 0.03, "payload_kg": 0.01}, {"wing_aero_scale": 0.9}])
+    with pytest.raises(InputError, match=r"plant parameter servo_tau_poss does not exist"):
+        plants.check([{"servo_tau_poss": 0.03}])
+    with pytest.raises(InputError, match=r"servo_tau_pos_s = 0\.0 out of range"):
+        plants.check([{"servo_tau_pos_s": 0.0}])
+    with pytest.raises(InputError, match=r"payload_kg = -0\.01 out of range"):
+        plants.check([{"payload_kg": -0.01}])
+    assert "payload_kg" in plants.known_names() and "motor_tau_s" in plants.known_names()

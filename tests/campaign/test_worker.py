@@ -11,28 +11,25 @@ from groundstation.campaign import worker
 from groundstation.campaign.space import FlightSpec
 from groundstation.hil import reference, refsim
 from groundstation.hil.flight import FlightConfig, shared_plant
-from protocols import b2r
 
 pytestmark = pytest.mark.slow
 
 
-def test_refusals_and_a_dead_flight_computer_become_rows(monkeypatch: pytest.MonkeyPatch) -> None:
-    # valid .b2r, larger than the flight computer's 64 KiB reference budget: refused
-    n = 4400
-    cols = {"pitch": [0.3] * n, "alt": [0.0] * n, "tail": [0.0] * n, "throttle": [1.0] * n}
-    big = b2r.encode(b2r.from_columns(cols, 10_000))
-    spec = FlightSpec(b2r.identity(big), FlightConfig(seed=1))
+def test_refusals_and_a_dead_flight_computer_become_rows() -> None:
+    data = refsim.simulated_reference(shared_plant(), tail_rad=math.radians(5))
+    identity = reference.from_bytes(data).identity
+    refused = FlightSpec(identity, FlightConfig(seed=1, fc_params=(("TRIG_COUNT", 999),)))
+    ok = FlightSpec(identity, FlightConfig(seed=2))
     try:
-        first = worker.fly_row(spec, big)
+        first = worker.fly_row(refused, data)
         fc = worker._local.session.fc
-        second = worker.fly_row(spec, big)
+        second = worker.fly_row(refused, data)
         assert [r.values["outcome"] for r in (first, second)] == ["REFUSED", "REFUSED"]
-        assert first.values["reason"].startswith("flight computer refused")
+        assert first.values["reason"].startswith("flight computer refused TRIG_COUNT = 999")
         assert worker._local.session.fc is fc and fc.alive()  # the same b2fc flew on
+        assert worker.fly_row(ok, data).values["outcome"] == "DONE"
 
-        # a b2fc that dies mid-flight: flown again on a fresh one, which flies it
-        data = refsim.simulated_reference(shared_plant(), tail_rad=math.radians(5))
-        ok = FlightSpec(reference.from_bytes(data).identity, FlightConfig(seed=2))
+        # a b2fc that dies between flights: flown again on a fresh one, which flies it
         fc.kill(signal.SIGKILL)
         row = worker.fly_row(ok, data)
         assert row.values["outcome"] == "DONE" and row.values["attempts"] == 2
@@ -41,7 +38,7 @@ def test_refusals_and_a_dead_flight_computer_become_rows(monkeypatch: pytest.Mon
         # and one that cannot start at all fails twice: a FAILED row naming the cause
         worker._drop()
         cfg = FlightConfig(seed=3, b2fc=("/bin/sh", "-c", "echo no flash >&2; exit 3", "b2fc"))
-        bad = worker.fly_row(FlightSpec(ok.reference, cfg), data)
+        bad = worker.fly_row(FlightSpec(identity, cfg), data)
         assert (bad.values["outcome"], bad.values["attempts"]) == ("FAILED", 2)
         assert "no flash" in bad.values["reason"]
     finally:

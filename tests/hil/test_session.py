@@ -17,10 +17,13 @@ from groundstation.link.params import Param
 pytestmark = pytest.mark.slow
 
 #: What describes the link or the host rather than the flight: link health over the flight
-#: (the setup before it differs: an upload or a reboot), the flight computer's own clock
-#: (its uptime since the boot), wall times.
+#: (the setup before it differs: an upload or a reboot) and when the arm ACK reached the
+#: ground (a tick or two of telemetry queue, whose phase the setup sets), the flight
+#: computer's own clock (its uptime since the boot, the session's time at the epoch), wall
+#: times.
 NOT_THE_FLIGHT = {"fc_trigger_time_ms", "telemetry_frames", "telemetry_lost", "fc_tx_dropped",
-                  "wall_s", "total_wall_s", "fc_wait_s", "tlog"}  # fmt: skip
+                  "armed_at_s", "epoch_s", "wall_s", "total_wall_s", "fc_wait_s",
+                  "tlog"}  # fmt: skip
 
 
 def differences(a: FlightResult, b: FlightResult) -> list[str]:
