@@ -7,10 +7,11 @@ import signal
 
 import pytest
 
-from groundstation.campaign import worker
+from groundstation.campaign import plants, worker
 from groundstation.campaign.space import FlightSpec
 from groundstation.hil import reference, refsim
 from groundstation.hil.flight import FlightConfig, shared_plant
+from groundstation.hil.plant3d import Plant3D
 
 pytestmark = pytest.mark.slow
 
@@ -41,5 +42,26 @@ def test_refusals_and_a_dead_flight_computer_become_rows() -> None:
         bad = worker.fly_row(FlightSpec(identity, cfg), data)
         assert (bad.values["outcome"], bad.values["attempts"]) == ("FAILED", 2)
         assert "no flash" in bad.values["reason"]
+    finally:
+        worker._close_all()
+
+
+def test_plant_parameters_are_inputs_a_point_sets_without_a_compile() -> None:
+    data = refsim.simulated_reference(shared_plant(), tail_rad=math.radians(5))
+    ref = reference.from_bytes(data)
+    light, heavy = ((("payload_kg", 0.0),), (("payload_kg", 0.03),))
+    try:
+        plant = plants.plant_for(ref, dict(light))
+        assert isinstance(plant, Plant3D)  # the plant whose parameters are inputs
+        rows = [worker.fly_row(FlightSpec(ref.identity, FlightConfig(seed=4), p, ()), data)
+                for p in (light, heavy, light)]  # fmt: skip
+        assert plants.plant_for(ref, dict(heavy)) is plant  # one compiled plant for all
+        assert plant.parameters.payload_kg == 0.03
+        a, b, c = (r.values for r in rows)
+        assert a["plant.payload_kg"] == 0.0 and b["plant.payload_kg"] == 0.03
+        assert a["rms_alt_m"] == c["rms_alt_m"]  # set back: the same flight again
+        assert b["rms_alt_m"] != a["rms_alt_m"]  # 30 g more flies otherwise
+        # a launch named no plant parameter flies on the longitudinal plant, as b2gs hil
+        assert not plants.plant_for(ref, {}).lateral
     finally:
         worker._close_all()
