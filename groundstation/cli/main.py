@@ -28,6 +28,7 @@ from groundstation.cli import (
     hil,
     params,
     plan,
+    ref,
     signing,
     sweep,
     telemetry,
@@ -38,7 +39,7 @@ from groundstation.errors import B2Error
 from protocols.errors import DialectError, ProtocolError
 
 #: Command groups, in the order ``b2gs --help`` lists them.
-COMMAND_GROUPS = (dialect, plan, upload, params, flight, signing, telemetry, hil, sweep, tui)
+COMMAND_GROUPS = (dialect, plan, upload, ref, params, flight, signing, telemetry, hil, sweep, tui)
 
 #: What the top-level handler turns into one line: the project's errors, nothing broader.
 EXPECTED_ERRORS = (B2Error, ProtocolError, DialectError)
