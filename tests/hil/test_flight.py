@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from groundstation.errors import CommandRefused, HilError
+from groundstation.errors import HilError
 from groundstation.hil import plan_source, reference, refsim
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
@@ -21,6 +21,8 @@ from groundstation.link.codec import MavCodec
 from groundstation.link.messages import B2Control
 from groundstation.telemetry.tlog import read_records
 from protocols import b2r
+from protocols.errors import ReferenceFormatError
+from protocols.wire import REF_STORE_BYTES
 
 pytestmark = pytest.mark.slow
 
@@ -88,19 +90,16 @@ def test_a_throw_too_gentle_never_triggers(sim_ref: reference.Reference, tmp_pat
     assert math.isnan(res.tracking.rms_pitch_deg)
 
 
-def test_a_reference_the_flight_computer_refuses_is_reported_before_flying(
-    tmp_path: Path,
-) -> None:
-    # valid .b2r, but larger than the flight computer's 64 KiB reference RAM budget
+def test_a_reference_larger_than_the_store_is_refused_before_anything_starts() -> None:
+    # valid .b2r, but larger than the flight computer's 64 KiB reference RAM budget: the
+    # ground refuses it by the store size in protocols/ before a b2fc is even started (the
+    # flight computer's own refusals before the throw: tests/hil/test_turn.py, LAT_ENABLE 0)
     n = 4400
     cols = {"pitch": [0.3] * n, "alt": [0.0] * n, "tail": [0.0] * n, "throttle": [1.0] * n}
-    ref = reference.from_bytes(b2r.encode(b2r.from_columns(cols, 10_000)), "too big")
-    assert len(ref.data) > 64 * 1024
-    ticks: list[TickRecord] = []
-    with pytest.raises(CommandRefused, match=r"RAM budget|refused"):
-        fly(ref, FlightConfig(seed=0), on_tick=ticks.append)
-    assert ticks and max(r.act.throttle for r in ticks) == 0.0
-    assert all(r.sample.truth.held for r in ticks)  # never thrown
+    data = b2r.encode(b2r.from_columns(cols, 10_000))
+    assert len(data) > REF_STORE_BYTES
+    with pytest.raises(ReferenceFormatError, match="larger than the flight computer's"):
+        reference.from_bytes(data, "too big")
 
 
 def test_a_flight_computer_that_fails_to_start(sim_ref: reference.Reference) -> None:
