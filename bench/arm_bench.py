@@ -6,12 +6,18 @@ Representative flights: the golden nominal flight (boot, reference, arm, launch,
 done) and a 27 s synthetic one: a 23 s reference with all 7 channels (about the most the
 64 KB reference store holds) flown in FLYING with the D terms and the tail rotation, a stale
 sample now and then. Every tick runs through ``ArmCore.step``.
+
+``--toolchain gcc`` or ``--toolchain zig`` picks the compiler (default: GCC if installed,
+else zig, as ``build()`` picks); the JSON names the one used. The figures differ between the
+two (different code), the bit-identity does not.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import os
 import random
 import statistics
 import sys
@@ -24,6 +30,7 @@ from firmware_emulator.arm.build import build
 from firmware_emulator.arm.core import TICK_BUDGET_CYCLES, ArmCore
 from firmware_emulator.arm.cycles import CycleModel
 from firmware_emulator.arm.elf import read_elf
+from firmware_emulator.arm.toolchain import NAMES, find_toolchain
 from firmware_emulator.core import (
     CoreConfig,
     CoreState,
@@ -127,14 +134,21 @@ def hil_rtf() -> dict[str, float]:
 def main() -> None:
     from tests.arm.test_core_arm import _golden_flight  # noqa: PLC0415 (needs REPO on the path)
 
-    b = build()
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--toolchain", choices=NAMES, help="gcc or zig (default: as build())")
+    args = parser.parse_args()
+    tc = find_toolchain(args.toolchain)
+    os.environ["B2_ARM_TOOLCHAIN"] = tc.name  # the HIL flights' b2fc builds with the same one
+    b = build(toolchain=tc)
     image = read_elf(b.elf)
     model = CycleModel(b.disassembly.read_text())
     g = _golden_flight("core_nominal.json")
     ref, ticks = synthetic_flight()
     arm = ArmCore(image=image, record=True, cycle_model=model)
     flights: list[Flight] = [(g.ref, list(g.ticks)), (ref, ticks)]
-    result: dict[str, object] = {"bench": "arm_core", **per_tick_counts(arm, flights)}
+    result: dict[str, object] = {"bench": "arm_core", "toolchain": b.toolchain}
+    result["compiler"] = b.compiler
+    result.update(per_tick_counts(arm, flights))
     result["core_ticks_per_s_python"] = round(ticks_per_s(core_step, ref, ticks))
     result["core_ticks_per_s_arm_counted"] = round(ticks_per_s(ArmCore(image=image).step, ref,
                                                                ticks))  # fmt: skip

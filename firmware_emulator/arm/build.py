@@ -1,5 +1,9 @@
 """Cross-compile the C control core (``firmware_emulator/c``) to a Cortex-M4 ELF, cached.
 
+The compiler is GNU Arm GCC where it is installed, else zig cc from the ``ziglang`` wheel
+(:mod:`firmware_emulator.arm.toolchain`); :class:`ArmBuild` says which one made the image, and
+a build that compiles says so on stderr (through this module's logger) before it starts.
+
 The ELF goes to ``<cache>/<hash>/core.elf`` where ``<cache>`` is ``$B2GS_ARM_CACHE`` or
 ``~/.cache/b2gs/arm`` (``$XDG_CACHE_HOME`` respected) and ``<hash>`` is the SHA-256 of the C
 sources, the generated barometer table header, the flags and the compiler binary (path, size,
@@ -7,46 +11,36 @@ mtime). Nothing built is ever committed. The barometer table header is generated
 ``firmware_emulator.core.baro_table.make_table`` (the Python core's own table), so the two
 cannot drift; a test also reads the table back out of the ELF.
 
-Also writes ``core.dis`` (``objdump -d``) and ``core.map`` beside the ELF, and checks the
-disassembly: a VFP instruction anywhere in the image fails the build (the control path is
-integer-only; ``-mfloat-abi=hard`` only fixes the ABI).
+Also writes ``core.dis`` (the disassembly, :mod:`firmware_emulator.arm.disasm`), ``core.map``
+(the linker's map) and ``toolchain.txt`` (the compiler's version line) beside the ELF, and
+checks the disassembly: a VFP instruction anywhere in the image fails the build (the control
+path is integer-only; ``-mfloat-abi=hard`` only fixes GCC's ABI).
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
-import re
 import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from firmware_emulator.arm.disasm import listing, vfp_instructions
+from firmware_emulator.arm.elf import read_elf
+from firmware_emulator.arm.toolchain import (
+    CrossCompilerNotFoundError,
+    Toolchain,
+    find_toolchain,
+)
 from firmware_emulator.core.baro_table import P_MAX_HPA, P_MIN_HPA, make_table
 
 SRC_DIR = Path(__file__).resolve().parent.parent / "c"
-CC_ENV = "B2_ARM_GCC"
 CACHE_ENV = "B2GS_ARM_CACHE"
-DEFAULT_CC = "arm-none-eabi-gcc"
 
-CFLAGS: tuple[str, ...] = (
-    "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
-    "-O2", "-std=c11", "-ffreestanding", "-nostdlib", "-fwrapv",
-    # Without this GCC moves 64-bit data through d-registers (VLDR/VSTR): FPU use in an
-    # integer-only core. It also makes any float in the sources a compile error.
-    "-mgeneral-regs-only",
-    "-fno-common", "-fno-strict-aliasing", "-fno-tree-loop-distribute-patterns",
-    "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-Wfloat-conversion", "-g",
-)  # fmt: skip
-LDFLAGS: tuple[str, ...] = ("-Wl,--no-warn-rwx-segments",)
-
-#: Thumb-2 VFP / Advanced SIMD mnemonics all start with "v" (vmov, vldr, vpush, vcvt, ...).
-_VFP = re.compile(r"^\s*[0-9a-f]+:\s+(?:[0-9a-f]{4}\s?){1,2}\s+(v[a-z0-9.]+)\b", re.MULTILINE)
-
-
-class CrossCompilerNotFoundError(FileNotFoundError):
-    """arm-none-eabi-gcc (or $B2_ARM_GCC) is not on PATH."""
+log = logging.getLogger(__name__)
 
 
 class ArmBuildError(ChildProcessError):
@@ -58,30 +52,8 @@ class ArmBuild:
     elf: Path
     disassembly: Path
     key: str  # the cache key (hex SHA-256)
-
-
-def find_compiler() -> Path:
-    """The cross-compiler's path; CrossCompilerNotFoundError naming the tool and its package."""
-    name = os.environ.get(CC_ENV, DEFAULT_CC)
-    found = shutil.which(name)
-    if found is None:
-        raise CrossCompilerNotFoundError(
-            f"{name} not found on PATH: the ARM core needs the GNU Arm cross-compiler "
-            f"(Debian/Ubuntu: apt-get install gcc-arm-none-eabi; or set ${CC_ENV})"
-        )
-    return Path(found)
-
-
-def _tool(cc: Path, tool: str) -> Path:
-    """A binutils program installed beside gcc (arm-none-eabi-gcc -> arm-none-eabi-objdump)."""
-    prefix = cc.name[: -len("gcc")] if cc.name.endswith("gcc") else "arm-none-eabi-"
-    path = cc.with_name(prefix + tool)
-    if not path.exists():
-        found = shutil.which(prefix + tool)
-        if found is None:
-            raise CrossCompilerNotFoundError(f"{prefix + tool} not found beside {cc}")
-        path = Path(found)
-    return path
+    toolchain: str  # "gcc" or "zig"
+    compiler: str  # its version line, e.g. "zig cc 0.17.1 (clang 22.1.8)"
 
 
 def baro_table_header() -> str:
@@ -111,59 +83,63 @@ def cache_root() -> Path:
     return Path(base) / "b2gs" / "arm"
 
 
-def cache_key(cc: Path, header: str) -> str:
+def cache_key(tc: Toolchain, header: str) -> str:
     h = hashlib.sha256()
-    st = cc.resolve().stat()
-    h.update(f"{cc.resolve()}:{st.st_size}:{st.st_mtime_ns}\n".encode())
-    h.update(" ".join(CFLAGS + LDFLAGS).encode() + b"\n")
+    h.update(tc.identity().encode() + b"\n")
+    h.update(" ".join(tc.cflags + tc.link).encode() + b"\n")
     h.update(header.encode())
     for p in sources():
         h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
 
 
-def vfp_instructions(disassembly: str) -> list[str]:
-    """Lines of an ``objdump -d`` listing that hold a VFP/SIMD instruction."""
-    return [m.group(0).strip() for m in _VFP.finditer(disassembly)]
-
-
-def build(force: bool = False) -> ArmBuild:
-    """The cached ELF for the current sources, compiling it when absent (or ``force``)."""
-    cc = find_compiler()
-    objdump = _tool(cc, "objdump")
+def build(force: bool = False, toolchain: Toolchain | None = None) -> ArmBuild:
+    """The cached ELF for the current sources, compiling it when absent (or ``force``), with
+    ``toolchain`` or the one :func:`find_toolchain` picks."""
+    tc = toolchain or find_toolchain()
     header = baro_table_header()
-    key = cache_key(cc, header)
+    key = cache_key(tc, header)
     out_dir = cache_root() / key[:32]
-    elf, dis = out_dir / "core.elf", out_dir / "core.dis"
-    if elf.exists() and dis.exists() and not force:
-        return ArmBuild(elf, dis, key)
+    elf, dis, version = out_dir / "core.elf", out_dir / "core.dis", out_dir / "toolchain.txt"
+    if elf.exists() and dis.exists() and version.exists() and not force:
+        return ArmBuild(elf, dis, key, tc.name, version.read_text().strip())
+    compiler = tc.version()
+    log.info("building the ARM core (firmware_emulator/c) with %s", compiler)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out_dir.parent, prefix=".build-") as tmp_s:
         tmp = Path(tmp_s)
-        (tmp / "baro_table.h").write_text(header)
-        c_files = [str(p) for p in sources() if p.suffix == ".c"]
-        cmd = [
-            str(cc), *CFLAGS, f"-I{tmp}", f"-I{SRC_DIR}", *c_files,
-            "-T", str(SRC_DIR / "link.ld"), *LDFLAGS, f"-Wl,-Map={tmp / 'core.map'}",
-            "-lgcc", "-o", str(tmp / "core.elf"),
-        ]  # fmt: skip
-        res = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if res.returncode != 0:
-            raise ArmBuildError(f"{cc.name} failed ({res.returncode}):\n{res.stderr.strip()}")
-        listing = subprocess.run(
-            [str(objdump), "-d", str(tmp / "core.elf")], capture_output=True, text=True, check=True
-        ).stdout
-        vfp = vfp_instructions(listing)
-        if vfp:
-            raise ArmBuildError(f"VFP instructions in the integer-only core: {vfp[:5]}")
-        (tmp / "core.dis").write_text(listing)
+        _compile(tc, tmp, header)
+        (tmp / "toolchain.txt").write_text(compiler + "\n")
         try:
             tmp.rename(out_dir)
         except OSError:
             if force and out_dir.exists():  # replace an existing build
                 shutil.rmtree(out_dir)
                 tmp.rename(out_dir)
-            elif not elf.exists():  # another process won the race only if its ELF is there
+            elif not version.exists():  # another process won the race only if it finished
                 raise
         tmp.mkdir(exist_ok=True)  # TemporaryDirectory cleans up its (now empty) path
-    return ArmBuild(elf, dis, key)
+    return ArmBuild(elf, dis, key, tc.name, compiler)
+
+
+def _compile(tc: Toolchain, tmp: Path, header: str) -> None:
+    """Compile and link into ``tmp`` (core.elf, core.map, core.dis); ArmBuildError if the
+    compiler fails or the image holds a VFP instruction."""
+    (tmp / "baro_table.h").write_text(header)
+    c_files = [str(p) for p in sources() if p.suffix == ".c"]
+    cmd = [
+        *tc.driver, *tc.cflags, f"-I{tmp}", f"-I{SRC_DIR}", *c_files,
+        "-T", str(SRC_DIR / "link.ld"), "-Wl,--print-map", *tc.link, "-o", str(tmp / "core.elf"),
+    ]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        raise ArmBuildError(f"{tc.version()} failed ({res.returncode}):\n{res.stderr.strip()}")
+    (tmp / "core.map").write_text(res.stdout)
+    text = listing(read_elf(tmp / "core.elf"))
+    vfp = vfp_instructions(text)
+    if vfp:
+        raise ArmBuildError(f"VFP instructions in the integer-only core: {vfp[:5]}")
+    (tmp / "core.dis").write_text(text)
+
+
+__all__ = ["ArmBuild", "ArmBuildError", "CrossCompilerNotFoundError", "build", "cache_key"]

@@ -61,9 +61,10 @@ class AbiMismatchError(RuntimeError):
     """The ELF's mailbox layout differs from firmware_emulator/arm/abi.py (stale build?)."""
 
 
-def load_image() -> ElfImage:
-    """Build (or take from the cache) the core's ELF and read it."""
-    return read_elf(build().elf)
+def load_image() -> tuple[ElfImage, str]:
+    """Build (or take from the cache) the core's ELF and read it: (image, compiler)."""
+    built = build()
+    return read_elf(built.elf), built.compiler
 
 
 def check_layout(m: ArmMachine) -> dict[str, int]:
@@ -119,8 +120,12 @@ class ArmCore:
         image: ElfImage | None = None,
         cycle_model: CycleModel | None = None,
     ) -> None:
+        #: the compiler that built the image (None for an image passed in)
+        self.compiler: str | None = None
+        if image is None:
+            image, self.compiler = load_image()
         self.machine = ArmMachine(
-            image or load_image(),
+            image,
             count_instructions=count_instructions or cycle_model is not None,
             block_cycles=cycle_model.block_bound if cycle_model else None,
         )
@@ -225,7 +230,10 @@ class ArmCore:
 
     def summary(self) -> str:
         """One line: ticks run, instructions per tick against the 10 ms budget, checks."""
-        text = f"core: arm (Cortex-M4 under Unicorn), {self.ticks} ticks"
+        text = "core: arm (Cortex-M4 under Unicorn)"
+        if self.compiler is not None:
+            text += f", built with {self.compiler}"
+        text += f", {self.ticks} ticks"
         if self.histogram:
             pct = 100.0 * self.max_instructions / TICK_BUDGET_CYCLES
             text += (

@@ -1,5 +1,12 @@
-"""Fixtures: the core's ELF (built on first use; a missing cross-compiler is an error, not a
-skip) and an uncounted batch machine with the test-only SDRAM window mapped."""
+"""Fixtures: the core's ELF built by each toolchain, and an uncounted batch machine with the
+test-only SDRAM window mapped.
+
+Every test that takes ``arm_build``, ``arm_image`` or ``batch`` runs once per toolchain:
+``[zig]`` (the ziglang wheel of the test extra, found without looking at GCC) always, and
+``[gcc]`` where arm-none-eabi-gcc is installed; without it the ``[gcc]`` copies are skipped
+with a reason naming the missing compiler (the ``[zig]`` copies still run everything). A
+missing zig is an error, not a skip: the test extra installs it (``tests/arm/toolchains.py``).
+"""
 
 from __future__ import annotations
 
@@ -8,11 +15,12 @@ import pytest
 from firmware_emulator.arm.build import ArmBuild, build
 from firmware_emulator.arm.elf import ElfImage, read_elf
 from tests.arm.harness import Batch
+from tests.arm.toolchains import TOOLCHAINS, require
 
 
-@pytest.fixture(scope="session")
-def arm_build() -> ArmBuild:
-    return build()  # raises CrossCompilerNotFoundError naming arm-none-eabi-gcc when absent
+@pytest.fixture(scope="session", params=TOOLCHAINS)
+def arm_build(request: pytest.FixtureRequest) -> ArmBuild:
+    return build(toolchain=require(request.param))
 
 
 @pytest.fixture(scope="session")

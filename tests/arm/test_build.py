@@ -1,11 +1,16 @@
-"""The cross-build and the image: cache, missing-tool error, integer-only (no VFP, no float
-helpers, no float in the sources), the tables in flash equal the Python tables, memory map
-and mailbox layout, and the instruction counter."""
+"""The cross-build and the image: toolchain choice (GCC preferred, zig from pip without it,
+each on request), cache, missing-tool errors, the image naming its compiler, integer-only (no
+VFP, no float helpers, no float in the sources), the disassembly against GNU objdump's, the
+tables in flash equal the Python tables, memory map and mailbox layout, and the instruction
+counter."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
+import shutil
 import struct
+import subprocess
 from collections import Counter
 from pathlib import Path
 
@@ -13,16 +18,14 @@ import pytest
 from unicorn import UC_HOOK_BLOCK, UC_HOOK_CODE
 
 from firmware_emulator.arm import build as arm_build_mod
-from firmware_emulator.arm.build import (
-    SRC_DIR,
-    ArmBuild,
-    CrossCompilerNotFoundError,
-    build,
-    vfp_instructions,
-)
+from firmware_emulator.arm import toolchain as toolchain_mod
+from firmware_emulator.arm.build import SRC_DIR, ArmBuild, build
 from firmware_emulator.arm.core import ArmCore, check_layout
+from firmware_emulator.arm.cycles import CycleModel
+from firmware_emulator.arm.disasm import vfp_instructions
 from firmware_emulator.arm.elf import ElfImage
 from firmware_emulator.arm.machine import FLASH_BASE, SRAM_BASE, SRAM_SIZE, ArmMachine
+from firmware_emulator.arm.toolchain import CrossCompilerNotFoundError, find_toolchain
 from firmware_emulator.board import REF_STORE_BYTES
 from firmware_emulator.core import CoreConfig, core_init
 from firmware_emulator.core.baro import TABLE
@@ -38,25 +41,45 @@ CONTROL_FUNCTIONS = (
 )  # fmt: skip
 
 
-def test_second_build_is_a_cache_hit(arm_build: ArmBuild) -> None:
-    mtime = arm_build.elf.stat().st_mtime_ns
-    again = build()
-    assert again.elf == arm_build.elf and again.key == arm_build.key
-    assert again.elf.stat().st_mtime_ns == mtime  # not rebuilt
-    assert arm_build.key[:32] == arm_build.elf.parent.name
+@pytest.fixture
+def fake_gcc(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """An executable named like GCC that $B2_ARM_GCC points at: GCC is "installed"."""
+    path = tmp_path / "fake-arm-none-eabi-gcc"
+    path.write_text("#!/bin/sh\nexit 1\n")
+    path.chmod(0o755)
+    monkeypatch.setenv("B2_ARM_GCC", str(path))
+    monkeypatch.delenv("B2_ARM_TOOLCHAIN", raising=False)
+    return path
 
 
-def test_cache_key_follows_the_sources(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    cc = arm_build_mod.find_compiler()
-    header = arm_build_mod.baro_table_header()
-    k1 = arm_build_mod.cache_key(cc, header)
-    assert arm_build_mod.cache_key(cc, header + " ") != k1  # the table is part of the key
-    monkeypatch.setattr(arm_build_mod, "CFLAGS", (*arm_build_mod.CFLAGS, "-DX"))
-    assert arm_build_mod.cache_key(cc, header) != k1
+def test_gcc_is_preferred_where_installed(fake_gcc: Path) -> None:
+    tc = find_toolchain()
+    assert tc.name == "gcc" and tc.binary == fake_gcc
+    assert "-mgeneral-regs-only" in tc.cflags and "-lgcc" in tc.link
+
+
+def test_zig_when_gcc_is_absent(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("B2_ARM_GCC", "arm-none-eabi-gcc-not-installed")
+    monkeypatch.delenv("B2_ARM_TOOLCHAIN", raising=False)
+    tc = find_toolchain()
+    assert tc.name == "zig" and tc.driver[1:] == ("cc",)
+    assert tc.binary == toolchain_mod.zig_binary() and tc.binary.name == "zig"
+    assert {"-target", "thumb-freestanding-eabihf", "-mcpu=cortex_m4", "-fwrapv"} <= set(tc.cflags)
+
+
+def test_zig_on_request_ignores_an_installed_gcc(
+    fake_gcc: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert find_toolchain("zig").name == "zig"
+    monkeypatch.setenv("B2_ARM_TOOLCHAIN", "zig")
+    assert find_toolchain().name == "zig"
+    monkeypatch.setenv("B2_ARM_TOOLCHAIN", "gcc")
+    assert find_toolchain().binary == fake_gcc
 
 
 def test_missing_cross_compiler_names_the_tool(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("B2_ARM_GCC", "arm-none-eabi-gcc-not-installed")
+    monkeypatch.setenv("B2_ARM_TOOLCHAIN", "gcc")  # insists on GCC: no fallback to zig
     with pytest.raises(CrossCompilerNotFoundError) as exc:
         build()
     msg = str(exc.value)
@@ -65,14 +88,67 @@ def test_missing_cross_compiler_names_the_tool(monkeypatch: pytest.MonkeyPatch) 
     assert isinstance(exc.value, FileNotFoundError)
 
 
+def test_no_compiler_at_all_names_both_and_how_to_get_them(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("B2_ARM_GCC", "arm-none-eabi-gcc-not-installed")
+    monkeypatch.delenv("B2_ARM_TOOLCHAIN", raising=False)
+    monkeypatch.setattr(toolchain_mod, "zig_binary", lambda: None)
+    with pytest.raises(CrossCompilerNotFoundError) as exc:
+        build()
+    msg = str(exc.value)
+    assert "apt-get install gcc-arm-none-eabi" in msg and "pip install ziglang" in msg
+    with pytest.raises(CrossCompilerNotFoundError, match="pip install ziglang"):
+        find_toolchain("zig")
+    monkeypatch.setenv("B2_ARM_TOOLCHAIN", "clang")
+    with pytest.raises(CrossCompilerNotFoundError, match="unknown ARM toolchain 'clang'"):
+        find_toolchain()
+
+
+def test_second_build_is_a_cache_hit(arm_build: ArmBuild) -> None:
+    mtime = arm_build.elf.stat().st_mtime_ns
+    again = build(toolchain=find_toolchain(arm_build.toolchain))
+    assert again == arm_build  # same paths, key and compiler
+    assert again.elf.stat().st_mtime_ns == mtime  # not rebuilt
+    assert arm_build.key[:32] == arm_build.elf.parent.name
+
+
+def test_cache_key_follows_the_sources_flags_and_compiler() -> None:
+    tc = find_toolchain("zig")
+    header = arm_build_mod.baro_table_header()
+    k1 = arm_build_mod.cache_key(tc, header)
+    assert arm_build_mod.cache_key(tc, header + " ") != k1  # the table is part of the key
+    assert (
+        arm_build_mod.cache_key(dataclasses.replace(tc, cflags=(*tc.cflags, "-DX")), header) != k1
+    )
+    assert arm_build_mod.cache_key(dataclasses.replace(tc, name="gcc"), header) != k1
+
+
 def test_build_goes_to_the_configured_cache(
-    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+    arm_build: ArmBuild, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.setenv("B2GS_ARM_CACHE", str(tmp_path))
-    b = build()
+    b = build(toolchain=find_toolchain(arm_build.toolchain))
     assert b.elf.is_relative_to(tmp_path) and b.elf.exists() and b.disassembly.exists()
+    assert b.elf.read_bytes() == arm_build.elf.read_bytes()  # the build is reproducible
+    assert (b.elf.parent / "toolchain.txt").read_text().strip() == b.compiler
+    assert "b2_core_step" in (b.elf.parent / "core.map").read_text()  # the linker's map
     assert not list(tmp_path.glob(".build-*"))  # no temporary left behind
     assert not list(SRC_DIR.glob("*.elf")) and not (SRC_DIR / "baro_table.h").exists()
+
+
+def test_the_image_names_the_compiler_that_made_it(
+    arm_build: ArmBuild, arm_image: ElfImage
+) -> None:
+    """ArmBuild says which compiler it used, and the ELF's own .comment agrees: the zig
+    build really is clang's, with no GCC object in it."""
+    if arm_build.toolchain == "zig":
+        assert re.fullmatch(r"zig cc 0\.\d+\.\d+ \(clang \d+\.\d+\.\d+\)", arm_build.compiler)
+        assert "clang version" in arm_image.comment and "LLD" in arm_image.comment
+        assert "GCC" not in arm_image.comment
+    else:
+        assert arm_build.compiler.startswith("arm-none-eabi-gcc ")
+        assert "GCC: (" in arm_image.comment and "clang" not in arm_image.comment
 
 
 def test_no_vfp_instruction_anywhere_in_the_image(arm_build: ArmBuild) -> None:
@@ -83,6 +159,23 @@ def test_no_vfp_instruction_anywhere_in_the_image(arm_build: ArmBuild) -> None:
     # the detector itself finds what GCC emits when it moves 64-bit data through d7
     fake = " 80000e0:\ted9f 7b0d \tvldr\td7, [pc, #52]\n 80000e8:\ted80 7b00 \tvstr\td7, [r0]\n"
     assert len(vfp_instructions(fake)) == 2
+
+
+def test_disassembly_agrees_with_gnu_objdump(arm_build: ArmBuild) -> None:
+    """core.dis (Capstone) and GNU objdump find the same instructions at the same addresses,
+    literal pools left out by both, and the cycle model costs every one the same from
+    either listing."""
+    objdump = shutil.which("arm-none-eabi-objdump")
+    if objdump is None:
+        pytest.skip("arm-none-eabi-objdump not installed: no second disassembler to compare")
+    gnu = subprocess.run(
+        [objdump, "-d", str(arm_build.elf)], capture_output=True, text=True, check=True
+    ).stdout
+    ours, theirs = CycleModel(arm_build.disassembly.read_text()), CycleModel(gnu)
+    assert ours.insns.keys() == theirs.insns.keys() and len(ours.insns) > 1500
+    cost = {a: c for a, (c, _) in ours.insns.items()}
+    assert cost == {a: c for a, (c, _) in theirs.insns.items()}
+    assert vfp_instructions(gnu) == []
 
 
 def test_no_soft_float_helpers_linked(arm_image: ElfImage) -> None:

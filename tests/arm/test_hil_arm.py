@@ -1,7 +1,8 @@
 """Whole seeded HIL flights (``b2gs hil``'s ``fly``: b2fc child process, pty links, lockstep)
 with the control core running as Cortex-M4 code: ``b2fc --core arm-checked`` runs every tick
 on the ARM core and on the Python core and dies on the first difference, so a flight that
-lands proves bit identity on every tick of a real HIL flight; ``--core arm`` flies alone."""
+lands proves bit identity on every tick of a real HIL flight (with each toolchain's build);
+``--core arm`` flies alone (with the default toolchain: GCC if installed, else zig)."""
 
 from __future__ import annotations
 
@@ -12,15 +13,18 @@ from pathlib import Path
 
 import pytest
 
+from firmware_emulator.arm.build import build
 from groundstation.hil import reference, refsim
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
 from groundstation.telemetry.tlog import read_records
+from tests.arm.toolchains import TOOLCHAINS, require
 
 pytestmark = pytest.mark.slow
 B2FC = str(Path(sys.executable).with_name("b2fc"))
 SUMMARY = re.compile(
-    r"core: arm \(Cortex-M4 under Unicorn\), (\d+) ticks, instructions per tick max (\d+) "
+    r"core: arm \(Cortex-M4 under Unicorn\), built with ((?:arm-none-eabi-gcc|zig cc) [^,]+), "
+    r"(\d+) ticks, instructions per tick max (\d+) "
     r"median (\d+) .*budget at 180 MHz\)(?:, (\d+) ticks checked bit-identical)?"
 )
 
@@ -44,14 +48,18 @@ def _fly(ref: reference.Reference, core: str, log: Path) -> tuple[FlightResult, 
     return res, procs[0]._stdout_lines
 
 
+@pytest.mark.parametrize("toolchain", TOOLCHAINS)
 def test_hil_flight_checked_tick_by_tick_against_the_python_core(
-    sim_ref: reference.Reference, tmp_path: Path
+    sim_ref: reference.Reference, tmp_path: Path, toolchain: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    tc = require(toolchain)
+    monkeypatch.setenv("B2_ARM_TOOLCHAIN", toolchain)  # b2fc builds (or takes) this one's ELF
     res, stdout = _fly(sim_ref, "arm-checked", tmp_path / "checked.tlog")
     assert res.outcome == "landed" and res.fc_state == "DONE"
     assert res.trigger_s is not None and res.throttle_max == pytest.approx(1.0)
     m = _summary(stdout)
-    ticks, max_insn, median, checked = (int(g) for g in m.groups())
+    assert m.group(1) == build(toolchain=tc).compiler  # the summary names the compiler
+    ticks, max_insn, median, checked = (int(g) for g in m.groups()[1:])
     assert checked == ticks > 100  # every tick of the flight compared
     assert 0 < median <= max_insn < 1_800_000 // 100  # far inside the 10 ms budget
     assert len(list(read_records(tmp_path / "checked.tlog"))) > 300
@@ -61,7 +69,7 @@ def test_hil_flight_on_the_arm_core_alone(sim_ref: reference.Reference, tmp_path
     res, stdout = _fly(sim_ref, "arm", tmp_path / "arm.tlog")
     assert res.outcome == "landed" and res.fc_state == "DONE"
     m = _summary(stdout)
-    assert m.group(4) is None and int(m.group(1)) > 100
+    assert m.group(5) is None and int(m.group(2)) > 100
 
 
 def test_arm_core_flight_gives_the_same_tlog_as_the_python_core(
@@ -72,7 +80,7 @@ def test_arm_core_flight_gives_the_same_tlog_as_the_python_core(
     py, _ = _fly(sim_ref, "python", tmp_path / "python.tlog")
     arm, stdout = _fly(sim_ref, "arm", tmp_path / "arm.tlog")
     assert py.outcome == arm.outcome == "landed" and py.fc_state == arm.fc_state == "DONE"
-    assert int(_summary(stdout).group(1)) > 100  # the ARM core really flew the ticks
+    assert int(_summary(stdout).group(2)) > 100  # the ARM core really flew the ticks
     py_bytes = (tmp_path / "python.tlog").read_bytes()
     assert len(py_bytes) > 10_000
     assert (tmp_path / "arm.tlog").read_bytes() == py_bytes
