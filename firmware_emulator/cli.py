@@ -8,12 +8,15 @@ per line and flushed::
 
 then serves them until SIGINT or SIGTERM (exit 0; flash is always consistent because every
 flash write is atomic). ``--port PATH`` / ``--hil-port PATH`` use existing devices instead.
-Bad arguments: one line on stderr, exit 2. Runtime failures: one line, exit 1.
+Bad arguments: one line on stderr, exit 2. Runtime failures: one line, exit 1. A first-run
+step that takes seconds (building the ARM core for ``--core arm``, generating the dialect's
+bindings) says so on stderr when it starts.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import select
 import signal
@@ -102,11 +105,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--sysid must be 1..254, got {args.sysid}")
     if args.lockstep and not (args.hil_pty or args.hil_port):
         parser.error("--lockstep needs the HIL link (--hil-pty or --hil-port): its clock")
+    progress = logging.StreamHandler(sys.stderr)  # first-run steps, one line each
+    loggers = [logging.getLogger(name) for name in ("firmware_emulator", "protocols")]
+    for lg in loggers:
+        lg.addHandler(progress)
+        lg.setLevel(logging.INFO)
     try:
         return _run(args)
     except (OSError, ProtocolError, DialectError) as exc:
         print(f"b2fc: error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        for lg in loggers:
+            lg.removeHandler(progress)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -19,6 +19,7 @@ import contextlib
 import hashlib
 import importlib.util
 import io
+import logging
 import os
 import shutil
 import sys
@@ -42,6 +43,7 @@ MESSAGE_ID_RANGE = range(52500, 52600)
 COMMAND_ID_RANGE = range(45300, 45400)
 
 _lock = threading.Lock()
+log = logging.getLogger(__name__)
 
 
 def _pymavlink_dir() -> Path:
@@ -92,6 +94,7 @@ def generated_path() -> Path:
             return target
         from pymavlink.generator import mavgen, mavparse  # noqa: PLC0415
 
+        log.info("generating the b2 dialect's pymavlink bindings into %s (first run only)", out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
             tmpdir = Path(tmp)

@@ -51,11 +51,7 @@ class ArmMachine:
     ) -> None:
         self.image = image
         uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
-        self.cpu_model = "default"
-        model = getattr(_arm, "UC_CPU_ARM_CORTEX_M4", None)
-        if model is not None and hasattr(uc, "ctl_set_cpu_model"):
-            uc.ctl_set_cpu_model(model)
-            self.cpu_model = "cortex-m4"
+        uc.ctl_set_cpu_model(_arm.UC_CPU_ARM_CORTEX_M4)  # unicorn >= 2.1 (pyproject.toml)
         uc.mem_map(FLASH_BASE, FLASH_SIZE)
         uc.mem_map(SRAM_BASE, SRAM_SIZE)
         if sdram:

@@ -5,13 +5,20 @@ adds its parsers and sets ``func`` (a callable taking the parsed ``argparse.Name
 and returning an exit code). Errors of the
 :class:`groundstation.errors.B2Error` tree (and the wire contracts' ``ProtocolError``)
 become one line on stderr and exit code 1; usage errors exit 2 (argparse).
+
+The packages' log records of level INFO and up go to stderr, one line each: among them the
+first-run steps that take seconds (generating the dialect's bindings, deriving and compiling
+the planner's functions, compiling the plant, building the ARM core), each said when it
+starts.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from groundstation.cli import dialect, flight, hil, params, plan, signing, telemetry, tui, upload
 from groundstation.errors import B2Error
@@ -32,11 +39,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class StderrHandler(logging.Handler):
+    """One line per record on the current ``sys.stderr``, looked up at each record (so a
+    Textual app that captures stderr while it runs also captures these, and a test's
+    captured stderr gets them)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(self.format(record) + "\n")
+            sys.stderr.flush()
+        except Exception:  # logging's own policy: report on stderr, do not raise
+            self.handleError(record)
+
+
+@contextlib.contextmanager
+def log_to_stderr(
+    packages: Sequence[str] = ("groundstation", "protocols", "firmware_emulator"),
+) -> Iterator[None]:
+    """While a command runs, the packages' INFO and higher records go to stderr."""
+    handler = StderrHandler()
+    loggers = [logging.getLogger(name) for name in packages]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.addHandler(handler)
+        lg.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.removeHandler(handler)
+            lg.setLevel(level)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        code = args.func(args)
+        with log_to_stderr():
+            code = args.func(args)
     except (B2Error, ProtocolError, DialectError, OSError) as exc:
         print(f"b2gs {args.command}: error: {exc}", file=sys.stderr)
         return 1

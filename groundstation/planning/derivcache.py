@@ -15,6 +15,7 @@ them in milliseconds. The same key names the compiled library in
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import tempfile
 import zlib
@@ -28,6 +29,8 @@ from protocols.dialect import cache_dir
 
 #: bump when the entry layout or what :func:`derive` computes changes
 FORMAT = 2
+
+log = logging.getLogger(__name__)
 
 
 def derivative_dir() -> Path:
@@ -54,6 +57,10 @@ def cached_derive(block: Block, exact_hessian: bool) -> tuple[BlockFunctions, st
     path = entry_path(key)
     if path.exists():
         return _load(path, block.fn), key
+    log.info(
+        "deriving %s's Jacobian%s (first run only; cached in %s)",
+        block.fn.name(), " and Hessian" if exact_hessian else "", derivative_dir(),
+    )  # fmt: skip
     d = derive(block.fn, exact_hessian, block.split)
     _store(path, d)
     return d, key

@@ -8,6 +8,7 @@ calling the compiler again.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
@@ -23,6 +24,8 @@ from protocols.dialect import cache_dir
 #: -O0 compiles ~8x faster than -O1 and runs ~6x faster than CasADi's SX virtual machine
 #: (-O1: another 2x faster at run time); see bench/collocation_bench.py.
 DEFAULT_OPTIMIZATION = "-O0"
+
+log = logging.getLogger(__name__)
 
 
 def jit_dir() -> Path:
@@ -64,6 +67,10 @@ def compile_functions(
         digest = hashlib.sha256(f"{key} {names} {salt}".encode()).hexdigest()
     target = jit_dir() / f"{digest[:24]}.so"
     if not target.exists():
+        log.info(
+            "compiling %s to C with %s %s (first run only; cached in %s)",
+            names, compiler, optimization, jit_dir(),
+        )  # fmt: skip
         source = source if source is not None else _source(functions)
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=target.parent) as tmp:

@@ -1,10 +1,14 @@
 """Every fixed-point helper: the C (as executed on the emulated Cortex-M4) against
 ``firmware_emulator.core.fixedpoint``, on the golden vectors and on 100 000 random and edge
 cases per operation. Several ops are single instructions (QADD, QSUB, SSAT, USAT, SDIV, SMMUL,
-SMMULR), so this also checks the Python model against QEMU's instruction semantics."""
+SMMULR), so this also checks the Python model against QEMU's instruction semantics.
+
+The cases and the Python results are made once per operation and compared with each
+toolchain's build (the ``[gcc]`` and ``[zig]`` copies of a test share them)."""
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Callable
 
@@ -97,17 +101,21 @@ def _cases(name: str, rng: np.random.Generator) -> np.ndarray:
     return np.stack([a, b, c, d], axis=1)
 
 
+@functools.cache
+def _cases_and_expected(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The op's 100 000 cases and the Python results (int64), made once per session."""
+    ref = FX_OPS[name][1]
+    cases = _cases(name, np.random.default_rng(sum(map(ord, name))))
+    return cases, np.array([ref(a, b, c, d) for a, b, c, d in cases.tolist()], dtype=np.int64)
+
+
 @pytest.mark.parametrize("name", sorted(FX_OPS))
 def test_op_matches_python_on_100k_cases(batch: Batch, name: str) -> None:
-    op, ref = FX_OPS[name]
-    rng = np.random.default_rng(sum(map(ord, name)))
-    cases = _cases(name, rng)
-    got = batch.run("b2_t_fixedpoint", cases, 1, op, out_dtype="<i8")[:, 0].tolist()
-    rows = cases.tolist()
-    expected = [ref(a, b, c, d) for a, b, c, d in rows]
-    bad = [i for i, (g, e) in enumerate(zip(got, expected, strict=True)) if g != e]
-    assert not bad, (
-        f"{name}: {len(bad)} mismatches, first {rows[bad[0]]}: C {got[bad[0]]}, "
+    cases, expected = _cases_and_expected(name)
+    got = batch.run("b2_t_fixedpoint", cases, 1, FX_OPS[name][0], out_dtype="<i8")[:, 0]
+    bad = np.flatnonzero(got != expected)
+    assert bad.size == 0, (
+        f"{name}: {bad.size} mismatches, first {cases[bad[0]].tolist()}: C {got[bad[0]]}, "
         f"Python {expected[bad[0]]}"
     )
 
