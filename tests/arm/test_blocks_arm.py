@@ -1,9 +1,13 @@
 """Each control block, C on the emulated Cortex-M4 against the Python block, bit for bit: the
 golden vectors, then at least 100 000 random and edge cases per block (INT32 extremes,
-saturation, sign changes, random configurations and restarts)."""
+saturation, sign changes, random configurations and restarts).
+
+Where the cases are independent rows, they and the Python results are made once per session
+(``functools.cache``) and compared with each toolchain's build."""
 
 from __future__ import annotations
 
+import functools
 import json
 import struct
 
@@ -27,6 +31,8 @@ from firmware_emulator.core.trigger import TriggerConfig, TriggerState, trigger_
 from tests.arm.harness import CTX_BASE, Batch, edge_ints
 from tests.firmware_core.make_golden import GOLDEN_DIR, PD_FIELDS
 
+Cases = tuple[np.ndarray, np.ndarray]  # (inputs, Python outputs), one row per case
+
 N = 100_000
 P_MIN, P_MAX = 300 << 20, 1200 << 20
 KNOTS = [(300 + k) << 20 for k in range(0, 901, 50)]
@@ -36,10 +42,20 @@ def _golden(name: str) -> dict:
     return json.loads((GOLDEN_DIR / name).read_text())
 
 
+def _same(what: str, cases: np.ndarray, got: np.ndarray, expected: np.ndarray) -> None:
+    """Every row of the C results equals the Python row; else name the first that differs."""
+    bad = np.flatnonzero((got.reshape(len(cases), -1) != expected.reshape(len(cases), -1)).any(1))
+    assert bad.size == 0, (
+        f"{what}: {bad.size} cases differ, first {bad[0]}: {cases[bad[0]].tolist()}: "
+        f"C {got[bad[0]].tolist()}, Python {expected[bad[0]].tolist()}"
+    )
+
+
 # ------------------------------------------------------------------ baro
 
 
-def test_baro_lookup_golden_and_200k_pressures(batch: Batch) -> None:
+@functools.cache
+def _baro_lookup_cases() -> Cases:
     rng = np.random.default_rng(1)
     sweep = _golden("baro.json")["inputs"]["sweep"]
     knots = [(300 + k) << 20 for k in range(901)]
@@ -49,12 +65,16 @@ def test_baro_lookup_golden_and_200k_pressures(batch: Batch) -> None:
         rng.integers(P_MIN, P_MAX, N, endpoint=True),  # inside the table
         edge_ints(rng, N, extra=[P_MIN, P_MAX, 0]),  # anywhere, ends and beyond
     ])  # fmt: skip
-    got = batch.run("b2_t_baro_lookup", p[:, None], 2)
-    pl = p.tolist()
-    assert got[:, 0].tolist() == [altitude_from_pressure(x) for x in pl]
-    assert got[:, 1].tolist() == [int(pressure_in_range(x)) for x in pl]
+    exp = [(altitude_from_pressure(x), int(pressure_in_range(x))) for x in p.tolist()]
+    return p[:, None], np.array(exp, dtype=np.int64)
+
+
+def test_baro_lookup_golden_and_200k_pressures(batch: Batch) -> None:
+    cases, expected = _baro_lookup_cases()
+    got = batch.run("b2_t_baro_lookup", cases, 2)
+    _same("baro lookup", cases, got, expected)
     golden = _golden("baro.json")["outputs"]["sweep_alt"]
-    assert got[: len(sweep), 0].tolist() == golden
+    assert got[: len(golden), 0].tolist() == golden
 
 
 def _baro_run(batch: Batch, cfg: BaroConfig, pressures: list[int], actions: list[int]) -> None:
@@ -192,7 +212,8 @@ def _pd_cfg(row: list[int]) -> PdConfig:
     return PdConfig(*row)
 
 
-def test_pd_golden_and_100k_random_cases(batch: Batch) -> None:
+@functools.cache
+def _pd_cases() -> Cases:
     rng = np.random.default_rng(4)
     g = _golden("pd.json")
     gcfg = np.array([pd_cfg_words(PdConfig(**g["inputs"]["config"]))] * 300, dtype=np.int64)
@@ -204,32 +225,45 @@ def test_pd_golden_and_100k_random_cases(batch: Batch) -> None:
     sig = np.where(rng.random((N, 1)) < 0.4, small, sig)
     state = np.stack([edge_ints(rng, N), rng.integers(0, 2, N)], 1)
     cases = np.concatenate([gcases, np.concatenate([cfgs, state, sig], 1)])
-    got = batch.run("b2_t_pd", cases, 12).tolist()
-    for k, row in enumerate(cases.tolist()):
+    exp = []
+    for row in cases.tolist():
         cfg = _pd_cfg(row[:15])
         st, o = pd_step(cfg, PdState(row[15], bool(row[16])), PdInputs(*row[17:26]))
         m = o.mix
-        exp = [st.alt_prev, int(st.primed), o.pitch_err, o.alt_err, o.climb, m.tail_cmd,
-               m.tail_rot_cmd, m.servo_left_us, m.servo_right_us, m.ccr_left, m.ccr_right,
-               int(m.saturated)]  # fmt: skip
-        assert got[k] == exp, f"case {k}: {row}"
-    gout = g["outputs"]
-    assert [r[2] for r in got[:300]] == gout["pitch_err"]
-    assert [r[7] for r in got[:300]] == gout["left_us"]
-    assert [r[11] for r in got[:300]] == gout["saturated"]
+        exp.append([st.alt_prev, int(st.primed), o.pitch_err, o.alt_err, o.climb, m.tail_cmd,
+                    m.tail_rot_cmd, m.servo_left_us, m.servo_right_us, m.ccr_left, m.ccr_right,
+                    int(m.saturated)])  # fmt: skip
+    return cases, np.array(exp, dtype=np.int64)
+
+
+def test_pd_golden_and_100k_random_cases(batch: Batch) -> None:
+    cases, expected = _pd_cases()
+    got_array = batch.run("b2_t_pd", cases, 12)
+    _same("pd_step", cases, got_array, expected)
+    got = got_array[:300].tolist()
+    gout = _golden("pd.json")["outputs"]
+    assert [r[2] for r in got] == gout["pitch_err"]
+    assert [r[7] for r in got] == gout["left_us"]
+    assert [r[11] for r in got] == gout["saturated"]
     assert len(PD_FIELDS) == 9
 
 
-def test_mix_100k_random_cases(batch: Batch) -> None:
+@functools.cache
+def _mix_cases() -> Cases:
     rng = np.random.default_rng(5)
     cases = np.concatenate([_random_pd_cfgs(rng, N), edge_ints(rng, N, extra=[34315])[:, None],
                             edge_ints(rng, N, extra=[17157])[:, None]], 1)  # fmt: skip
-    got = batch.run("b2_t_mix", cases, 7).tolist()
-    for k, row in enumerate(cases.tolist()):
+    exp = []
+    for row in cases.tolist():
         m = mix(_pd_cfg(row[:15]), row[15], row[16])
-        exp = [m.tail_cmd, m.tail_rot_cmd, m.servo_left_us, m.servo_right_us, m.ccr_left,
-               m.ccr_right, int(m.saturated)]  # fmt: skip
-        assert got[k] == exp, f"case {k}: {row}"
+        exp.append([m.tail_cmd, m.tail_rot_cmd, m.servo_left_us, m.servo_right_us, m.ccr_left,
+                    m.ccr_right, int(m.saturated)])  # fmt: skip
+    return cases, np.array(exp, dtype=np.int64)
+
+
+def test_mix_100k_random_cases(batch: Batch) -> None:
+    cases, expected = _mix_cases()
+    _same("mix", cases, batch.run("b2_t_mix", cases, 7), expected)
 
 
 def test_servo_mapping_100k_cases_each(batch: Batch) -> None:
@@ -255,30 +289,42 @@ def test_servo_mapping_100k_cases_each(batch: Batch) -> None:
 # ------------------------------------------------------------------ state machine, prearm
 
 
-def test_state_machine_every_state_and_16_bit_mask(batch: Batch) -> None:
-    """7 states x 65 536 masks (the 10 condition bits and 6 unused ones): 458 752 cases."""
+@functools.cache
+def _state_machine_cases() -> Cases:
     s, m = np.meshgrid(np.arange(7), np.arange(1 << 16), indexing="ij")
     cases = np.stack([s.ravel(), m.ravel()], 1)
+    return cases, np.array([list(map(int, next_state_mask(a, b))) for a, b in cases.tolist()])
+
+
+def test_state_machine_every_state_and_16_bit_mask(batch: Batch) -> None:
+    """7 states x 65 536 masks (the 10 condition bits and 6 unused ones): 458 752 cases."""
+    cases, expected = _state_machine_cases()
     got = batch.run("b2_t_next_state", cases, 2, chunk=1 << 16)
-    exp = np.array([list(map(int, next_state_mask(a, b))) for a, b in cases.tolist()])
-    assert np.array_equal(got, exp)
+    _same("next_state", cases, got, expected)
     golden = _golden("state_machine.json")["outputs"]
     for state, name in enumerate(("BOOT", "IDLE", "REFERENCE_LOADED", "ARMED", "FLYING",
                                   "DONE", "ABORT")):  # fmt: skip
         assert got[state << 16 : (state << 16) + 1024].tolist() == golden[name]
 
 
-def test_prearm_100k_cases(batch: Batch) -> None:
+@functools.cache
+def _prearm_cases() -> Cases:
     rng = np.random.default_rng(7)
     flags = rng.integers(0, 16, N)
     vals = np.stack([edge_ints(rng, N, extra=[983040]) for _ in range(5)], 1)
     window = np.where(rng.random(N) < 0.3, 0, vals[:, 4])
     cases = np.concatenate([flags[:, None], vals[:, :4], window[:, None]], 1)
-    got = batch.run("b2_t_prearm", cases, 1)[:, 0].tolist()
-    for k, (f, acc, thr, pitch, launch, win) in enumerate(cases.tolist()):
+    exp = []
+    for f, acc, thr, pitch, launch, win in cases.tolist():
         fails = prearm_checks(
             in_reference_loaded=bool(f & 1), reference_valid=bool(f & 2),
             sensors_ok=bool(f & 4), baro_in_range=bool(f & 8), acc_x=acc,
             trigger_threshold=thr, pitch=pitch, launch_pitch=launch, pitch_window=win,
         )  # fmt: skip
-        assert got[k] == sum(1 << (int(x) - 1) for x in fails), cases[k]
+        exp.append(sum(1 << (int(x) - 1) for x in fails))
+    return cases, np.array(exp, dtype=np.int64)[:, None]
+
+
+def test_prearm_100k_cases(batch: Batch) -> None:
+    cases, expected = _prearm_cases()
+    _same("prearm_checks", cases, batch.run("b2_t_prearm", cases, 1), expected)

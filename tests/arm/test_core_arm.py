@@ -1,10 +1,15 @@
 """The whole control tick: C ``b2_core_step`` on the emulated Cortex-M4 against the Python
 ``core_step``, state and outputs bit for bit, on the golden flights and on 100 000+ ticks of
-seeded random flights; and ``ArmCore`` as a drop-in (same dataclasses in and out)."""
+seeded random flights; and ``ArmCore`` as a drop-in (same dataclasses in and out).
+
+The Python side of a batch flight is run once per session and kept as one digest per tick
+(of the outputs' ``repr``, the packed state and, every 97th tick, the state's ``repr``); each
+toolchain's build is compared with it, and a difference is explained tick by tick."""
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import struct
 
@@ -53,9 +58,42 @@ def _golden_flight(name: str) -> Flight:
     return Flight(_config_from_dict(d["config"]), ref, tuple(ticks), (True,) * len(ticks))
 
 
-def _run_batch(batch: Batch, fl: Flight) -> set[tuple[int, int]]:
+def _digest(out: str, packed_state: bytes, state: str) -> bytes:
+    return hashlib.blake2b(f"{out}\0{state}".encode() + packed_state, digest_size=16).digest()
+
+
+_PYTHON_RUNS: dict[str, tuple[list[bytes], set[tuple[int, int]]]] = {}
+
+
+def _python_run(key: str, fl: Flight) -> tuple[list[bytes], set[tuple[int, int]]]:
+    """The Python core over the flight: a digest per tick and the (state, reason) pairs seen;
+    computed once per ``key`` and shared by the toolchains' copies of a test."""
+    if key not in _PYTHON_RUNS:
+        st = core_init(fl.cfg)
+        digests, seen = [], set()
+        for k, (inp, p) in enumerate(zip(fl.ticks, fl.ref_present, strict=True)):
+            st, out = core_step(fl.cfg, st, inp, fl.ref if p else None)
+            digests.append(_digest(repr(out), pack_state(st), repr(st) if k % 97 == 0 else ""))
+            seen.add((out.state, out.reason))
+        _PYTHON_RUNS[key] = (digests, seen)
+    return _PYTHON_RUNS[key]
+
+
+def _explain(fl: Flight, tick: int, c_out: str, c_state: str) -> str:
+    """Where the C differs from the Python at ``tick``: the Python core rerun up to it."""
+    st = core_init(fl.cfg)
+    for inp, p in zip(fl.ticks[: tick + 1], fl.ref_present[: tick + 1], strict=True):
+        st, out = core_step(fl.cfg, st, inp, fl.ref if p else None)
+    where = f"tick {tick} ({fl.ticks[tick]}, ref={'yes' if fl.ref_present[tick] else 'None'})"
+    return (
+        f"{where}:\n outputs C {c_out}\n      Python {out!r}\n state C {c_state}\n    Python {st!r}"
+    )
+
+
+def _run_batch(batch: Batch, key: str, fl: Flight) -> set[tuple[int, int]]:
     """All ticks of a flight through b2_t_core_seq, compared tick by tick with core_step;
     returns the (state, reason) pairs seen."""
+    expected, seen = _python_run(key, fl)
     m = batch.m
     store = m.image.addr("b2_ref_store")
     size = m.image.addr("b2_ref_store_end") - store
@@ -63,10 +101,8 @@ def _run_batch(batch: Batch, fl: Flight) -> set[tuple[int, int]]:
     batch.write(store, blob)
     batch.write(REFD, desc)
     batch.write(CFG, pack_cfg(fl.cfg))
-    st = core_init(fl.cfg)
-    batch.write(STATE, pack_state(st))
+    batch.write(STATE, pack_state(core_init(fl.cfg)))
     window = fl.cfg.baro.window
-    seen: set[tuple[int, int]] = set()
     for k0 in range(0, len(fl.ticks), CHUNK):
         part = fl.ticks[k0 : k0 + CHUNK]
         pres = fl.ref_present[k0 : k0 + CHUNK]
@@ -80,22 +116,21 @@ def _run_batch(batch: Batch, fl: Flight) -> set[tuple[int, int]]:
         batch.call("b2_t_core_seq", JOB)
         outs = batch.read(OUT_BASE, n * TICK_OUTPUTS.size)
         states = batch.read(states_at, n * CORE_STATE.size)
-        for k, (inp, p) in enumerate(zip(part, pres, strict=True)):
-            st, out = core_step(fl.cfg, st, inp, fl.ref if p else None)
-            c_out = unpack_outputs(outs[k * TICK_OUTPUTS.size : (k + 1) * TICK_OUTPUTS.size])
+        for k in range(n):
+            tick = k0 + k
+            c_out = repr(unpack_outputs(outs[k * TICK_OUTPUTS.size : (k + 1) * TICK_OUTPUTS.size]))
             c_raw = states[k * CORE_STATE.size : (k + 1) * CORE_STATE.size]
-            where = f"tick {k0 + k} ({inp}, ref={'yes' if p else 'None'})"
-            assert repr(c_out) == repr(out), where
-            seen.add((out.state, out.reason))
-            if c_raw != pack_state(st) or k % 97 == 0:
-                assert repr(unpack_state(c_raw, window)) == repr(st), where
+            c_state = repr(unpack_state(c_raw, window)) if tick % 97 == 0 else ""
+            if _digest(c_out, c_raw, c_state) != expected[tick]:
+                c_state = repr(unpack_state(c_raw, window))
+                raise AssertionError(_explain(fl, tick, c_out, c_state))
     assert len(fl.ticks) > 0
     return seen
 
 
 @pytest.mark.parametrize("name", GOLDEN_FLIGHTS)
 def test_golden_flights_batch(batch: Batch, name: str) -> None:
-    seen = _run_batch(batch, _golden_flight(name))
+    seen = _run_batch(batch, name, _golden_flight(name))
     assert {s for s, _ in seen} >= {2, 3, 4}
 
 
@@ -104,7 +139,7 @@ def test_100k_ticks_of_random_flights(batch: Batch) -> None:
     total = 0
     for seed in range(26):
         fl = random_flight(seed, 4000)
-        seen |= _run_batch(batch, fl)
+        seen |= _run_batch(batch, f"random {seed}", fl)
         total += len(fl.ticks)
     assert total >= 100_000
     # every transition's reason was taken at least once, every state reached
