@@ -29,18 +29,21 @@ from firmware_emulator.arm.abi import (
 from firmware_emulator.arm.core import ArmCore, pack_ref_columns
 from firmware_emulator.arm.elf import ElfImage
 from firmware_emulator.arm.machine import ArmFaultError
-from firmware_emulator.core import CoreConfig, TickInputs, core_init, core_step
+from firmware_emulator.core import CoreConfig, Reason, TickInputs, core_init, core_step
 from firmware_emulator.core.baro import BaroConfig
 from tests.arm.flights import Flight, random_flight
 from tests.arm.harness import CTX_BASE, IN_BASE, OUT_BASE, Batch
 from tests.firmware_core.make_golden import (
     GOLDEN_DIR,
-    TICK_FIELDS,
+    V1_TICK_FIELDS,
     _config_from_dict,
     _ref_from_dict,
 )
 
-GOLDEN_FLIGHTS = ("core_nominal.json", "core_abort.json", "core_timeout.json")
+GOLDEN_FLIGHTS = (
+    "core_nominal.json", "core_abort.json", "core_timeout.json", "core_turn.json",
+    "core_roll_abort.json",
+)  # fmt: skip
 JOB, CFG, STATE, REFD = CTX_BASE, CTX_BASE + 64, CTX_BASE + 256, CTX_BASE + 1024
 CHUNK = 2000
 
@@ -49,7 +52,7 @@ def _golden_flight(name: str) -> Flight:
     d = json.loads((GOLDEN_DIR / name).read_text())["inputs"]
     ticks = []
     for row in d["ticks"]:
-        kw = dict(zip(TICK_FIELDS, row, strict=True))
+        kw = dict(zip(d.get("tick_fields", V1_TICK_FIELDS), row, strict=True))
         for b in ("sensor_fresh", "arm_request", "disarm_request", "clear_request", "boot_done"):
             kw[b] = bool(kw[b])
         ticks.append(TickInputs(**kw))
@@ -62,20 +65,23 @@ def _digest(out: str, packed_state: bytes, state: str) -> bytes:
     return hashlib.blake2b(f"{out}\0{state}".encode() + packed_state, digest_size=16).digest()
 
 
-_PYTHON_RUNS: dict[str, tuple[list[bytes], set[tuple[int, int]]]] = {}
+PythonRun = tuple[list[bytes], set[tuple[int, int]], int]
+_PYTHON_RUNS: dict[str, PythonRun] = {}
 
 
-def _python_run(key: str, fl: Flight) -> tuple[list[bytes], set[tuple[int, int]]]:
-    """The Python core over the flight: a digest per tick and the (state, reason) pairs seen;
-    computed once per ``key`` and shared by the toolchains' copies of a test."""
+def _python_run(key: str, fl: Flight) -> PythonRun:
+    """The Python core over the flight: a digest per tick, the (state, reason) pairs seen and
+    the ticks the bank loop ran; computed once per ``key`` and shared by the toolchains'
+    copies of a test."""
     if key not in _PYTHON_RUNS:
         st = core_init(fl.cfg)
-        digests, seen = [], set()
+        digests, seen, banked = [], set(), 0
         for k, (inp, p) in enumerate(zip(fl.ticks, fl.ref_present, strict=True)):
             st, out = core_step(fl.cfg, st, inp, fl.ref if p else None)
             digests.append(_digest(repr(out), pack_state(st), repr(st) if k % 97 == 0 else ""))
             seen.add((out.state, out.reason))
-        _PYTHON_RUNS[key] = (digests, seen)
+            banked += out.lateral_active
+        _PYTHON_RUNS[key] = (digests, seen, banked)
     return _PYTHON_RUNS[key]
 
 
@@ -90,10 +96,10 @@ def _explain(fl: Flight, tick: int, c_out: str, c_state: str) -> str:
     )
 
 
-def _run_batch(batch: Batch, key: str, fl: Flight) -> set[tuple[int, int]]:
+def _run_batch(batch: Batch, key: str, fl: Flight) -> tuple[set[tuple[int, int]], int]:
     """All ticks of a flight through b2_t_core_seq, compared tick by tick with core_step;
-    returns the (state, reason) pairs seen."""
-    expected, seen = _python_run(key, fl)
+    returns the (state, reason) pairs seen and the ticks the bank loop ran."""
+    expected, seen, banked = _python_run(key, fl)
     m = batch.m
     store = m.image.addr("b2_ref_store")
     size = m.image.addr("b2_ref_store_end") - store
@@ -125,25 +131,30 @@ def _run_batch(batch: Batch, key: str, fl: Flight) -> set[tuple[int, int]]:
                 c_state = repr(unpack_state(c_raw, window))
                 raise AssertionError(_explain(fl, tick, c_out, c_state))
     assert len(fl.ticks) > 0
-    return seen
+    return seen, banked
 
 
 @pytest.mark.parametrize("name", GOLDEN_FLIGHTS)
 def test_golden_flights_batch(batch: Batch, name: str) -> None:
-    seen = _run_batch(batch, name, _golden_flight(name))
+    seen, banked = _run_batch(batch, name, _golden_flight(name))
     assert {s for s, _ in seen} >= {2, 3, 4}
+    assert (banked > 0) == (name in ("core_turn.json", "core_roll_abort.json"))
 
 
 def test_100k_ticks_of_random_flights(batch: Batch) -> None:
     seen: set[tuple[int, int]] = set()
-    total = 0
-    for seed in range(26):
-        fl = random_flight(seed, 4000)
-        seen |= _run_batch(batch, f"random {seed}", fl)
+    total = banked = 0
+    for seed in range(34):
+        fl = random_flight(seed, 4000, turn=seed >= 26)  # the last 8: banked turns
+        s, b = _run_batch(batch, f"random {seed}", fl)
+        seen |= s
+        banked += b
         total += len(fl.ticks)
     assert total >= 100_000
-    # every transition's reason was taken at least once, every state reached
-    assert {r for _, r in seen} == set(range(13)), sorted(seen)
+    # every transition's reason was taken at least once (the roll abort too), every state
+    # reached, and the bank loop ran on thousands of those ticks
+    assert {r for _, r in seen} == {int(r) for r in Reason}, sorted(seen)
+    assert banked > 2000
     assert {s for s, _ in seen} >= set(range(1, 7))
 
 
@@ -208,4 +219,4 @@ def test_runaway_call_is_an_arm_fault(arm_image: ElfImage) -> None:
 
 
 def test_abi_sizes_match_the_c_structs() -> None:
-    assert (CORE_STATE.size, TICK_INPUTS.size, TICK_OUTPUTS.size) == (376, 32, 112)
+    assert (CORE_STATE.size, TICK_INPUTS.size, TICK_OUTPUTS.size) == (400, 48, 168)
