@@ -1,9 +1,12 @@
 """The bank loop (``firmware_emulator/core/lateral.py``) in C on the emulated Cortex-M4 against
 the Python block, bit for bit: 200 000 random and edge cases of configuration and inputs
 (INT32 extremes, angles around +-pi and beyond, saturating gains), and the angle wrap alone
-on 100 000 more."""
+on 100 000 more. The cases and the Python results are made once per session and compared
+with each toolchain's build."""
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -46,22 +49,27 @@ def _inputs(rng: np.random.Generator, n: int) -> np.ndarray:
     return np.stack(cols, 1)
 
 
-def test_lateral_block_200k_cases_bit_identical(batch: Batch) -> None:
+@functools.cache
+def _lateral_cases() -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(19)
     cases = np.concatenate([_configs(rng, N), _inputs(rng, N)], 1)
-    got = batch.run("b2_t_lateral", cases, 7).tolist()
-    mismatches = []
-    for k, row in enumerate(cases.tolist()):
-        cfg = LateralConfig(*row[:8])
-        o = lateral_step(cfg, LateralInputs(*row[8:17]))
-        exp = [o.yaw_rel, o.roll_err, o.yaw_err, o.bank, o.tail_rot, o.retract_r, o.retract_l]
-        if got[k] != exp:
-            mismatches.append((k, row, got[k], exp))
-    assert not mismatches, mismatches[:3]
+    exp = []
+    for row in cases.tolist():
+        o = lateral_step(LateralConfig(*row[:8]), LateralInputs(*row[8:17]))
+        exp.append([o.yaw_rel, o.roll_err, o.yaw_err, o.bank, o.tail_rot, o.retract_r,
+                    o.retract_l])  # fmt: skip
+    return cases, np.array(exp, dtype=np.int64)
+
+
+def test_lateral_block_200k_cases_bit_identical(batch: Batch) -> None:
+    cases, expected = _lateral_cases()
+    got = batch.run("b2_t_lateral", cases, 7)
+    bad = np.flatnonzero((got != expected).any(axis=1))
+    assert bad.size == 0, [(k, cases[k].tolist(), got[k].tolist(), expected[k].tolist())
+                           for k in bad[:3]]  # fmt: skip
     # the cases did cross what they should: saturated sums, wrapped headings, both clamps
-    yaw_err = np.array(got)[:, 2]
-    assert np.all(np.abs(yaw_err) <= PI)
-    assert (np.array(got)[:, 5] == 0).any() and (np.array(got)[:, 3] == fp.INT32_MAX).any()
+    assert np.all(np.abs(got[:, 2]) <= PI)
+    assert (got[:, 5] == 0).any() and (got[:, 3] == fp.INT32_MAX).any()
 
 
 def test_angle_wrap_100k_cases(batch: Batch) -> None:
