@@ -163,6 +163,8 @@ def test_command_denied_names_the_cause_before_or_after_the_ack() -> None:
 
 def test_command_without_answer_times_out_after_three_retries() -> None:
     peer = CommandPeer([])
-    with pytest.raises(LinkTimeout, match="no COMMAND_ACK for COMPONENT_ARM_DISARM after 3 retries"):
+    with pytest.raises(
+        LinkTimeout, match="no COMMAND_ACK for COMPONENT_ARM_DISARM after 3 retries"
+    ):
         run(peer, commands.arm(False, timeout_s=0.3))
     assert len(peer.received) == 4
