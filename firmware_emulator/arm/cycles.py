@@ -87,7 +87,7 @@ def _count_regs(item: str) -> int:
 
 
 class CycleModel:
-    """Per-block worst-case cycles for the image of an ``objdump -d`` listing."""
+    """Per-block worst-case cycles from the image's listing (``core.dis``, objdump's layout)."""
 
     def __init__(self, listing: str) -> None:
         self.insns: dict[int, tuple[int, str]] = {}  # address -> (cycles, mnemonic)

@@ -2,9 +2,9 @@
 
 Enough to load the core's image the way a flash programmer would (segments at their load
 address, ``p_paddr``), to find functions and data by name, and to disassemble it: the code
-sections and the ARM mapping symbols (``$t`` Thumb code, ``$d`` data, ARM ELF ABI 4.5.5) that
-tell instructions from the literal pools between them, and ``.comment`` (which compiler made
-the image). No dependency beyond struct.
+sections and the ARM mapping symbols (``$t`` Thumb code, ``$d`` data; AAELF32, "Mapping
+symbols") that tell instructions from the literal pools between them, and ``.comment``
+(which compiler made the image). No dependency beyond struct.
 """
 
 from __future__ import annotations
@@ -56,10 +56,10 @@ class ElfImage:
     entry: int
     segments: tuple[Segment, ...]
     symbols: dict[str, Symbol]
-    code: tuple[CodeSection, ...] = ()  # SHF_EXECINSTR sections, in address order
+    code: tuple[CodeSection, ...]  # SHF_EXECINSTR sections, in address order
     #: (address, "t" | "d" | "a"): where Thumb code, data or ARM code starts (sorted)
-    mapping: tuple[tuple[int, str], ...] = ()
-    comment: str = ""  # the .comment section: compiler and linker identification strings
+    mapping: tuple[tuple[int, str], ...]
+    comment: str  # the .comment section: compiler and linker identification strings
 
     def addr(self, name: str) -> int:
         """Address of a symbol with the Thumb bit cleared; KeyError naming it if absent."""
