@@ -102,30 +102,19 @@ def write_atomic(path: str | Path, data: bytes | str, *, mode: int = 0o666) -> P
     """Write ``data`` to ``path`` atomically (see the module docstring); returns the path.
 
     ``mode`` is filtered by the umask (0o600 for a secret, whatever the umask)."""
-    target = Path(path)
-    raw = data.encode() if isinstance(data, str) else data
-    tmp = _temp_name(target)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(raw)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    _fsync_dir(target.parent)
-    return target
+    with atomic_path(path, mode=mode) as tmp:
+        tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+    return Path(path)
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
+def atomic_path(path: str | Path, *, mode: int = 0o666) -> Iterator[Path]:
     """A temporary path beside ``path`` for a writer that wants a file name (matplotlib,
-    pyarrow, scipy); renamed over ``path`` when the block ends without an error."""
+    pyarrow, scipy); flushed to disk and renamed over ``path`` when the block ends without
+    an error, removed when it raises. ``mode`` is filtered by the umask."""
     target = Path(path)
     tmp = _temp_name(target)
-    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # umask applies
+    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode))
     try:
         yield tmp
         with open(tmp, "rb+") as f:
