@@ -101,6 +101,81 @@ class MavSeverity(enum.IntEnum):
     DEBUG = 7
 
 
+class MavParamType(enum.IntEnum):
+    """``MAV_PARAM_TYPE`` (common.xml): the ``param_type`` of PARAM_VALUE / PARAM_SET."""
+
+    UINT8 = 1
+    INT8 = 2
+    UINT16 = 3
+    INT16 = 4
+    UINT32 = 5
+    INT32 = 6
+    UINT64 = 7
+    INT64 = 8
+    REAL32 = 9
+    REAL64 = 10
+
+
+class MavParamError(enum.IntEnum):
+    """``MAV_PARAM_ERROR`` (common.xml, work in progress there): PARAM_ERROR's ``error``."""
+
+    DOES_NOT_EXIST = 1
+    VALUE_OUT_OF_RANGE = 2
+    PERMISSION_DENIED = 3
+    COMPONENT_NOT_FOUND = 4
+    READ_ONLY = 5
+
+
+class MavProtocolCapability(enum.IntFlag):
+    """The ``MAV_PROTOCOL_CAPABILITY`` bits (standard.xml) the flight computer declares in
+    AUTOPILOT_VERSION, and the ones it must not (checked by its tests)."""
+
+    COMMAND_INT = 8
+    PARAM_ENCODE_BYTEWISE = 16
+    FTP = 32
+    MAVLINK2 = 8192
+    PARAM_ENCODE_C_CAST = 131072
+
+
+class MavType(enum.IntEnum):
+    """``MAV_TYPE`` (minimal.xml): what the vehicle is."""
+
+    FLAPPING_WING = 16
+
+
+class MavAutopilot(enum.IntEnum):
+    """``MAV_AUTOPILOT`` (minimal.xml): which flight stack's conventions apply."""
+
+    GENERIC = 0
+
+
+class MavModeFlag(enum.IntFlag):
+    """``MAV_MODE_FLAG`` (minimal.xml): HEARTBEAT's ``base_mode`` bits."""
+
+    CUSTOM_MODE_ENABLED = 1
+    HIL_ENABLED = 32
+    SAFETY_ARMED = 128
+
+
+class MavState(enum.IntEnum):
+    """``MAV_STATE`` (minimal.xml): HEARTBEAT's ``system_status``."""
+
+    BOOT = 1
+    STANDBY = 3
+    ACTIVE = 4
+    CRITICAL = 5
+
+
+class FirmwareVersionType(enum.IntEnum):
+    """``FIRMWARE_VERSION_TYPE`` (standard.xml): the low byte of ``flight_sw_version``."""
+
+    DEV = 0
+    ALPHA = 64
+    BETA = 128
+    RC = 192
+    OFFICIAL = 255
+
+
 # --- ids (docs/architecture.md) -------------------------------------------------------------
 #: The flight computer: system 1, ``MAV_COMP_ID_AUTOPILOT1``.
 FC_SYSID = 1
@@ -120,3 +195,10 @@ STAGED_PATH = "/ref/staged.b2r"
 ACTIVE_PATH = "/ref/active.b2r"
 #: The signing key: never readable over FTP.
 SIGNING_PATH = "/signing.bin"
+#: Component metadata, read-only: the general file (at a well-known path, see
+#: docs/firmware.md) names the parameter file by its ``mftp://`` URI.
+METADATA_GENERAL_PATH = "/component_metadata/general.json.xz"
+METADATA_PARAMETERS_PATH = "/component_metadata/parameters.json.xz"
+#: ``COMP_METADATA_TYPE_PARAMETER`` of upstream common.xml (the enum is not in the common.xml
+#: this project builds against, so no test can check it against the XML here).
+COMP_METADATA_TYPE_PARAMETER = 1

@@ -1,15 +1,20 @@
 """Parameters: the MAVLink parameter protocol over the control core's ``CoreConfig``.
 
-Every parameter is an ``int32`` (``MAV_PARAM_TYPE_INT32``) sent with the **byte-wise**
-encoding (``MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE``): the int32's four bytes are the
-four bytes of PARAM_VALUE's / PARAM_SET's float field, never a numeric cast. Language
-bindings that pass the float through a double (pymavlink, this codec) keep every bit
-pattern except float32 signalling NaNs, which are int32 values in -8388607..-4194305 and
-2139095041..2143289343; every parameter's range avoids them (checked at import).
+Every parameter travels as ``MAV_PARAM_TYPE_REAL32`` in engineering units; the conversion to
+the integers the core keeps is the table's (``services/param_table.py``), so every stock
+ground station reads and sets the same numbers: REAL32 values are the same under the
+C-cast and the byte-wise encodings, and AUTOPILOT_VERSION declares C-cast.
 
-The table (names, units, ranges, defaults) is :data:`PARAMS`; ``docs/firmware.md`` lists it.
-Values live in flash as ``/params.bin`` (magic ``B2PM``, version, count, (name, int32) pairs,
-CRC32), written atomically on every accepted set, read at boot.
+PARAM_REQUEST_LIST, PARAM_REQUEST_READ (by index, or by name when the index is negative)
+and PARAM_SET are answered with PARAM_VALUE. A PARAM_SET that is refused is answered as
+ArduPilot does, with a STATUSTEXT naming the cause and the PARAM_VALUE of the value kept,
+and, where ``MAV_PARAM_ERROR`` has a code for the cause, a PARAM_ERROR to the sender as
+PX4 sends it (an unknown name gets PARAM_ERROR ``DOES_NOT_EXIST`` and a STATUSTEXT only).
+
+Flash keeps the stored integers, not floats: ``/params.bin`` (magic ``B2PM``, version, count,
+(name, int32) pairs, CRC32), written atomically before a new value takes effect, read at
+boot; a reboot therefore never re-rounds a value. A write that fails (full flash, I/O error)
+refuses the set: RAM and flash keep the old value.
 """
 
 from __future__ import annotations
@@ -17,100 +22,33 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from firmware_emulator.board.flash import FlashStore
-from firmware_emulator.core import CoreConfig, FcState, core_init
-from firmware_emulator.core.baro import MAX_WINDOW, BaroConfig
-from firmware_emulator.core.pd import PdConfig
+from firmware_emulator.core import BaroConfig, CoreConfig, FcState, PdConfig, core_init
 from firmware_emulator.core.trigger import TriggerConfig
 from firmware_emulator.mavlink import Frame
-from firmware_emulator.services import SEV_ERROR, SEV_WARNING, Out, statustext, statustexts
+from firmware_emulator.services import Out, statustexts
+from firmware_emulator.services.param_table import INDEX, PARAMS, ParamDef, ValueRefused
+from protocols.wire import MavParamError, MavParamType, MavSeverity
 
-MAV_PARAM_TYPE_INT32 = 6
 PARAMS_PATH = "/params.bin"
 _MAGIC = b"B2PM"
 _VERSION = 1
 _HEAD = struct.Struct("<4sHH")
 _ENTRY = struct.Struct("<16si")
-_Q16 = 1 << 16
-_SNAN_RANGES = ((-8388607, -4194305), (2139095041, 2143289343))
 
 
 @dataclass(frozen=True, slots=True)
-class ParamDef:
-    name: str
-    default: int
-    minimum: int
-    maximum: int
-    units: str
-    description: str
-    allowed: tuple[int, ...] = ()  # when set, only these values
+class Refusal:
+    """Why a value was not taken; ``error`` is the PARAM_ERROR code, if the XML has one."""
 
-
-def _p(name: str, default: int, rng: tuple[int, int], units: str, text: str) -> ParamDef:
-    return ParamDef(name, default, rng[0], rng[1], units, text)
-
-
-_D = CoreConfig()
-#: The parameter table, in index order.
-PARAMS: tuple[ParamDef, ...] = (
-    _p("PD_KP_PITCH", _D.pd.kp_pitch, (0, 16 * _Q16), "Q16.16 rad/rad", "tail per pitch error"),
-    _p("PD_KD_PITCH", _D.pd.kd_pitch, (0, 16 * _Q16), "Q16.16 rad/(rad/s)", "tail per pitch rate"),
-    _p("PD_KP_ALT", _D.pd.kp_alt, (0, 16 * _Q16), "Q16.16 rad/m", "tail per altitude error"),
-    _p("PD_KD_ALT", _D.pd.kd_alt, (0, 16 * _Q16), "Q16.16 rad/(m/s)", "tail per climb error"),
-    replace(
-        _p("TAIL_SIGN", _D.pd.tail_sign, (-1, 1), "-", "+1: positive tail pitches nose up"),
-        allowed=(-1, 1),
-    ),
-    _p("TAIL_LIM", _D.pd.tail_max, (0, 102944), "Q16.16 rad", "tail pitch saturation +-"),
-    _p("TAIL_ROT_LIM", _D.pd.tail_rot_max, (0, 102944), "Q16.16 rad", "tail rotation limit +-"),
-    _p("SRV_TRIM_L", _D.pd.trim_left_us, (-200, 200), "us", "left servo trim"),
-    _p("SRV_TRIM_R", _D.pd.trim_right_us, (-200, 200), "us", "right servo trim"),
-    replace(_p("SRV_DIR_L", 1, (-1, 1), "-", "left servo direction"), allowed=(-1, 1)),
-    replace(_p("SRV_DIR_R", 1, (-1, 1), "-", "right servo direction"), allowed=(-1, 1)),
-    _p("SRV_MIN", _D.pd.servo_min_us, (1000, 1500), "us", "servo pulse lower limit"),
-    _p("SRV_MAX", _D.pd.servo_max_us, (1500, 2000), "us", "servo pulse upper limit"),
-    _p("THR_MAX", _D.throttle_max_us, (1000, 2000), "us", "ESC pulse at full throttle"),
-    _p("TRIG_ACC", _D.trigger.threshold, (_Q16, 160 * _Q16), "Q16.16 m/s^2", "launch x-accel"),
-    _p("TRIG_COUNT", _D.trigger.count, (1, 50), "samples", "consecutive samples above TRIG_ACC"),
-    _p("BARO_WIN", _D.baro.window, (1, MAX_WINDOW), "samples", "altitude moving-average window"),
-    _p("BARO_ZERO_N", _D.baro.zero_samples, (1, 200), "samples", "readings averaged for zero"),
-    _p("PITCH_ABORT", _D.pitch_abort_limit, (1, 205887), "Q16.16 rad", "abort above |pitch|"),
-    _p("SENS_TO", _D.sensor_timeout_ticks, (1, 100), "ticks (10 ms)", "sensor timeout"),
-    _p("ARM_PITCH_WIN", _D.prearm_pitch_window, (0, 102944), "Q16.16 rad", "pre-arm window, 0 off"),
-)
-INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}
-
-
-def _check_table() -> None:
-    for p in PARAMS:
-        if len(p.name) > 16:
-            raise ValueError(f"parameter name {p.name!r} longer than 16 characters")
-        if not p.minimum <= p.default <= p.maximum:
-            raise ValueError(f"{p.name}: default {p.default} outside {p.minimum}..{p.maximum}")
-        for lo, hi in _SNAN_RANGES:
-            if p.minimum <= hi and lo <= p.maximum:
-                raise ValueError(f"{p.name}: range reaches float32 sNaN patterns {lo}..{hi}")
-
-
-_check_table()
-
-
-def encode_bytewise(value: int) -> float:
-    """int32 -> the float whose four bytes are the int32's (PARAM_ENCODE_BYTEWISE)."""
-    f: float = struct.unpack("<f", struct.pack("<i", value))[0]
-    return f
-
-
-def decode_bytewise(value: float) -> int:
-    """PARAM_SET's float field -> the int32 in its four bytes."""
-    i: int = struct.unpack("<i", struct.pack("<f", value))[0]
-    return i
+    text: str
+    error: MavParamError | None = None
 
 
 def config_from(values: Mapping[str, int]) -> CoreConfig:
-    """The core configuration these parameter values describe (validated by the core)."""
+    """The core configuration these stored values describe (validated by the core)."""
     v = values
     pd = PdConfig(
         kp_pitch=v["PD_KP_PITCH"],
@@ -139,22 +77,14 @@ def config_from(values: Mapping[str, int]) -> CoreConfig:
     )
 
 
-def check_value(p: ParamDef, value: int) -> str | None:
-    """Why ``value`` is refused for ``p`` (None: acceptable on its own)."""
-    if p.allowed and value not in p.allowed:
-        return f"{p.name}={value} refused: allowed {', '.join(map(str, p.allowed))}"
-    if not p.minimum <= value <= p.maximum:
-        return f"{p.name}={value} refused: range {p.minimum}..{p.maximum}"
-    return None
-
-
 class ParamTable:
-    """RAM copy of the parameters, backed by ``/params.bin`` in flash."""
+    """RAM copy of the stored values (int32, the core's units), backed by ``/params.bin``."""
 
     def __init__(self, flash: FlashStore) -> None:
         self.flash = flash
         self.values: dict[str, int] = {p.name: p.default for p in PARAMS}
         self.version = 0  # bumps on every accepted change
+        self.flash_failures = 0
 
     def load(self) -> list[str]:
         """Read flash; returns problems found (each also meant for a STATUSTEXT)."""
@@ -171,9 +101,10 @@ class ParamTable:
             if p is None:
                 problems.append(f"params.bin: unknown {name} ignored")
                 continue
-            why = check_value(p, value)
-            if why:
-                problems.append(f"params.bin: {why}, default kept")
+            try:
+                p.check(value)
+            except ValueRefused as exc:
+                problems.append(f"params.bin: {name} stored {value}: {exc}, default kept")
                 continue
             self.values[name] = value
         try:
@@ -186,22 +117,33 @@ class ParamTable:
     def config(self) -> CoreConfig:
         return config_from(self.values)
 
-    def set(self, name: str, value: int) -> str | None:
-        """Apply and persist one value; returns why it was refused (None: accepted)."""
+    def si(self, name: str) -> float:
+        """The wire value of ``name`` (engineering units)."""
+        return PARAMS[INDEX[name]].si(self.values[name])
+
+    def set(self, name: str, value: float) -> Refusal | None:
+        """Convert, check, persist, then apply one wire value; the refusal, or None."""
         p = PARAMS[INDEX[name]]
-        why = check_value(p, value)
-        if why:
-            return why
+        try:
+            raw = p.encoding.to_raw(value)
+            p.check(raw)
+        except ValueRefused as exc:
+            return Refusal(f"{name}={value:g} refused: {exc}", MavParamError.VALUE_OUT_OF_RANGE)
+        if raw == self.values[name]:
+            return None
         trial = dict(self.values)
-        trial[name] = value
+        trial[name] = raw
         try:
             core_init(config_from(trial))
         except ValueError as exc:
-            return f"{name}={value} refused: {exc}"[:200]
-        if trial != self.values:
-            self.values = trial
-            self.version += 1
-            self.flash.write_atomic(PARAMS_PATH, _encode(self.values))
+            return Refusal(f"{name}={p.si(raw):g} refused: {exc}", MavParamError.VALUE_OUT_OF_RANGE)
+        try:
+            self.flash.write_atomic(PARAMS_PATH, _encode(trial))
+        except OSError as exc:
+            self.flash_failures += 1
+            return Refusal(f"{name} not set: flash write failed: {exc.strerror or exc}")
+        self.values = trial
+        self.version += 1
         return None
 
 
@@ -231,20 +173,20 @@ def _decode(data: bytes) -> list[tuple[str, int]]:
 
 
 class ParamService:
-    """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET -> PARAM_VALUE (+ STATUSTEXT)."""
+    """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET -> PARAM_VALUE (+ refusals)."""
 
     def __init__(self, table: ParamTable) -> None:
         self.table = table
-        self.refused = 0
+        self.refused = 0  # PARAM_SETs not taken, whatever the cause
 
     def value_out(self, index: int) -> Out:
-        p = PARAMS[index]
+        p: ParamDef = PARAMS[index]
         return Out(
             "PARAM_VALUE",
             {
                 "param_id": p.name.encode(),
-                "param_value": encode_bytewise(self.table.values[p.name]),
-                "param_type": MAV_PARAM_TYPE_INT32,
+                "param_value": self.table.si(p.name),
+                "param_type": MavParamType.REAL32,
                 "param_count": len(PARAMS),
                 "param_index": index,
             },
@@ -259,28 +201,62 @@ class ParamService:
             if idx < 0:
                 idx = INDEX.get(_name(f["param_id"]), -1)
             if not 0 <= idx < len(PARAMS):
-                return [statustext(SEV_WARNING, f"no parameter {_name(f['param_id'])!r}")]
+                return self._unknown(frame, f["param_index"])
             return [self.value_out(idx)]
         if frame.name == "PARAM_SET":
-            name = _name(f["param_id"])
-            idx = INDEX.get(name)
-            if idx is None:
-                self.refused += 1
-                return [statustext(SEV_WARNING, f"no parameter {name!r}")]
-            if f["param_type"] != MAV_PARAM_TYPE_INT32:
-                self.refused += 1
-                why = f"{name}: param_type {f['param_type']} refused, INT32 (6) only"
-                return [statustext(SEV_ERROR, why), self.value_out(idx)]
-            if fc_state in (FcState.ARMED, FcState.FLYING):
-                self.refused += 1
-                why = f"{name} not set: refused while {FcState(fc_state).name}"
-                return [statustext(SEV_ERROR, why), self.value_out(idx)]
-            refusal = self.table.set(name, decode_bytewise(f["param_value"]))
-            if refusal:
-                self.refused += 1
-                return [*statustexts(SEV_ERROR, refusal), self.value_out(idx)]
-            return [self.value_out(idx)]
+            return self._set(frame, fc_state)
         return []
+
+    def _set(self, frame: Frame, fc_state: int) -> list[Out]:
+        f = frame.fields
+        name = _name(f["param_id"])
+        idx = INDEX.get(name)
+        if idx is None:
+            self.refused += 1
+            return self._unknown(frame, -1)
+        refusal: Refusal | None
+        if f["param_type"] != MavParamType.REAL32:
+            refusal = Refusal(f"{name}: type {_type_name(f['param_type'])} refused, REAL32 only")
+        elif fc_state in (FcState.ARMED, FcState.FLYING):
+            refusal = Refusal(
+                f"{name} not set: refused while {FcState(fc_state).name}",
+                MavParamError.PERMISSION_DENIED,
+            )
+        else:
+            refusal = self.table.set(name, f["param_value"])
+        if refusal is None:
+            return [self.value_out(idx)]
+        self.refused += 1
+        outs = statustexts(MavSeverity.ERROR, refusal.text)
+        if refusal.error is not None:
+            outs.append(_param_error(frame, name, -1, refusal.error))
+        return [*outs, self.value_out(idx)]
+
+    def _unknown(self, frame: Frame, index: int) -> list[Out]:
+        name = _name(frame.fields["param_id"])
+        what = f"{name!r}" if index < 0 else f"index {index}"
+        return [
+            *statustexts(MavSeverity.WARNING, f"no parameter {what}"),
+            _param_error(frame, name, index, MavParamError.DOES_NOT_EXIST),
+        ]
+
+
+def _param_error(frame: Frame, name: str, index: int, error: MavParamError) -> Out:
+    fields = {
+        "target_system": frame.sysid,
+        "target_component": frame.compid,
+        "param_id": name.encode("utf-8", "replace")[:16],
+        "param_index": index,
+        "error": error,
+    }
+    return Out("PARAM_ERROR", fields)
+
+
+def _type_name(value: int) -> str:
+    try:
+        return MavParamType(value).name
+    except ValueError:
+        return str(value)
 
 
 def _name(raw: bytes) -> str:

@@ -20,23 +20,33 @@ from firmware_emulator.services.telemetry import (
     SCALED_PRESSURE,
     SERVO_OUTPUT_RAW,
 )
+from protocols.wire import (
+    FirmwareVersionType,
+    MavAutopilot,
+    MavModeFlag,
+    MavProtocolCapability,
+    MavState,
+    MavType,
+)
 
 if TYPE_CHECKING:
     from firmware_emulator.firmware import Firmware
 
-MAV_TYPE_FLAPPING_WING = 16
-MAV_AUTOPILOT_GENERIC = 0
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MAV_MODE_FLAG_HIL_ENABLED = 32
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_STATE_BOOT, MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 1, 3, 4, 5
-CAPABILITIES = 8192 | 32 | 16  # MAVLINK2 | FTP | PARAM_ENCODE_BYTEWISE
-FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 255  # 0.1.0, FIRMWARE_VERSION_TYPE_OFFICIAL
+#: What ``b2fc`` declares in AUTOPILOT_VERSION: MAVLink 2, MAVLink FTP, and parameters as
+#: REAL32 under the C-cast encoding. Not COMMAND_INT (answered UNSUPPORTED: every command goes
+#: by COMMAND_LONG), no mission, offboard-setpoint, terrain, termination or compass protocol.
+CAPABILITIES = (
+    MavProtocolCapability.MAVLINK2
+    | MavProtocolCapability.FTP
+    | MavProtocolCapability.PARAM_ENCODE_C_CAST
+)
+#: 0.1.0, a development build (major << 24 | minor << 16 | patch << 8 | FIRMWARE_VERSION_TYPE).
+FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | FirmwareVersionType.DEV
 _SYSTEM_STATUS = {
-    FcState.BOOT: MAV_STATE_BOOT,
-    FcState.ARMED: MAV_STATE_ACTIVE,
-    FcState.FLYING: MAV_STATE_ACTIVE,
-    FcState.ABORT: MAV_STATE_CRITICAL,
+    FcState.BOOT: MavState.BOOT,
+    FcState.ARMED: MavState.ACTIVE,
+    FcState.FLYING: MavState.ACTIVE,
+    FcState.ABORT: MavState.CRITICAL,
 }
 _U16 = 0xFFFF
 
@@ -87,13 +97,14 @@ def status_fields(fw: Firmware) -> dict[str, Any]:
 def heartbeat_fields(fw: Firmware) -> dict[str, Any]:
     state = fw.core_state.fc_state
     armed = state in (FcState.ARMED, FcState.FLYING)
-    base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MAV_MODE_FLAG_HIL_ENABLED
+    # sensors always come over the HIL link: the emulated board is in HIL mode by construction
+    base = MavModeFlag.CUSTOM_MODE_ENABLED | MavModeFlag.HIL_ENABLED
     return {
-        "type": MAV_TYPE_FLAPPING_WING,
-        "autopilot": MAV_AUTOPILOT_GENERIC,
-        "base_mode": base | (MAV_MODE_FLAG_SAFETY_ARMED if armed else 0),
-        "custom_mode": state,
-        "system_status": _SYSTEM_STATUS.get(FcState(state), MAV_STATE_STANDBY),
+        "type": MavType.FLAPPING_WING,
+        "autopilot": MavAutopilot.GENERIC,  # not PX4's or ArduPilot's conventions
+        "base_mode": base | (MavModeFlag.SAFETY_ARMED if armed else 0),
+        "custom_mode": state,  # B2_FC_STATE
+        "system_status": _SYSTEM_STATUS.get(FcState(state), MavState.STANDBY),
         "mavlink_version": 3,
     }
 

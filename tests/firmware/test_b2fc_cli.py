@@ -22,7 +22,7 @@ def test_prints_pty_paths_and_stops_cleanly(tmp_path: Path, sig: signal.Signals)
         tel = Peer(fc.paths["telemetry"])
         try:
             tel.wait_type("HEARTBEAT")
-            tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", 5.6e-45, 6))  # int32 4
+            tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", 4.0, 9))  # REAL32
             tel.wait_type("PARAM_VALUE", param_id="TRIG_COUNT")
         finally:
             tel.close()
@@ -39,7 +39,7 @@ def test_prints_pty_paths_and_stops_cleanly(tmp_path: Path, sig: signal.Signals)
         try:
             tel.send(tel.mav.param_request_read_encode(1, 1, b"TRIG_COUNT", -1))
             m = tel.wait_type("PARAM_VALUE", param_id="TRIG_COUNT")
-            assert m.param_value == pytest.approx(5.6e-45)
+            assert m.param_value == 4.0
             assert "params.bin" not in tel.texts()
         finally:
             tel.close()

@@ -46,7 +46,9 @@ def test_message_interval_and_request_message(fc: FcHandles) -> None:
     assert tel.command_ack(SET_INTERVAL, 99_999, 1000).result == DENIED  # not a stream
     assert tel.command_ack(REQUEST_MESSAGE, 148).result == ACCEPTED
     av = tel.wait_type("AUTOPILOT_VERSION")
-    assert av.capabilities & 16 and av.capabilities & 32 and av.capabilities & 8192
+    # PARAM_ENCODE_C_CAST (131072), FTP (32), MAVLINK2 (8192); not BYTEWISE (16)
+    assert av.capabilities & 131072 and av.capabilities & 32 and av.capabilities & 8192
+    assert not av.capabilities & 16
 
 
 def test_reboot_reinitializes_from_flash(fc: FcHandles) -> None:

@@ -37,7 +37,7 @@ def test_lockstep_clock_stands_still_until_the_plant_steps(fc_lockstep: FcHandle
     hil = Hil(hil_peer)
     tel.idle = hil.step
     value = tel.wait_type("PARAM_VALUE", param_id="TRIG_COUNT")
-    assert value.param_value == pytest.approx(4.2e-45)  # int32 3, byte-wise
+    assert value.param_value == 3.0 and value.param_type == 9  # REAL32
     # the first tick runs at board time = the first pair's time_usec (the clock was near 0,
     # receiving the pair, until then), and each tick then at its own pair's time
     times = [tel.wait_type("B2_CONTROL").time_boot_ms for _ in range(3)]
@@ -68,7 +68,7 @@ def test_lockstep_launch_to_done(fc_lockstep: FcHandles) -> None:
 
     # params are refused while armed, with the reason
     tel.seen.clear()
-    tel.send(tel.mav.param_set_encode(FC_SYSID, FC_COMPID, b"TRIG_COUNT", 1.4e-45, 6))
+    tel.send(tel.mav.param_set_encode(FC_SYSID, FC_COMPID, b"TRIG_COUNT", 1.0, 9))
     _step_until(hil, tel, lambda m: m.get_type() == "PARAM_VALUE")
     assert "refused while ARMED" in tel.texts()
 

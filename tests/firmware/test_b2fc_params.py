@@ -1,76 +1,246 @@
-"""Parameter protocol against a running b2fc: list, get, set, refusals, persistence."""
+"""Parameters of a running ``b2fc`` through stock peers: pymavlink's ``mavutil`` and MAVProxy.
+
+The peers are the references: they decode PARAM_VALUE their own way (MAVProxy C-cast for a
+non-PX4 autopilot, pymavlink as the float it is) and judge a set by their own rules
+(MAVProxy: the echo within 1e-5 of what it sent). Nothing here uses our ground station.
+Values are written as the spec numbers (REAL32 = 9, MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE = 2).
+"""
 
 from __future__ import annotations
 
-import struct
+import math
+import os
+import re
+import select
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from firmware_emulator.services.params import PARAMS
-from tests.firmware.ground import FC_COMPID, FC_SYSID, Peer, running
+import numpy as np
+import pytest
+from pymavlink import mavparm, mavutil
 
-INT32 = 6  # MAV_PARAM_TYPE_INT32
+from tests.firmware.ground import B2fc
 
-
-def as_int(value: float) -> int:
-    """Byte-wise decoding, written independently of the firmware: float bytes -> int32."""
-    return struct.unpack("<i", struct.pack("<f", value))[0]
-
-
-def as_float(value: int) -> float:
-    return struct.unpack("<f", struct.pack("<i", value))[0]
-
-
-def _set(tel: Peer, name: str, value: int) -> Any:
-    tel.send(tel.mav.param_set_encode(FC_SYSID, FC_COMPID, name.encode(), as_float(value), INT32))
-    return tel.wait_type("PARAM_VALUE", param_id=name)
+REAL32, INT32 = 9, 6
+OUT_OF_RANGE = 2  # MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE
+N_PARAMS = 21
+CAP_COMMAND_INT, CAP_BYTEWISE, CAP_FTP, CAP_MAVLINK2, CAP_C_CAST = 8, 16, 32, 8192, 131072
+MAV_TYPE_FLAPPING_WING, MAV_AUTOPILOT_GENERIC, MAV_MODE_FLAG_HIL_ENABLED = 16, 0, 32
+REQUEST_MESSAGE, AUTOPILOT_VERSION_ID, UNSUPPORTED = 512, 148, 3
 
 
-def _get(tel: Peer, name: str = "", index: int = -1) -> Any:
-    tel.send(tel.mav.param_request_read_encode(FC_SYSID, FC_COMPID, name.encode(), index))
-    if name:
-        return tel.wait_type("PARAM_VALUE", param_id=name)
-    return tel.wait_type("PARAM_VALUE", param_index=index)
+def f32(x: float) -> float:
+    return float(np.float32(x))
 
 
-def test_list_get_set_refuse_and_persist(tmp_path: Path) -> None:
+@contextmanager
+def stock_link(flash: Path) -> Iterator[Any]:
+    """A ``b2fc`` process and pymavlink's own ``mavutil`` connection to its telemetry pty."""
+    fc = B2fc(flash)
+    conn = None
+    try:
+        conn = mavutil.mavlink_connection(
+            fc.paths["telemetry"], baud=115200, source_system=255, source_component=190
+        )
+        assert conn.wait_heartbeat(timeout=10) is not None
+        yield conn
+    finally:
+        if conn is not None:
+            conn.close()
+        fc.kill()
+
+
+def recv(conn: Any, kind: str | list[str], timeout: float = 5.0, **fields: Any) -> Any:
+    deadline = time.monotonic() + timeout
+    while (left := deadline - time.monotonic()) > 0:
+        m = conn.recv_match(type=kind, blocking=True, timeout=left)
+        if m is not None and all(getattr(m, k) == v for k, v in fields.items()):
+            return m
+    raise TimeoutError(f"no {kind} {fields} within {timeout} s")
+
+
+def fetch_all(conn: Any) -> dict[str, Any]:
+    """PARAM_REQUEST_LIST, then every PARAM_VALUE by index, as a stock client collects them
+    (the message itself: ``param_fetch_all`` does nothing within 2 s of the last one)."""
+    conn.mav.param_request_list_send(1, 1)
+    got: dict[int, Any] = {}
+    while len(got) < N_PARAMS:
+        m = recv(conn, "PARAM_VALUE")
+        got[m.param_index] = m
+    return {m.param_id: m for m in got.values()}
+
+
+def read(conn: Any, name: str) -> Any:
+    conn.param_fetch_one(name)
+    return recv(conn, "PARAM_VALUE", param_id=name)
+
+
+def test_pymavlink_lists_sets_and_reads_back_engineering_units(tmp_path: Path) -> None:
     flash = tmp_path / "flash"
-    with running(flash) as (_, tel, _hil):
-        tel.send(tel.mav.param_request_list_encode(FC_SYSID, FC_COMPID))
-        got: dict[int, Any] = {}
-        while len(got) < len(PARAMS):
-            m = tel.wait_type("PARAM_VALUE")
-            got[m.param_index] = m
-        assert {m.param_count for m in got.values()} == {len(PARAMS)}
-        assert {m.param_type for m in got.values()} == {INT32}
-        names = {m.param_id: as_int(m.param_value) for m in got.values()}
-        assert names["TRIG_COUNT"] == 3 and names["TRIG_ACC"] == 15 << 16
-        assert names["SRV_TRIM_L"] == 0 and names["BARO_WIN"] == 8
+    with stock_link(flash) as conn:
+        params = fetch_all(conn)
+        assert {m.param_type for m in params.values()} == {REAL32}
+        assert {m.param_count for m in params.values()} == {N_PARAMS}
+        value = {k: m.param_value for k, m in params.items()}
+        assert value["PD_KP_PITCH"] == 1.0  # rad/rad, not 65536
+        assert value["TRIG_ACC"] == 15.0  # m/s^2
+        assert value["SENS_TO"] == f32(0.1)  # s
+        assert value["SRV_MAX"] == 2000.0 and value["TRIG_COUNT"] == 3.0
+        assert abs(value["PITCH_ABORT"] - math.radians(60)) < 2**-16
+        assert conn.params["PD_KP_PITCH"] == 1.0  # mavutil's own bookkeeping agrees
 
-        by_index = _get(tel, index=got_index(got, "PD_KP_PITCH"))
-        assert by_index.param_id == "PD_KP_PITCH" and as_int(by_index.param_value) == 65536
+        # pymavlink's MAVParmDict.mavset: REAL32, confirmed by the echo
+        assert mavparm.MAVParmDict().mavset(conn, "PD_KD_PITCH", 0.07, parm_type=REAL32)
+        assert read(conn, "PD_KD_PITCH").param_value == 4588 / 65536  # nearest Q16.16 step
+        conn.param_set_send("TRIG_ACC", 20.5)
+        assert recv(conn, "PARAM_VALUE", param_id="TRIG_ACC").param_value == 20.5
+        conn.param_set_send("SENS_TO", 0.25)
+        assert recv(conn, "PARAM_VALUE", param_id="SENS_TO").param_value == f32(0.25)
 
-        # negative values survive the byte-wise float field (they are NaN patterns)
-        assert as_int(_set(tel, "SRV_TRIM_L", -37).param_value) == -37
-        assert as_int(_get(tel, "SRV_TRIM_L").param_value) == -37
-        assert as_int(_set(tel, "TRIG_ACC", 20 << 16).param_value) == 20 << 16
-
-        tel.seen.clear()
-        refused = _set(tel, "BARO_WIN", 65)
-        assert as_int(refused.param_value) == 8  # unchanged value answered
-        text = tel.texts()
-        assert "BARO_WIN" in text and "1..64" in text
-
-        tel.seen.clear()
-        refused = _set(tel, "SRV_DIR_L", 0)
-        assert as_int(refused.param_value) == 1
-        assert "allowed" in tel.texts()
-
-    with running(flash) as (_, tel, _hil):
-        assert as_int(_get(tel, "SRV_TRIM_L").param_value) == -37
-        assert as_int(_get(tel, "TRIG_ACC").param_value) == 20 << 16
-        assert as_int(_get(tel, "BARO_WIN").param_value) == 8
+    with stock_link(flash) as conn:  # persisted as stored: the same numbers after a reboot
+        assert read(conn, "PD_KD_PITCH").param_value == 4588 / 65536
+        assert read(conn, "TRIG_ACC").param_value == 20.5
+        assert read(conn, "SENS_TO").param_value == f32(0.25)
 
 
-def got_index(got: dict[int, Any], name: str) -> int:
-    return next(i for i, m in got.items() if m.param_id == name)
+@pytest.mark.parametrize(
+    ("name", "value", "why"),
+    [
+        ("BARO_WIN", 65.0, "BARO_WIN=65 refused: range 1..64"),
+        ("PD_KP_PITCH", -0.5, "range 0..16"),
+        ("TRIG_COUNT", 2.5, "TRIG_COUNT=2.5 refused: 2.5 is not a whole number"),
+        ("PD_KP_ALT", 1e10, "does not fit Q16.16"),
+        ("PD_KP_ALT", math.nan, "not a finite number"),
+        ("SRV_DIR_L", 0.0, "allowed -1, 1"),
+    ],
+)
+def test_out_of_range_and_non_representable_values_are_refused_with_the_reason(
+    tmp_path: Path, name: str, value: float, why: str
+) -> None:
+    with stock_link(tmp_path / "flash") as conn:
+        before = {k: m.param_value for k, m in fetch_all(conn).items()}
+        conn.param_set_send(name, value)
+        text = recv(conn, "STATUSTEXT")
+        assert why in text.text
+        err = recv(conn, "PARAM_ERROR")
+        assert (err.param_id, err.error, err.target_system) == (name, OUT_OF_RANGE, 255)
+        echo = recv(conn, "PARAM_VALUE", param_id=name)
+        assert echo.param_value == before[name]
+        after = {k: m.param_value for k, m in fetch_all(conn).items()}
+        assert after == before  # nothing changed
+
+
+def test_an_int32_typed_set_is_refused(tmp_path: Path) -> None:
+    """pymavlink's mavset with parm_type INT32 packs the int byte-wise (3 -> 4.2e-45); read
+    C-cast that would set PD_KP_PITCH to 0, so it is refused by type."""
+    with stock_link(tmp_path / "flash") as conn:
+        conn.mav.param_set_send(1, 1, b"PD_KP_PITCH", 4.2e-45, INT32)
+        assert "type INT32 refused, REAL32 only" in recv(conn, "STATUSTEXT").text
+        assert recv(conn, "PARAM_VALUE", param_id="PD_KP_PITCH").param_value == 1.0
+
+
+def test_heartbeat_and_autopilot_version_say_what_b2fc_is(tmp_path: Path) -> None:
+    with stock_link(tmp_path / "flash") as conn:
+        hb = recv(conn, "HEARTBEAT")
+        assert hb.get_msgbuf()[0] == 0xFD  # MAVLink 2 on the wire
+        assert (hb.type, hb.autopilot) == (MAV_TYPE_FLAPPING_WING, MAV_AUTOPILOT_GENERIC)
+        assert hb.base_mode & MAV_MODE_FLAG_HIL_ENABLED  # its sensors come over the HIL link
+        conn.mav.command_long_send(1, 1, REQUEST_MESSAGE, 0, AUTOPILOT_VERSION_ID, *[0] * 6)
+        caps = recv(conn, "AUTOPILOT_VERSION").capabilities
+        assert caps & CAP_MAVLINK2 and caps & CAP_FTP and caps & CAP_C_CAST
+        assert not caps & CAP_BYTEWISE
+        assert not caps & CAP_COMMAND_INT
+        # ... and what it says holds: COMMAND_INT is answered UNSUPPORTED, FTP answers
+        conn.mav.command_int_send(1, 1, 0, 400, 0, 0, 1, 0, 0, 0, 0, 0, 0)
+        assert recv(conn, "COMMAND_ACK", command=400).result == UNSUPPORTED
+        conn.mav.file_transfer_protocol_send(0, 1, 1, list(b"\x01\x00\x00\x03\x01" + bytes(246)))
+        ftp = recv(conn, "FILE_TRANSFER_PROTOCOL")
+        assert ftp.payload[3] in (128, 129)  # an ACK or a NAK: the server is there
+
+
+class MavProxy:
+    """MAVProxy in a subprocess, driven through its console: write a command, wait for the
+    line it prints (with a deadline, never a sleep)."""
+
+    def __init__(self, master: str, state_dir: Path) -> None:
+        cmd = [sys.executable, "-m", "MAVProxy.mavproxy", f"--master={master}"]
+        cmd += ["--baudrate=115200", f"--state-basedir={state_dir}", "--nodtr"]
+        self.proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            cwd=state_dir,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+        self.out = ""
+
+    def send(self, line: str) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(line.encode() + b"\n")
+        self.proc.stdin.flush()
+
+    def expect(self, pattern: str, timeout: float = 30.0) -> re.Match[str]:
+        """The first match of ``pattern`` in what MAVProxy printed since the last match."""
+        assert self.proc.stdout is not None
+        fd = self.proc.stdout.fileno()
+        deadline = time.monotonic() + timeout
+        while (m := re.search(pattern, self.out)) is None:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([fd], [], [], left)[0]:
+                raise TimeoutError(f"MAVProxy never printed {pattern!r}; it printed:\n{self.out}")
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                raise RuntimeError(f"MAVProxy exited; it printed:\n{self.out}")
+            self.out += chunk.decode(errors="replace")
+        self.out = self.out[m.end() :]
+        return m
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.send("exit")
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        for f in (self.proc.stdin, self.proc.stdout):
+            if f is not None:
+                f.close()
+
+
+@pytest.mark.slow
+def test_mavproxy_param_show_set_and_read_back(tmp_path: Path) -> None:
+    flash = tmp_path / "flash"
+    fc = B2fc(flash)
+    proxy = MavProxy(fc.paths["telemetry"], tmp_path)
+    try:
+        proxy.expect(rf"Received {N_PARAMS} parameters")
+        proxy.send("param show PD_KP_PITCH")
+        assert float(proxy.expect(r"PD_KP_PITCH\s+(\S+)")[1]) == 1.0  # not 9.18e-41
+        proxy.send("param show TRIG_ACC")
+        assert float(proxy.expect(r"TRIG_ACC\s+(\S+)")[1]) == 15.0
+
+        # a set MAVProxy confirms by its own rule (echo within 1e-5 of 0.05), then read back
+        proxy.send("param set PD_KD_PITCH 0.05")
+        proxy.send("param fetch PD_KD_PITCH")
+        assert float(proxy.expect(r"PD_KD_PITCH = (\S+)")[1]) == pytest.approx(0.05, abs=1e-5)
+        assert "Failed to set PD_KD_PITCH" not in proxy.out
+
+        # refused: the flight computer's reason on MAVProxy's console, the old value kept
+        proxy.send("param set TRIG_COUNT 99")
+        proxy.expect(r"TRIG_COUNT=99 refused: range 1\.\.50")
+        proxy.expect(r"Failed to set TRIG_COUNT to 99")
+        proxy.send("param show TRIG_COUNT")
+        assert float(proxy.expect(r"TRIG_COUNT\s+(\S+)")[1]) == 3.0
+    finally:
+        proxy.close()
+        fc.kill()
+    with stock_link(flash) as conn:  # another peer sees what MAVProxy set
+        assert read(conn, "PD_KD_PITCH").param_value == 3277 / 65536
+        assert read(conn, "TRIG_COUNT").param_value == 3.0

@@ -1,4 +1,5 @@
-"""Services in-process: FTP retry rule, command retries, params table, telemetry budget."""
+"""Services in-process: FTP retry rule, command retries, telemetry budget (parameters:
+``test_params_units.py``)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-import pytest
-
 from firmware_emulator.board.flash import FlashStore
-from firmware_emulator.core import CoreConfig
 from firmware_emulator.mavlink import Dialect, Frame
 from firmware_emulator.services.commands import CommandService
 from firmware_emulator.services.ftp_server import (
@@ -19,13 +17,6 @@ from firmware_emulator.services.ftp_server import (
     OP_WRITE_FILE,
     FtpServer,
     encode_payload,
-)
-from firmware_emulator.services.params import (
-    PARAMS,
-    ParamTable,
-    config_from,
-    decode_bytewise,
-    encode_bytewise,
 )
 from firmware_emulator.services.telemetry import TelemetryScheduler
 
@@ -102,45 +93,6 @@ def test_arm_ack_waits_for_the_tick_and_retries_do_not_duplicate() -> None:
     assert [o.name for o in outs] == ["STATUSTEXT", "COMMAND_ACK"]
     assert outs[-1].fields["result"] == 2
     assert svc.tick_done(3, []) == []  # nothing pending any more
-
-
-@pytest.mark.parametrize("value", [0, 1, -1, -37, 65536, -200, 2**22, 10485760])
-def test_bytewise_encoding_round_trips_through_float32(value: int) -> None:
-    f = encode_bytewise(value)
-    assert struct.pack("<f", f) == struct.pack("<i", value)
-    assert decode_bytewise(f) == value
-
-
-def test_param_defaults_are_the_core_defaults() -> None:
-    assert config_from({p.name: p.default for p in PARAMS}) == CoreConfig()
-    assert all(len(p.name) <= 16 for p in PARAMS)
-    assert len({p.name for p in PARAMS}) == len(PARAMS)
-
-
-def test_params_documented_in_firmware_md() -> None:
-    doc = (Path(__file__).parents[2] / "docs" / "firmware.md").read_text()
-    for p in PARAMS:
-        assert f"`{p.name}`" in doc, p.name
-
-
-def test_corrupt_params_file_falls_back_to_defaults(tmp_path: Path) -> None:
-    flash = FlashStore(tmp_path)
-    table = ParamTable(flash)
-    assert table.set("TRIG_COUNT", 7) is None
-    raw = bytearray((tmp_path / "params.bin").read_bytes())
-    raw[10] ^= 0xFF
-    (tmp_path / "params.bin").write_bytes(bytes(raw))
-    fresh = ParamTable(flash)
-    problems = fresh.load()
-    assert problems and "CRC" in problems[0]
-    assert fresh.values["TRIG_COUNT"] == 3
-
-
-def test_cross_parameter_check_uses_the_core_validation(tmp_path: Path) -> None:
-    table = ParamTable(FlashStore(tmp_path))
-    assert table.set("SRV_MIN", 1400) is None
-    assert table.values["SRV_MIN"] == 1400
-    assert table.set("TRIG_COUNT", 0) == "TRIG_COUNT=0 refused: range 1..50"
 
 
 def test_baud_budget_decimates_b2_control() -> None:

@@ -41,6 +41,14 @@ CASES: list[tuple[type[enum.Enum], str, str, bool]] = [
     (wire.MavCmd, "MAV_CMD", "MAV_CMD_", False),
     (wire.MavResult, "MAV_RESULT", "MAV_RESULT_", False),
     (wire.MavSeverity, "MAV_SEVERITY", "MAV_SEVERITY_", True),
+    (wire.MavParamType, "MAV_PARAM_TYPE", "MAV_PARAM_TYPE_", True),
+    (wire.MavParamError, "MAV_PARAM_ERROR", "MAV_PARAM_ERROR_", False),
+    (wire.MavProtocolCapability, "MAV_PROTOCOL_CAPABILITY", "MAV_PROTOCOL_CAPABILITY_", False),
+    (wire.MavType, "MAV_TYPE", "MAV_TYPE_", False),
+    (wire.MavAutopilot, "MAV_AUTOPILOT", "MAV_AUTOPILOT_", False),
+    (wire.MavModeFlag, "MAV_MODE_FLAG", "MAV_MODE_FLAG_", False),
+    (wire.MavState, "MAV_STATE", "MAV_STATE_", False),
+    (wire.FirmwareVersionType, "FIRMWARE_VERSION_TYPE", "FIRMWARE_VERSION_TYPE_", True),
 ]
 
 
