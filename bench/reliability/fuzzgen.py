@@ -9,7 +9,9 @@ resized        a valid frame whose payload is cut (zero-extension!) or extended,
 ftp            well-formed FTP: random opcodes, sessions, sizes, offsets, hostile paths,
                repeated requests (the retry cache)
 param          PARAM_REQUEST_* with random indexes/names; PARAM_SET refused by construction:
-               out of range, NaN/inf bit patterns, wrong type, not allowed, unknown names
+               out of range, NaN/inf bit patterns, fractions of integer parameters, beyond
+               Q16.16, wrong type (a valid value as anything but REAL32), not allowed,
+               unknown names
 command        COMMAND_LONG: every supported command with bad or random params, unknown
                commands, random confirmations
 mavlink1       MAVLink 1 frames with correct CRCs (refused: MAVLink 2 only)
@@ -37,7 +39,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from bench.reliability import wire
-from bench.reliability.oracle import DOC_PARAMS, SIMPLE
+from bench.reliability.oracle import DOC_PARAMS, DOC_SCALE, SIMPLE, wire_bits
 
 FLUSH = bytes(280)  # longer than any frame: whatever candidate is pending completes and fails
 
@@ -197,19 +199,20 @@ class FuzzStream:
         return self._frame(110, self._ftp_body())
 
     def _bad_value(self, name: str) -> int:
+        """REAL32 bits of a value the parameter cannot take (range, NaN, no stored form)."""
         lo, hi, _d, allowed = DOC_PARAMS[name]
         rng = self.rng
         r = rng.random()
         if r < 0.3:
-            return wire.int32_bits(rng.choice((lo - 1, hi + 1, lo - rng.randint(1, 1 << 20),
+            return wire_bits(name, rng.choice((lo - 1, hi + 1, lo - rng.randint(1, 1 << 20),
                                                hi + rng.randint(1, 1 << 20))))  # fmt: skip
         if r < 0.55:
             return rng.choice(NAN_BITS)
         if r < 0.7 and allowed:
-            return 0  # inside min..max but not allowed
-        if r < 0.85:
-            return rng.choice((0x80000000, 0x7FFFFFFF, wire.float_bits(1.5), wire.float_bits(-0.0)))
-        return wire.int32_bits(hi + 1 + rng.randrange(1 << 24))
+            return wire_bits(name, 0)  # inside min..max but not allowed
+        if r < 0.85 and DOC_SCALE[name] != 65536:  # between two stored values
+            return wire.float_bits((rng.randint(lo, hi - 1) + 0.5) / DOC_SCALE[name])
+        return wire.float_bits(rng.choice((65536.0, -1e10, 3e38)))  # no Q16.16 / int32 form
 
     def _param_msg(self) -> tuple[int, bytes]:
         rng = self.rng
@@ -227,12 +230,13 @@ class FuzzStream:
             raw = rng.choice((raw.lower(), raw + b"X", raw[:-1], rng.randbytes(16), b"\0" + raw))
             if raw.split(b"\0", 1)[0].decode("ascii", "replace") in DOC_PARAMS:
                 raw = b"UNKNOWN_" + raw[:8]
-            return wire.param_set(raw[:16], rng.randrange(1 << 32), ptype=6)
+            return wire.param_set(raw[:16], rng.randrange(1 << 32), ptype=rng.choice((6, 9)))
         if rng.random() < 0.15:
             lo, hi, _d, allowed = DOC_PARAMS[name]
             ok = rng.choice(allowed) if allowed else rng.randint(lo, hi)
-            ptype = rng.choice((1, 2, 3, 4, 5, 7, 8, 9, 10, 0, 255))
-            return wire.param_set(raw, wire.int32_bits(ok), ptype=ptype)
+            ptype = rng.choice((1, 2, 3, 4, 5, 6, 7, 8, 10, 0, 255))  # all but REAL32
+            bits = rng.choice((wire_bits(name, ok), wire.int32_bits(ok)))  # C-cast, byte-wise
+            return wire.param_set(raw, bits, ptype=ptype)
         return wire.param_set(raw, self._bad_value(name))
 
     def param(self) -> bytes:
@@ -275,7 +279,8 @@ class FuzzStream:
         if rng.random() < 0.6:
             name = rng.choice(SIMPLE)
             lo, hi, _d, _a = DOC_PARAMS[name]
-            return self._frame(*wire.param_set(name.encode(), rng.randint(lo, hi), target=target))
+            value = wire_bits(name, rng.randint(lo, hi))
+            return self._frame(*wire.param_set(name.encode(), value, target=target))
         cmd = rng.choice((45301, 246, 400, 45300, 511))
         return self._frame(*wire.command_long(cmd, 1.0, target=target))
 
@@ -319,7 +324,7 @@ class FuzzStream:
             return rng.choice(self._accepted)  # replay, byte for byte
         name = rng.choice(SIMPLE)
         lo, hi, _d, _a = DOC_PARAMS[name]
-        msgid, payload = wire.param_set(name.encode(), rng.randint(lo, hi))
+        msgid, payload = wire.param_set(name.encode(), wire_bits(name, rng.randint(lo, hi)))
         if r < 0.7:
             wrong = rng.randbytes(32)
             return wire.sign(msgid, payload, wrong, self.ts + rng.randrange(1, 1000),
@@ -336,7 +341,8 @@ class FuzzStream:
         lo, hi, _d, _a = DOC_PARAMS[name]
         value = rng.randint(lo, hi)
         target = rng.choice((wire.FC, (0, 0), (1, 0), (0, 1)))
-        return FLUSH + self._request(*wire.param_set(name.encode(), value, target=target)), (
+        bits = wire_bits(name, value)
+        return FLUSH + self._request(*wire.param_set(name.encode(), bits, target=target)), (
             name,
             value,
         )

@@ -1,11 +1,17 @@
 """What the fuzz campaign expects the parameters to be: the table of docs/firmware.md written
-out here (not read from the firmware) and an oracle that applies the deliberate sets."""
+out here (not read from the firmware) and an oracle that applies the deliberate sets.
+
+Values here are the integers the flight computer stores (and ``/params.bin`` holds); on the
+wire a parameter is a REAL32 in engineering units, ``stored / DOC_SCALE[name]`` (Q16.16
+parameters 65536, ``SENS_TO`` in seconds of 10 ms ticks 100, the rest 1).
+"""
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 
-#: name: (min, max, default, allowed) from the table in docs/firmware.md
+#: name: (min, max, default, allowed), stored integers, from the table in docs/firmware.md
 DOC_PARAMS: dict[str, tuple[int, int, int, tuple[int, ...]]] = {
     "PD_KP_PITCH": (0, 1048576, 65536, ()),
     "PD_KD_PITCH": (0, 1048576, 3277, ()),
@@ -29,6 +35,29 @@ DOC_PARAMS: dict[str, tuple[int, int, int, tuple[int, ...]]] = {
     "SENS_TO": (1, 100, 10, ()),
     "ARM_PITCH_WIN": (0, 102944, 0, ()),
 }
+_Q16 = ("PD_KP_PITCH", "PD_KD_PITCH", "PD_KP_ALT", "PD_KD_ALT", "TAIL_LIM", "TAIL_ROT_LIM",
+        "TRIG_ACC", "PITCH_ABORT", "ARM_PITCH_WIN")  # fmt: skip
+#: stored integer = wire value * scale
+DOC_SCALE: dict[str, int] = {k: 65536 if k in _Q16 else 100 if k == "SENS_TO" else 1
+                             for k in DOC_PARAMS}  # fmt: skip
+
+
+def to_wire(name: str, stored: int) -> float:
+    """The REAL32 (as a Python float) the flight computer sends for a stored value."""
+    f: float = struct.unpack("<f", struct.pack("<f", stored / DOC_SCALE[name]))[0]
+    return f
+
+
+def wire_bits(name: str, stored: int) -> int:
+    """The four bytes of PARAM_SET's float field that set ``stored``."""
+    return int.from_bytes(struct.pack("<f", stored / DOC_SCALE[name]), "little")
+
+
+def from_wire(name: str, value: float) -> int:
+    """The stored integer a PARAM_VALUE's REAL32 stands for."""
+    return round(value * DOC_SCALE[name])
+
+
 #: Parameters whose acceptance depends on their own range only (no cross-parameter check).
 SIMPLE = ("TRIG_COUNT", "SRV_TRIM_L", "SRV_TRIM_R", "BARO_WIN", "BARO_ZERO_N", "SENS_TO",
           "PD_KP_PITCH", "PD_KD_ALT")  # fmt: skip

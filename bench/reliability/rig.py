@@ -20,6 +20,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bench.reliability.oracle import from_wire
 from firmware_emulator.board.clock import HostClock
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import MemoryPort, memory_pair
@@ -50,7 +51,7 @@ class OutputTally:
     max_hb_gap_us: int = 0
     signed_frames: int = 0
     status: dict[str, int] = field(default_factory=dict)  # the last B2_FC_STATUS
-    params: dict[str, int] = field(default_factory=dict)  # PARAM_VALUE, byte-wise int32
+    params: dict[str, int] = field(default_factory=dict)  # PARAM_VALUE as the stored int
 
     def __post_init__(self) -> None:
         self.parser = Parser(Dialect.load())
@@ -76,9 +77,9 @@ class OutputTally:
                 self.texts[bytes(f.fields["text"]).decode("utf-8", "replace")[:24]] += 1
             elif name == "B2_FC_STATUS":
                 self.status = dict(f.fields)
-            elif name == "PARAM_VALUE":  # the float field's four bytes are the int32
+            elif name == "PARAM_VALUE":  # REAL32 in engineering units
                 pid = bytes(f.fields["param_id"]).decode("ascii", "replace")
-                self.params[pid] = struct.unpack_from("<i", f.raw, 10)[0]
+                self.params[pid] = from_wire(pid, f.fields["param_value"])
 
 
 class CountingFirmware(Firmware):

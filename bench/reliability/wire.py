@@ -133,9 +133,9 @@ def ftp_frame(payload: bytes, *, seq: int = 0, target: tuple[int, int] = FC) -> 
 
 
 def param_set(
-    name: bytes, bits: int, *, ptype: int = 6, target: tuple[int, int] = FC
+    name: bytes, bits: int, *, ptype: int = 9, target: tuple[int, int] = FC
 ) -> tuple[int, bytes]:
-    """PARAM_SET whose float field holds the four bytes of ``bits`` (byte-wise INT32)."""
+    """PARAM_SET whose float field holds the four bytes ``bits`` (REAL32 unless ``ptype``)."""
     msgid, body = pack("PARAM_SET", 0.0, target[0], target[1], name, ptype)
     return msgid, (bits & 0xFFFFFFFF).to_bytes(4, "little") + body[4:]
 

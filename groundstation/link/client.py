@@ -65,13 +65,9 @@ class FlightComputer:
     def read_param(self, name: str) -> Param:
         return run_service(self.conn, ParamRead(name, target=self._target()))
 
-    def set_param(self, name: str, value: int | float, param_type: int | None = None) -> Param:
-        """Set and confirm; reads the parameter first to learn its type when not given."""
-        if param_type is None:
-            param_type = self.read_param(name).type
-        return run_service(
-            self.conn, ParamWrite(name, value, param_type=param_type, target=self._target())
-        )
+    def set_param(self, name: str, value: float) -> Param:
+        """Set (REAL32, engineering units) and confirm; returns the value the FC stored."""
+        return run_service(self.conn, ParamWrite(name, value, target=self._target()))
 
     # ---- commands ------------------------------------------------------------------
 

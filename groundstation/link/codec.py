@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
-from groundstation.link.messages import Message, ParamSet, ParamValue, from_mavlink, to_mavlink
+from groundstation.link.messages import Message, from_mavlink, to_mavlink
 from protocols import dialect
 
 GCS_SYSID = 255
@@ -141,10 +141,6 @@ class MavCodec:
             return None
         self.stats.frames += 1
         message = from_mavlink(msg)
-        if isinstance(message, ParamValue):
-            # the float field's exact bits (a Python float would quiet a signalling NaN)
-            payload = bytes(candidate[HEADER_LEN : HEADER_LEN + 4]).ljust(4, b"\0")
-            message = replace(message, raw_value=int.from_bytes(payload, "little"))
         return Frame(
             message=message,
             sysid=candidate[5],
@@ -169,24 +165,10 @@ class MavCodec:
         if mav.signing.sign_outgoing and self.signing_time_us is not None:
             now = signing_timestamp_now(self.signing_time_us())
             mav.signing.timestamp = max(mav.signing.timestamp, now)
-        pm = to_mavlink(self.module, message)
-        if isinstance(message, ParamSet) and message.raw_value is not None:
-            buf = self._pack_exact_float(pm, message.raw_value)
-        else:
-            buf = bytes(pm.pack(mav))
+        buf = bytes(to_mavlink(self.module, message).pack(mav))
         mav.seq = (mav.seq + 1) % 256
         self.stats.sent += 1
         return buf
-
-    def _pack_exact_float(self, pm: Any, bits: int) -> bytes:
-        """Pack PARAM_SET with ``bits`` as the float field's bytes (framing by pymavlink)."""
-        if pm.ordered_fieldnames[0] != "param_value":
-            raise RuntimeError("unexpected PARAM_SET layout in the generated bindings")
-        values = [getattr(pm, n) for n in pm.ordered_fieldnames]
-        values = [v.encode() if isinstance(v, str) else v for v in values]
-        payload = bytearray(pm.unpacker.pack(*values))
-        payload[0:4] = (bits & 0xFFFFFFFF).to_bytes(4, "little")
-        return bytes(pm._pack(self.mav, pm.crc_extra, bytes(payload)))
 
     # ---- signing -------------------------------------------------------------------
 

@@ -13,33 +13,10 @@ Q16.16 integers the firmware sent and offers them in SI units through :attr:`B2C
 
 from __future__ import annotations
 
-import struct
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 from protocols.scales import B2_CONTROL_Q, from_q
-
-MAV_PARAM_TYPE_INT32 = 6
-MAV_PARAM_TYPE_REAL32 = 9
-
-
-def int32_to_param_float(value: int) -> float:
-    """An int32 in PARAM_VALUE/PARAM_SET's float field, byte-wise (the int's bytes as a float).
-
-    Not exact for every int32: the bit patterns of signalling NaNs (ints 0x7F800001 ..
-    0x7FBFFFFF and -8388607 .. -4194305) come back quieted from a Python float. The wire
-    path therefore carries the raw bits (``ParamValue.raw_value``, ``ParamSet.raw_value``).
-    """
-    return float(struct.unpack("<f", struct.pack("<i", value))[0])
-
-
-def param_float_to_int32(value: float) -> int:
-    """Inverse of :func:`int32_to_param_float` (same caveat)."""
-    return int(struct.unpack("<i", struct.pack("<f", value))[0])
-
-
-def bits_to_int32(bits: int) -> int:
-    return bits - (1 << 32) if bits & 0x80000000 else bits
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,22 +48,27 @@ class StatusText(Message):
 
 @dataclass(frozen=True, slots=True)
 class ParamValue(Message):
+    """A parameter's value; ``param_value`` is the number itself for every ``param_type``
+    (the C-cast encoding the flight computer declares; it sends REAL32 only)."""
+
     NAME: ClassVar[str] = "PARAM_VALUE"
     param_id: str
     param_value: float
     param_type: int
     param_count: int
     param_index: int
-    raw_value: int | None = field(default=None, compare=False)  # the field's 4 bytes (u32)
 
-    @property
-    def value(self) -> int | float:
-        """The parameter's value: INT32 decoded byte-wise (exactly, from the raw bits)."""
-        if self.param_type == MAV_PARAM_TYPE_INT32:
-            if self.raw_value is not None:
-                return bits_to_int32(self.raw_value)
-            return param_float_to_int32(self.param_value)
-        return self.param_value
+
+@dataclass(frozen=True, slots=True)
+class ParamError(Message):
+    """PARAM_ERROR (work in progress in common.xml): why a read or set was refused."""
+
+    NAME: ClassVar[str] = "PARAM_ERROR"
+    target_system: int
+    target_component: int
+    param_id: str
+    param_index: int
+    error: int
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,7 +95,6 @@ class ParamSet(Message):
     param_id: str
     param_value: float
     param_type: int
-    raw_value: int | None = field(default=None, compare=False)  # exact bits to send (u32)
 
 
 @dataclass(frozen=True, slots=True)
@@ -341,6 +322,7 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     Heartbeat,
     StatusText,
     ParamValue,
+    ParamError,
     ParamRequestList,
     ParamRequestRead,
     ParamSet,
@@ -396,8 +378,6 @@ def mavlink_fields(message: Message) -> dict[str, Any]:
         return dict(message.values)
     out = {}
     for f in fields(message):
-        if f.name == "raw_value":
-            continue  # ours, not a MAVLink field
         value = getattr(message, f.name)
         if f.name in _BYTES_FIELDS:
             value = list(value)

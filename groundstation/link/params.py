@@ -2,34 +2,41 @@
 
 * :class:`ParamReadAll`: PARAM_REQUEST_LIST, collect the streamed PARAM_VALUEs by index,
   then re-request each missing index with PARAM_REQUEST_READ, one at a time.
-* :class:`ParamRead`: one parameter by name.
-* :class:`ParamWrite`: PARAM_SET, confirmed by the echoed PARAM_VALUE; an echo with a
-  different value is a refusal (the flight computer kept its old value).
+* :class:`ParamRead`: one parameter by name; a PARAM_ERROR ``DOES_NOT_EXIST`` ends it at once.
+* :class:`ParamWrite`: PARAM_SET (REAL32), confirmed by the echoed PARAM_VALUE.
 
-The flight computer's parameters are INT32 sent byte-wise in the float field
-(``MAV_PARAM_TYPE_INT32``); REAL32 parameters would be carried as is.
+The flight computer's parameters are REAL32 in engineering units (AUTOPILOT_VERSION declares
+the C-cast encoding), so a value is the number in ``param_value``. It stores each value in
+its own fixed-point format and echoes what it stored: an echo within
+:data:`CONFIRM_TOLERANCE` of the value sent is a confirmation (MAVProxy's rule; Q16.16 rounds
+to within 2^-17 = 7.6e-6); anything further, or a PARAM_ERROR for the name, is a refusal, and
+the error names the flight computer's reason (its STATUSTEXT) when it gave one.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TypeVar
 
-from groundstation.errors import CommandRefused, LinkTimeout
+import numpy as np
+
+from groundstation.errors import B2Error, CommandRefused, LinkTimeout
 from groundstation.link.codec import FC_COMPID, FC_SYSID
 from groundstation.link.events import MessageEvent
 from groundstation.link.messages import (
-    MAV_PARAM_TYPE_INT32,
-    MAV_PARAM_TYPE_REAL32,
+    ParamError,
     ParamRequestList,
     ParamRequestRead,
     ParamSet,
     ParamValue,
-    int32_to_param_float,
+    StatusText,
 )
 from groundstation.link.service import Outgoing, Service, due
+from protocols.wire import MavParamError, MavParamType
 
-INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
+#: An echo this close to the value sent confirms a set (the stored value's rounding).
+CONFIRM_TOLERANCE = 1e-5
 T = TypeVar("T")
 
 
@@ -37,30 +44,34 @@ class ParamRefused(CommandRefused):
     """The flight computer did not take a parameter value."""
 
 
+class ParamInputError(B2Error, ValueError):
+    """A parameter name or value that cannot go on the wire (not ASCII, too long, NaN)."""
+
+
+def check_name(name: str) -> str:
+    """``name`` when it can be a ``param_id``: 1..16 printable ASCII characters."""
+    if not name or len(name) > 16 or not (name.isascii() and name.isprintable()):
+        raise ParamInputError(f"parameter name {name!r} is not 1..16 printable ASCII characters")
+    return name
+
+
 @dataclass(frozen=True, slots=True)
 class Param:
     name: str
-    value: int | float
+    value: float
     type: int
     index: int
 
 
 def _param(msg: ParamValue) -> Param:
-    return Param(msg.param_id, msg.value, msg.param_type, msg.param_index)
+    return Param(msg.param_id, msg.param_value, msg.param_type, msg.param_index)
 
 
-def encode_value(value: int | float, param_type: int) -> float:
-    """The float that goes in PARAM_SET's field for ``value`` of ``param_type``."""
-    if param_type == MAV_PARAM_TYPE_INT32:
-        if isinstance(value, float) and not value.is_integer():
-            raise ValueError(f"{value!r} is not an integer; this parameter is INT32")
-        v = int(value)
-        if not INT32_MIN <= v <= INT32_MAX:
-            raise ValueError(f"{v} does not fit an INT32 parameter")
-        return int32_to_param_float(v)
-    if param_type == MAV_PARAM_TYPE_REAL32:
-        return float(value)
-    raise ValueError(f"parameter type {param_type} is not supported (INT32 or REAL32 only)")
+def _error_name(code: int) -> str:
+    try:
+        return MavParamError(code).name
+    except ValueError:
+        return f"error {code}"
 
 
 class _ParamService(Service[T]):
@@ -74,6 +85,13 @@ class _ParamService(Service[T]):
         if (event.sysid, event.compid) != self.target or not isinstance(event.message, ParamValue):
             return None
         return event.message
+
+    def _error_for(self, event: MessageEvent, name: str) -> ParamError | None:
+        """A PARAM_ERROR from the target about ``name``."""
+        msg = event.message
+        if (event.sysid, event.compid) != self.target or not isinstance(msg, ParamError):
+            return None
+        return msg if msg.param_id == name else None
 
     def _fail(self, error: Exception) -> Outgoing:
         self._error = error
@@ -186,7 +204,7 @@ class _OneParam(_ParamService[Param]):
 
     def __init__(self, name: str, target: tuple[int, int], timeout_s: float, retries: int) -> None:
         super().__init__(target)
-        self.name = name
+        self.name = check_name(name)
         self.timeout = timeout_s
         self.retries = retries
         self._tries = 0
@@ -243,8 +261,13 @@ class ParamRead(_OneParam):
         )
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
+        if self.done:
+            return []
+        error = self._error_for(event, self.name)
+        if error is not None and error.error == MavParamError.DOES_NOT_EXIST:
+            return self._fail(ParamRefused(f"the flight computer has no parameter {self.name!r}"))
         msg = self._from_target(event)
-        if msg is not None and msg.param_id == self.name and not self.done:
+        if msg is not None and msg.param_id == self.name:
             self._param = _param(msg)
             self.done = True
             self.deadline = None
@@ -252,35 +275,26 @@ class ParamRead(_OneParam):
 
 
 class ParamWrite(_OneParam):
-    """Set one parameter, confirmed by the echo; result: the echoed :class:`Param`."""
+    """Set one parameter, confirmed by the echo; result: the echoed :class:`Param` (the value
+    the flight computer stored, within :data:`CONFIRM_TOLERANCE` of ``value``)."""
 
     def __init__(
         self,
         name: str,
-        value: int | float,
+        value: float,
         *,
-        param_type: int = MAV_PARAM_TYPE_INT32,
         target: tuple[int, int] = (FC_SYSID, FC_COMPID),
         timeout_s: float = 0.5,
         retries: int = 3,
     ) -> None:
-        if len(name.encode()) > 16:
-            raise ValueError(f"parameter name {name!r} is longer than 16 characters")
+        if not math.isfinite(value):
+            raise ParamInputError(f"{name} = {value}: a parameter value must be a finite number")
         super().__init__(name, target, timeout_s, retries)
-        self.value = value
-        self.param_type = param_type
-        self.wire_value = encode_value(value, param_type)
-        self.raw_bits = int(value) & 0xFFFFFFFF if param_type == MAV_PARAM_TYPE_INT32 else None
+        self.value = float(np.float32(value))  # what PARAM_SET's float field will hold
+        self._texts: dict[int, str] = {}  # the target's STATUSTEXTs about the name, by chunk id
 
     def _message(self) -> ParamSet:
-        return ParamSet(
-            self.target[0],
-            self.target[1],
-            self.name,
-            self.wire_value,
-            self.param_type,
-            raw_value=self.raw_bits,
-        )
+        return ParamSet(self.target[0], self.target[1], self.name, self.value, MavParamType.REAL32)
 
     def _silence(self) -> LinkTimeout:
         return LinkTimeout(
@@ -288,17 +302,39 @@ class ParamWrite(_OneParam):
             f"check the name with 'b2gs params list'"
         )
 
+    def _note(self, msg: StatusText) -> None:
+        """Keep the flight computer's reason (a chunked text is joined by its id)."""
+        if msg.id and msg.id in self._texts:
+            self._texts[msg.id] += msg.text
+        elif self.name in msg.text:
+            self._texts[msg.id or -len(self._texts) - 1] = msg.text
+
+    def _reason(self, fallback: str) -> str:
+        return "; ".join(t for t in self._texts.values() if self.name in t) or fallback
+
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
+        if self.done:
+            return []
+        if (event.sysid, event.compid) == self.target and isinstance(event.message, StatusText):
+            self._note(event.message)
+            return []
+        error = self._error_for(event, self.name)
+        if error is not None:
+            what = _error_name(error.error)
+            return self._fail(
+                ParamRefused(f"flight computer refused {self.name} = {self.value:g} "
+                             f"({what}): {self._reason('no reason given')}")
+            )  # fmt: skip
         msg = self._from_target(event)
-        if msg is None or msg.param_id != self.name or self.done:
+        if msg is None or msg.param_id != self.name:
             return []
         echoed = _param(msg)
         self.done = True
         self.deadline = None
-        if msg.param_type != self.param_type or echoed.value != self.value:
+        if not abs(echoed.value - self.value) <= CONFIRM_TOLERANCE:
             self._error = ParamRefused(
-                f"flight computer refused {self.name} = {self.value}: it kept {echoed.value} "
-                f"(out of range or not settable now)"
+                f"flight computer refused {self.name} = {self.value:g}: it kept "
+                f"{echoed.value:g} ({self._reason('no reason given')})"
             )
             return []
         self._param = echoed

@@ -6,7 +6,7 @@ Layout (documented in docs/link.md): one table per message type, rows in log ord
   clock's start for HIL logs), ``link`` (0 received, 3 sent), ``sysid``, ``compid``;
 * the message's fields by their MAVLink names; ``time_boot_ms`` kept as is wherever the
   message has it; B2_CONTROL's Q16.16 fields converted to SI (rad, m), its ``t_ref_ms``
-  to ``t_ref_s``; PARAM_VALUE's INT32 values decoded byte-wise into ``value``; arrays
+  to ``t_ref_s``; PARAM_VALUE's number in ``value`` (C-cast: b2fc sends REAL32); arrays
   spread over ``name_0 .. name_k``; FILE_TRANSFER_PROTOCOL's payload reduced to its FTP
   header fields (``ftp_*``); SETUP_SIGNING is never exported (it would hold the key).
 
@@ -106,7 +106,7 @@ def message_row(msg: Message) -> dict[str, Any]:
     for f in fields(msg):
         _flatten(f.name, getattr(msg, f.name), out)
     if isinstance(msg, ParamValue):
-        out["value"] = msg.value
+        out["value"] = msg.param_value
     return out
 
 

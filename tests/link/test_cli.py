@@ -95,7 +95,11 @@ def test_commands_against_b2fc(tmp_path: Path, capsys: pytest.CaptureFixture[str
         code, out, _ = run(capsys, "params", "list", *port)
         assert code == 0 and "TRIG_COUNT = 4\n" in out and out.count(" = ") > 10
         code, _, err = run(capsys, "params", "set", "TRIG_COUNT", "-5", *port)
-        assert code == 1 and "refused TRIG_COUNT = -5: it kept 4" in err
+        assert code == 1 and err.count("\n") == 1, err
+        assert (
+            "refused TRIG_COUNT = -5 (VALUE_OUT_OF_RANGE): TRIG_COUNT=-5 refused: range 1..50"
+            in err
+        )
         # no sensors (no HIL plant): arming is refused with the flight computer's reasons
         log = tmp_path / "f.tlog"
         code, _, err = run(capsys, "fly", "--log", str(log), *port)

@@ -22,10 +22,7 @@ from groundstation.link.messages import (
     SetupSigning,
     StatusText,
     from_mavlink,
-    int32_to_param_float,
-    param_float_to_int32,
 )
-from groundstation.link.params import ParamWrite
 from tests.link.peer import pym
 
 
@@ -60,7 +57,7 @@ def fc_frames() -> list[bytes]:
             1,
         ),
         m.MAVLink_statustext_message(4, b"pitch limit", 0, 0),
-        m.MAVLink_param_value_message(b"PITCH_KP", int32_to_param_float(70000), 6, 12, 3),
+        m.MAVLink_param_value_message(b"PITCH_KP", 1.25, 9, 12, 3),
         m.MAVLink_servo_output_raw_message(99, 0, *range(1000, 1016)),
         m.MAVLink_file_transfer_protocol_message(0, 255, 190, list(range(251))),
         m.MAVLink_system_time_message(5, 6),
@@ -95,7 +92,7 @@ def test_dataclasses_carry_the_values_and_si_view() -> None:
     assert si.saturated is True and si.servo_right == 1490
     assert isinstance(text, StatusText) and text.text == "pitch limit"
     assert isinstance(param, ParamValue) and param.param_id == "PITCH_KP"
-    assert param.value == 70000
+    assert param.param_value == 1.25 and param.param_type == 9
     assert isinstance(servo, ServoOutputRaw) and servo.servo == tuple(range(1000, 1016))
     assert isinstance(ftp, FileTransferProtocol) and ftp.payload == bytes(range(251))
     assert isinstance(other, OtherMessage) and other.name == "SYSTEM_TIME"
@@ -109,7 +106,7 @@ def test_sent_messages_decode_in_pymavlink() -> None:
     codec = MavCodec()
     msgs = [
         CommandLong(1, 1, 400, 0, 1.0),
-        ParamSet(1, 1, "ALT_KP", int32_to_param_float(123456), 6),
+        ParamSet(1, 1, "ALT_KP", 0.199951171875, 9),
         FileTransferProtocol(0, 1, 1, b"\x01\x02\x03"),
         HilActuatorControls(10, (0.5, -0.25, 1.0), 129, 1),
         SetupSigning(1, 1, bytes(range(32)), 77),
@@ -125,7 +122,7 @@ def test_sent_messages_decode_in_pymavlink() -> None:
     ]
     assert [d.get_seq() for d in decoded] == [0, 1, 2, 3, 4]
     assert decoded[0].get_srcSystem() == 255 and decoded[0].get_srcComponent() == 190
-    assert param_float_to_int32(decoded[1].param_value) == 123456
+    assert decoded[1].param_value == 0.199951171875 and decoded[1].param_type == 9
     assert bytes(decoded[2].payload[:3]) == b"\x01\x02\x03"
     assert list(decoded[3].controls[:3]) == [0.5, -0.25, 1.0]
     assert bytes(decoded[4].secret_key) == bytes(range(32))
@@ -187,25 +184,3 @@ def test_signing_both_ways_and_refusal_of_wrong_keys() -> None:
     assert gcs.stats.bad_signature == 2
     # a replay of the accepted frame is refused too (timestamp not newer)
     assert gcs.feed(signed) == []
-
-
-@pytest.mark.parametrize(
-    "value", [-70000, -5_000_000, -4194305, -8388607, 0x7F800001, 0x7FBFFFFF, -(2**31), 2**31 - 1]
-)
-def test_int32_params_cross_the_wire_exactly(value: int) -> None:
-    """Byte-wise INT32 values whose bits are a signalling NaN survive both directions."""
-    m = pym()
-    bits = value & 0xFFFFFFFF
-    # theirs -> ours: the raw bits of PARAM_VALUE are kept
-    mav = fc_mav()
-    msg = m.MAVLink_param_value_message(b"X", 0.0, 6, 1, 0)
-    payload = bytearray(msg.unpacker.pack(0.0, 1, 0, b"X", 6))
-    payload[0:4] = bits.to_bytes(4, "little")
-    frame = bytes(msg._pack(mav, msg.crc_extra, bytes(payload)))
-    (got,) = MavCodec().feed(frame)
-    assert isinstance(got.message, ParamValue) and got.message.value == value
-    # ours -> theirs: PARAM_SET carries exactly the int's four bytes
-    (out,) = ParamWrite("X", value).start(0.0)
-    raw = MavCodec().encode(out)
-    assert raw[10:14] == bits.to_bytes(4, "little")
-    assert fc_mav().parse_buffer(raw)[0].get_type() == "PARAM_SET"

@@ -2,7 +2,7 @@
 lost: malformed .b2r files uploaded raw, out-of-range/NaN parameters, oversize references,
 unknown commands, wrong ids, MAVLink 1. Extends tests/firmware/test_b2fc_ftp.py (truncated,
 CRC mismatch, missing channel), tests/link/test_b2fc.py (not flight-ready) and
-tests/firmware/test_b2fc_params.py (range, allowed values)."""
+tests/firmware/test_b2fc_params.py (range, allowed values, stock peers)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import pytest
 from bench.reliability import wire
 from bench.reliability.faults import table
 from bench.reliability.fuzzgen import NAN_BITS
-from bench.reliability.oracle import DOC_PARAMS
+from bench.reliability.oracle import DOC_PARAMS, DOC_SCALE, wire_bits
 from bench.reliability.rig import InProcessFc, decode_params_bin
 from bench.reliability.vrig import VirtualBench
 from groundstation.errors import CommandRefused
@@ -125,18 +125,23 @@ def _rig(tmp_path: Path) -> InProcessFc:
 
 
 def _bad_values(name: str) -> list[int]:
+    """REAL32 bits: just out of range, beyond int32 / Q16.16, NaN and inf, not allowed, and
+    (for the integer and tick parameters) halfway between two stored values."""
     lo, hi, _d, allowed = DOC_PARAMS[name]
-    out = [lo - 1, hi + 1, -(2**31), 2**31 - 1, *NAN_BITS]
+    out = [wire_bits(name, lo - 1), wire_bits(name, hi + 1), *NAN_BITS]
+    out += [wire.float_bits(v) for v in (-3e38, 3e38, 65536.0, -1e10)]
     if allowed:
-        out.append(0)
-    return [v & 0xFFFFFFFF for v in out]
+        out.append(wire_bits(name, 0))
+    if DOC_SCALE[name] != 65536:
+        out.append(wire.float_bits((lo + 0.5) / DOC_SCALE[name]))
+    return out
 
 
 def test_out_of_range_nan_and_mistyped_parameters_are_refused_and_echo_the_old_value(
     tmp_path: Path,
 ) -> None:
     rig = _rig(tmp_path)
-    rig.send(wire.frame_v2(*wire.param_set(b"TRIG_COUNT", 7)))  # one valid set first
+    rig.send(wire.frame_v2(*wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 7))))  # valid
     rig.run_until_idle()
     stored = (tmp_path / "flash" / "params.bin").read_bytes()
     sent = 0
@@ -151,10 +156,12 @@ def test_out_of_range_nan_and_mistyped_parameters_are_refused_and_echo_the_old_v
             assert rig.out.params == {name: default}, (name, hex(bits))  # the old value
             assert any(name[:10] in t for t in rig.out.texts), (name, rig.out.texts)
             sent += 1
-        rig.send(wire.frame_v2(*wire.param_set(name.encode(), default, ptype=9)))  # REAL32
+        ok = wire_bits(name, default)  # a valid value, typed INT32 (C-cast or byte-wise)
+        rig.send(wire.frame_v2(*wire.param_set(name.encode(), ok, ptype=6)))
+        rig.send(wire.frame_v2(*wire.param_set(name.encode(), default & 0xFFFFFFFF, ptype=6)))
         rig.run_until_idle()
         rig.step()
-        sent += 1
+        sent += 2
     for bad in (b"NO_SUCH_PARAM", b"trig_count", b"", b"\xff" * 16):
         rig.send(wire.frame_v2(*wire.param_set(bad, 3)))
         sent += 1
@@ -181,7 +188,9 @@ def test_unknown_commands_wrong_ids_and_mavlink1_are_refused_and_counted(
     wrong = [(2, 1), (1, 2), (255, 190), (1, 191)]
     for t in wrong:
         rig.send(wire.frame_v2(*wire.command_long(45301, target=t)))
-        rig.send(wire.frame_v2(*wire.param_set(b"TRIG_COUNT", 9, target=t)))
+        rig.send(
+            wire.frame_v2(*wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 9), target=t))
+        )
         rig.send(wire.ftp_frame(wire.ftp_payload(5, 2), target=t))
     # MAVLink 1 frames with correct CRCs: skipped, counted
     for msgid in (0, 20, 21, 76):

@@ -12,7 +12,7 @@ import pytest
 from bench.reliability import wire
 from bench.reliability.fuzz import inprocess, reference
 from bench.reliability.fuzzgen import FuzzStream
-from bench.reliability.oracle import DOC_PARAMS
+from bench.reliability.oracle import DOC_PARAMS, DOC_SCALE
 from bench.reliability.ptyfuzz import over_pty
 from firmware_emulator.services.params import PARAMS
 from protocols import b2r
@@ -25,7 +25,7 @@ def test_frames_built_here_are_the_frames_pymavlink_packs() -> None:
     for name, (msgid, st) in wire.LAYOUTS.items():
         assert st.size == wire.payload_len(msgid), name
     ours = wire.frame_v2(*wire.param_set(b"TRIG_COUNT", wire.float_bits(1.5)), seq=0)
-    theirs = bytes(m.MAVLink_param_set_message(1, 1, b"TRIG_COUNT", 1.5, 6).pack(mav))
+    theirs = bytes(m.MAVLink_param_set_message(1, 1, b"TRIG_COUNT", 1.5, 9).pack(mav))
     assert ours == theirs
     mav.seq = 7
     cmd = m.MAVLink_command_long_message(1, 1, 45301, 3, 1, 2, 3, 4, 5, 6, 7)
@@ -44,6 +44,7 @@ def test_doc_ranges_written_out_for_the_oracle_are_the_firmwares() -> None:
     assert {p.name: (p.minimum, p.maximum, p.default) for p in PARAMS} == {
         k: v[:3] for k, v in DOC_PARAMS.items()
     }
+    assert {p.name: p.encoding.scale for p in PARAMS} == DOC_SCALE
 
 
 def test_same_seed_same_bytes() -> None:

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from bench.reliability import wire
+from bench.reliability.oracle import wire_bits
 from bench.reliability.proc import FcChild
 from bench.reliability.vrig import VirtualBench
 from groundstation.hil.ground import WaitHeartbeat
@@ -59,14 +60,18 @@ def test_unsigned_forged_and_replayed_frames_change_nothing_and_are_counted(
     before = _bad_signature_count(vb)
     other = hashlib.sha256(b"attacker").digest()
     attacks = [
-        wire.frame_v2(*wire.param_set(b"TRIG_COUNT", 20)),  # unsigned
-        wire.sign(*wire.param_set(b"TRIG_COUNT", 21), other, TS0 + 10**9),  # wrong key
+        wire.frame_v2(*wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 20))),  # unsigned
+        wire.sign(
+            *wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 21)), other, TS0 + 10**9
+        ),  # wrong key
         captured,  # a replay, byte for byte
         wire.frame_v2(*wire.pack("SETUP_SIGNING", TS0, 1, 1, other)),  # unsigned new key
         wire.frame_v2(*wire.command_long(246, 1.0)),  # unsigned reboot
         wire.ftp_frame(wire.ftp_payload(1, 2)),  # unsigned FTP reset
     ]
-    broken = bytearray(wire.sign(*wire.param_set(b"TRIG_COUNT", 22), KEY, TS0 + 10**9))
+    broken = bytearray(
+        wire.sign(*wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 22)), KEY, TS0 + 10**9)
+    )
     broken[-1] ^= 0x40
     attacks.append(bytes(broken))
     for _ in range(5):

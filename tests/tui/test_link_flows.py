@@ -64,7 +64,8 @@ async def test_connect_fetch_and_set_parameters(
         await pilot.press("ctrl+f")
         await wait_until(pilot, lambda: "SRV_TRIM_L" in app.params_pane.rows, "parameters")
         rows = app.params_pane.rows
-        assert rows["SRV_MAX"].value == 2000 and rows["SRV_MAX"].is_int
+        assert rows["SRV_MAX"].value == 2000.0  # REAL32, engineering units
+        assert rows["PD_KP_PITCH"].value == 1.0  # not 65536
 
         # a value the flight computer takes: the table shows its echo
         await edit_param(pilot, app, "SRV_TRIM_L", "25", arrows=True)

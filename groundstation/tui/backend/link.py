@@ -23,7 +23,6 @@ from groundstation.link.events import Event as LinkEventT
 from groundstation.link.events import LinkState, LinkStateEvent, MessageEvent, Subscription
 from groundstation.link.ftp import FtpUpload
 from groundstation.link.messages import (
-    MAV_PARAM_TYPE_INT32,
     B2Control,
     B2FcStatus,
     ParamValue,
@@ -81,9 +80,9 @@ def sample_from(msg: B2Control) -> TelemetrySample:
     )
 
 
-def row_from(name: str, value: float, param_type: int) -> ParamRow:
-    is_int = param_type == MAV_PARAM_TYPE_INT32
-    return ParamRow(name, int(value) if is_int else float(value), is_int)
+def row_from(name: str, value: float) -> ParamRow:
+    """A parameter as the flight computer sent it (REAL32, engineering units)."""
+    return ParamRow(name, float(value))
 
 
 class LinkBackend(Backend):
@@ -102,7 +101,6 @@ class LinkBackend(Backend):
         self._recorder: TlogWriter | None = None
         self._hil: HilSession | None = None
         self._flash_tmp: tempfile.TemporaryDirectory[str] | None = None
-        self._param_types: dict[str, int] = {}
 
     # ------------------------------------------------------------------ plumbing
     def attach(self, sink: Sink) -> None:
@@ -157,8 +155,7 @@ class LinkBackend(Backend):
             elif isinstance(msg, StatusText):
                 self._emit(StatusTextEvent(msg.severity, msg.text))
             elif isinstance(msg, ParamValue):
-                self._param_types[msg.param_id] = msg.param_type
-                self._emit(ParamEvent(row_from(msg.param_id, msg.value, msg.param_type)))
+                self._emit(ParamEvent(row_from(msg.param_id, msg.param_value)))
         elif isinstance(event, LinkStateEvent):
             self._on_link_state(event)
 
@@ -281,19 +278,11 @@ class LinkBackend(Backend):
     # ------------------------------------------------------------------ parameters
     def params(self) -> Sequence[ParamRow]:
         values = self._require().read_params()
-        self._param_types.update({p.name: p.type for p in values.values()})
-        return [row_from(p.name, p.value, p.type) for p in values.values()]
+        return [row_from(p.name, p.value) for p in values.values()]
 
     def set_param(self, name: str, value: float) -> ParamRow:
-        fc = self._require()
-        ptype = self._param_types.get(name)
-        wire: int | float = value
-        if ptype == MAV_PARAM_TYPE_INT32:
-            if not float(value).is_integer():
-                raise ValueError(f"{name} is an integer parameter; {value!r} is not an integer")
-            wire = int(value)
-        p = fc.set_param(name, wire, ptype)
-        return row_from(p.name, p.value, p.type)
+        p = self._require().set_param(name, value)
+        return row_from(p.name, p.value)
 
     # ------------------------------------------------------------------ commands
     def arm(self) -> None:
