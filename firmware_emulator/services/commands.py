@@ -19,7 +19,7 @@ SET_MESSAGE_INTERVAL (511)             param1 message id, param2 us (-1 off, 0 d
                                        DENIED for a message the firmware does not stream
 REQUEST_MESSAGE (512)                  param1 message id; sent once; DENIED if unknown
 REQUEST_AUTOPILOT_CAPABILITIES (520)   AUTOPILOT_VERSION (capabilities: MAVLINK2, FTP,
-                                       PARAM_ENCODE_BYTEWISE)
+                                       PARAM_ENCODE_C_CAST)
 any other                              UNSUPPORTED
 =====================================  =====================================================
 

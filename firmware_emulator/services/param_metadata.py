@@ -22,7 +22,7 @@ Numbers are written as the shortest decimal that reads back as the REAL32 on the
 (``0.1``, not ``0.10000000149011612``). Discovery: the COMPONENT_METADATA message is not in
 the ``common.xml`` this project builds against, so ``b2fc`` cannot send it; a ground station
 reads the general file at its well-known path (ours does), and REQUEST_MESSAGE for id 397 is
-answered UNSUPPORTED, as the protocol says a component without the message answers.
+answered DENIED, one of the answers the protocol gives a component without the service.
 """
 
 from __future__ import annotations

@@ -31,7 +31,8 @@ OUT_OF_RANGE = 2  # MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE
 N_PARAMS = 21
 CAP_COMMAND_INT, CAP_BYTEWISE, CAP_FTP, CAP_MAVLINK2, CAP_C_CAST = 8, 16, 32, 8192, 131072
 MAV_TYPE_FLAPPING_WING, MAV_AUTOPILOT_GENERIC, MAV_MODE_FLAG_HIL_ENABLED = 16, 0, 32
-REQUEST_MESSAGE, AUTOPILOT_VERSION_ID, UNSUPPORTED = 512, 148, 3
+REQUEST_MESSAGE, AUTOPILOT_VERSION_ID, COMPONENT_METADATA_ID = 512, 148, 397
+DENIED, UNSUPPORTED, FAILED = 2, 3, 4
 
 
 def f32(x: float) -> float:
@@ -150,6 +151,10 @@ def test_heartbeat_and_autopilot_version_say_what_b2fc_is(tmp_path: Path) -> Non
         assert hb.get_msgbuf()[0] == 0xFD  # MAVLink 2 on the wire
         assert (hb.type, hb.autopilot) == (MAV_TYPE_FLAPPING_WING, MAV_AUTOPILOT_GENERIC)
         assert hb.base_mode & MAV_MODE_FLAG_HIL_ENABLED  # its sensors come over the HIL link
+        # no COMPONENT_METADATA (397) in this common.xml: refused, as the protocol has it
+        conn.mav.command_long_send(1, 1, REQUEST_MESSAGE, 0, COMPONENT_METADATA_ID, *[0] * 6)
+        refusal = recv(conn, "COMMAND_ACK", command=REQUEST_MESSAGE).result
+        assert refusal in (DENIED, UNSUPPORTED, FAILED)
         conn.mav.command_long_send(1, 1, REQUEST_MESSAGE, 0, AUTOPILOT_VERSION_ID, *[0] * 6)
         caps = recv(conn, "AUTOPILOT_VERSION").capabilities
         assert caps & CAP_MAVLINK2 and caps & CAP_FTP and caps & CAP_C_CAST
