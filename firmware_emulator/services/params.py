@@ -19,6 +19,7 @@ refuses the set: RAM and flash keep the old value.
 
 from __future__ import annotations
 
+import errno
 import struct
 import zlib
 from collections.abc import Mapping
@@ -141,7 +142,8 @@ class ParamTable:
             self.flash.write_atomic(PARAMS_PATH, _encode(trial))
         except OSError as exc:
             self.flash_failures += 1
-            return Refusal(f"{name} not set: flash write failed: {exc.strerror or exc}")
+            code = errno.errorcode.get(exc.errno or 0, str(exc))  # short: one STATUSTEXT
+            return Refusal(f"{name} not set: flash write {code}")
         self.values = trial
         self.version += 1
         return None

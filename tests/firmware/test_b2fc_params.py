@@ -8,6 +8,7 @@ Values are written as the spec numbers (REAL32 = 9, MAV_PARAM_ERROR_VALUE_OUT_OF
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import re
@@ -63,6 +64,16 @@ def recv(conn: Any, kind: str | list[str], timeout: float = 5.0, **fields: Any) 
         if m is not None and all(getattr(m, k) == v for k, v in fields.items()):
             return m
     raise TimeoutError(f"no {kind} {fields} within {timeout} s")
+
+
+def recv_text(conn: Any, fragment: str, timeout: float = 5.0) -> str:
+    """The first STATUSTEXT containing ``fragment`` (the boot's own texts may come first)."""
+    deadline = time.monotonic() + timeout
+    while (left := deadline - time.monotonic()) > 0:
+        m = conn.recv_match(type="STATUSTEXT", blocking=True, timeout=left)
+        if m is not None and fragment in m.text:
+            return str(m.text)
+    raise TimeoutError(f"no STATUSTEXT with {fragment!r} within {timeout} s")
 
 
 def fetch_all(conn: Any) -> dict[str, Any]:
@@ -126,8 +137,7 @@ def test_out_of_range_and_non_representable_values_are_refused_with_the_reason(
     with stock_link(tmp_path / "flash") as conn:
         before = {k: m.param_value for k, m in fetch_all(conn).items()}
         conn.param_set_send(name, value)
-        text = recv(conn, "STATUSTEXT")
-        assert why in text.text
+        recv_text(conn, why)
         err = recv(conn, "PARAM_ERROR")
         assert (err.param_id, err.error, err.target_system) == (name, OUT_OF_RANGE, 255)
         echo = recv(conn, "PARAM_VALUE", param_id=name)
@@ -141,7 +151,7 @@ def test_an_int32_typed_set_is_refused(tmp_path: Path) -> None:
     C-cast that would set PD_KP_PITCH to 0, so it is refused by type."""
     with stock_link(tmp_path / "flash") as conn:
         conn.mav.param_set_send(1, 1, b"PD_KP_PITCH", 4.2e-45, INT32)
-        assert "type INT32 refused, REAL32 only" in recv(conn, "STATUSTEXT").text
+        recv_text(conn, "PD_KP_PITCH: type INT32 refused, REAL32 only")
         assert recv(conn, "PARAM_VALUE", param_id="PD_KP_PITCH").param_value == 1.0
 
 
@@ -166,6 +176,47 @@ def test_heartbeat_and_autopilot_version_say_what_b2fc_is(tmp_path: Path) -> Non
         conn.mav.file_transfer_protocol_send(0, 1, 1, list(b"\x01\x00\x00\x03\x01" + bytes(246)))
         ftp = recv(conn, "FILE_TRANSFER_PROTOCOL")
         assert ftp.payload[3] in (128, 129)  # an ACK or a NAK: the server is there
+
+
+def _fill(directory: Path) -> Path:
+    """Fill the file system of ``directory`` until not one more byte fits."""
+    filler = directory / "filler"
+    with filler.open("wb", buffering=0) as f:
+        for size in (4096, 1):
+            try:
+                while True:
+                    f.write(b"\0" * size)
+            except OSError as exc:
+                assert exc.errno == errno.ENOSPC
+    return filler
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="mounting a 64 KiB tmpfs needs root (CI is root)")
+def test_a_set_on_a_full_flash_is_refused_and_b2fc_goes_on(tmp_path: Path) -> None:
+    """Issue 14 item 2 on a real full file system: the set is refused with the cause, the
+    old value stays in RAM and flash, and the flight computer keeps answering."""
+    flash = tmp_path / "flash"
+    flash.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(flash)], check=True)
+    try:
+        with stock_link(flash) as conn:
+            conn.param_set_send("TRIG_COUNT", 5.0)
+            assert recv(conn, "PARAM_VALUE", param_id="TRIG_COUNT").param_value == 5.0
+            stored = (flash / "params.bin").read_bytes()
+            filler = _fill(flash)
+            conn.param_set_send("TRIG_COUNT", 9.0)
+            recv_text(conn, "TRIG_COUNT not set: flash write ENOSPC")
+            assert recv(conn, "PARAM_VALUE", param_id="TRIG_COUNT").param_value == 5.0
+            assert (flash / "params.bin").read_bytes() == stored
+            recv(conn, "HEARTBEAT")  # alive
+            assert read(conn, "TRIG_COUNT").param_value == 5.0
+            filler.unlink()
+            conn.param_set_send("TRIG_COUNT", 9.0)  # room again: taken
+            assert recv(conn, "PARAM_VALUE", param_id="TRIG_COUNT").param_value == 9.0
+        with stock_link(flash) as conn:
+            assert read(conn, "TRIG_COUNT").param_value == 9.0
+    finally:
+        subprocess.run(["umount", str(flash)], check=True)
 
 
 class MavProxy:

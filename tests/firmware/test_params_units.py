@@ -180,7 +180,10 @@ def test_failed_flash_write_refuses_and_keeps_ram_and_flash(
     svc = ParamService(table)
     outs = svc.handle(_set("TRIG_COUNT", 9.0), IDLE)
     assert [o.name for o in outs] == ["STATUSTEXT", "PARAM_VALUE"]
-    assert b"flash write failed" in outs[0].fields["text"]
+    assert (
+        outs[0].fields["text"]
+        == f"TRIG_COUNT not set: flash write {errno.errorcode[code]}".encode()
+    )
     assert outs[-1].fields["param_value"] == 5.0  # the old value answered
     assert table.values["TRIG_COUNT"] == 5 and table.version == 1
     assert table.flash_failures == 1 and svc.refused == 1

@@ -153,8 +153,8 @@ def test_refusal_names_the_code_and_the_flight_computers_reason() -> None:
 
 def test_an_echo_of_the_old_value_is_a_refusal() -> None:
     """No PARAM_ERROR (a flash write failed: the XML has no code for it): the echo decides."""
-    server = ParamPeer(refuse={"P07"}, texts=("P07 not set: flash write failed",), silent=True)
-    with pytest.raises(ParamRefused, match=r"it kept 0 \(P07 not set: flash write failed\)"):
+    server = ParamPeer(refuse={"P07"}, texts=("P07 not set: flash write ENOSPC",), silent=True)
+    with pytest.raises(ParamRefused, match=r"it kept 0 \(P07 not set: flash write ENOSPC\)"):
         run(server, ParamWrite("P07", 99.0))
 
 
