@@ -219,6 +219,34 @@ def test_a_set_on_a_full_flash_is_refused_and_b2fc_goes_on(tmp_path: Path) -> No
         subprocess.run(["umount", str(flash)], check=True)
 
 
+def test_mavsdk_gets_and_sets_with_its_own_rules(tmp_path: Path) -> None:
+    """MAVSDK (the native binding, in-process): it reads the REAL32s as float parameters,
+    confirms a set only on an exact echo, and turns PARAM_ERROR into its result."""
+    from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: PLC0415 (heavy, native)
+    from mavsdk.plugins.param.param import Param, ParamError  # noqa: PLC0415
+
+    fc = B2fc(tmp_path / "flash")
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(f"serial://{fc.paths['telemetry']}:115200")
+        system = sdk.first_autopilot(15.0)
+        assert system is not None
+        param = Param(system)
+        every = param.get_all_params()
+        assert len(every.float_params) == N_PARAMS and not every.int_params
+        assert param.get_param_float("PD_KP_PITCH") == 1.0
+        param.set_param_float("PD_KP_PITCH", 2.5)
+        assert param.get_param_float("PD_KP_PITCH") == 2.5
+        param.set_param_float("PD_KD_PITCH", 4588 / 65536)  # on the Q16.16 grid: exact echo
+        assert param.get_param_float("PD_KD_PITCH") == 4588 / 65536
+        with pytest.raises(ParamError, match="VALUE_OUT_OF_RANGE"):
+            param.set_param_float("TRIG_COUNT", 99.0)
+        assert param.get_param_float("TRIG_COUNT") == 3.0
+    finally:
+        sdk.destroy()
+        fc.kill()
+
+
 class MavProxy:
     """MAVProxy in a subprocess, driven through its console: write a command, wait for the
     line it prints (with a deadline, never a sleep)."""
