@@ -33,7 +33,7 @@ from groundstation.link.messages import (
     StatusText,
 )
 from groundstation.link.service import Outgoing, Service, due
-from protocols.wire import MavParamError, MavParamType
+from protocols.wire import GCS_SYSID, MavParamError, MavParamType
 
 #: An echo this close to the value sent confirms a set (the stored value's rounding).
 CONFIRM_TOLERANCE = 1e-5
@@ -87,11 +87,11 @@ class _ParamService(Service[T]):
         return event.message
 
     def _error_for(self, event: MessageEvent, name: str) -> ParamError | None:
-        """A PARAM_ERROR from the target about ``name``."""
+        """A PARAM_ERROR from the target about ``name``, for us (not another ground station)."""
         msg = event.message
         if (event.sysid, event.compid) != self.target or not isinstance(msg, ParamError):
             return None
-        return msg if msg.param_id == name else None
+        return msg if msg.param_id == name and msg.target_system in (0, GCS_SYSID) else None
 
     def _fail(self, error: Exception) -> Outgoing:
         self._error = error

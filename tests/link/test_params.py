@@ -172,8 +172,9 @@ def test_param_error_about_another_name_or_from_another_system_is_ignored() -> N
     m = server.m
 
     def noisy(msg: Any) -> list[Any]:
-        stray = m.MAVLink_param_error_message(255, 190, b"P09", -1, OUT_OF_RANGE)
-        return [stray, *server(msg)]
+        other_name = m.MAVLink_param_error_message(255, 190, b"P09", -1, OUT_OF_RANGE)
+        other_gcs = m.MAVLink_param_error_message(254, 190, b"P05", -1, OUT_OF_RANGE)
+        return [other_name, other_gcs, *server(msg)]
 
     p, _, _ = run(noisy, ParamWrite("P05", 2.0))
     assert p.value == 2.0
