@@ -7,9 +7,9 @@ C-cast and the byte-wise encodings, and AUTOPILOT_VERSION declares C-cast.
 
 PARAM_REQUEST_LIST, PARAM_REQUEST_READ (by index, or by name when the index is negative)
 and PARAM_SET are answered with PARAM_VALUE. A PARAM_SET that is refused is answered as
-ArduPilot does, with a STATUSTEXT naming the cause and the PARAM_VALUE of the value kept,
-and, where ``MAV_PARAM_ERROR`` has a code for the cause, a PARAM_ERROR to the sender as
-PX4 sends it (an unknown name gets PARAM_ERROR ``DOES_NOT_EXIST`` and a STATUSTEXT only).
+ArduPilot answers a refused write: a STATUSTEXT naming the cause, a PARAM_ERROR to the
+sender where ``MAV_PARAM_ERROR`` has a code for the cause, and the PARAM_VALUE of the value
+kept (an unknown name gets a STATUSTEXT and PARAM_ERROR ``DOES_NOT_EXIST``, as PX4 sends).
 
 Flash keeps the stored integers, not floats: ``/params.bin`` (magic ``B2PM``, version, count,
 (name, int32) pairs, CRC32), written atomically before a new value takes effect, read at
