@@ -34,9 +34,19 @@ DOC_PARAMS: dict[str, tuple[int, int, int, tuple[int, ...]]] = {
     "PITCH_ABORT": (1, 205887, 68629, ()),
     "SENS_TO": (1, 100, 10, ()),
     "ARM_PITCH_WIN": (0, 102944, 0, ()),
+    "LAT_ENABLE": (0, 1, 1, (0, 1)),
+    "LAT_KP_ROLL": (0, 1048576, 65536, ()),
+    "LAT_KD_ROLL": (0, 1048576, 3277, ()),
+    "LAT_KP_YAW": (0, 1048576, 32768, ()),
+    "LAT_BANK_LIM": (0, 102944, 22877, ()),
+    "LAT_ROT_K": (-1048576, 1048576, 0, ()),
+    "LAT_FOLD_K": (0, 65536, 6554, ()),
+    "FOLD_MIN": (1, 14418, 8651, ()),
+    "ROLL_ABORT": (0, 205887, 68629, ()),
 }
 _Q16 = ("PD_KP_PITCH", "PD_KD_PITCH", "PD_KP_ALT", "PD_KD_ALT", "TAIL_LIM", "TAIL_ROT_LIM",
-        "TRIG_ACC", "PITCH_ABORT", "ARM_PITCH_WIN")  # fmt: skip
+        "TRIG_ACC", "PITCH_ABORT", "ARM_PITCH_WIN", "LAT_KP_ROLL", "LAT_KD_ROLL", "LAT_KP_YAW",
+        "LAT_BANK_LIM", "LAT_ROT_K", "LAT_FOLD_K", "FOLD_MIN", "ROLL_ABORT")  # fmt: skip
 #: stored integer = wire value * scale
 DOC_SCALE: dict[str, int] = {k: 65536 if k in _Q16 else 100 if k == "SENS_TO" else 1
                              for k in DOC_PARAMS}  # fmt: skip

@@ -39,6 +39,7 @@ import numpy as np
 
 from firmware_emulator.core import CoreConfig
 from firmware_emulator.core.baro import MAX_WINDOW
+from firmware_emulator.core.servo import FOLD_OPEN_Q16
 
 #: REAL32 holds every integer up to this magnitude exactly.
 REAL32_EXACT = 1 << 24
@@ -135,9 +136,10 @@ def _int(name: str, default: int, lo: int, hi: int, units: str, short: str, long
 
 
 _SIGN = ((-1, "reversed"), (1, "normal"))
-_pd = _D.pd
-_PD, _TAIL, _SRV, _TRIG, _BARO, _SAFE = (
+_pd, _lat = _D.pd, _D.lateral
+_PD, _TAIL, _SRV, _TRIG, _BARO, _SAFE, _LAT = (
     "PD controller", "Tail", "Servos and motor", "Launch trigger", "Barometer", "Safety",
+    "Bank loop",
 )  # fmt: skip
 _HALF_PI = math.pi / 2
 
@@ -188,6 +190,26 @@ PARAMS: tuple[ParamDef, ...] = (
     _q16("ARM_PITCH_WIN", _D.prearm_pitch_window, 0.0, _HALF_PI, "rad", "Pre-arm pitch window",
          "Arming needs the pitch within this of the reference's launch pitch; 0 turns the "
          "check off.", _SAFE, 0.01),
+    _int("LAT_ENABLE", _lat.enable, 0, 1, "", "Bank loop",
+         "1: the bank loop runs; 0: longitudinal only, and a turn reference is refused at "
+         "arming.", _LAT, ((0, "off"), (1, "on"))),
+    _q16("LAT_KP_ROLL", _lat.kp_roll, 0.0, 16.0, "1/rad", "Roll P gain",
+         "Bank demand per radian of roll error.", _LAT, 0.01),
+    _q16("LAT_KD_ROLL", _lat.kd_roll, 0.0, 16.0, "s/rad", "Roll D gain",
+         "Bank demand per rad/s of body roll rate.", _LAT, 0.001),
+    _q16("LAT_KP_YAW", _lat.kp_yaw, 0.0, 16.0, "rad/rad", "Heading gain",
+         "Extra bank per radian of heading error.", _LAT, 0.01),
+    _q16("LAT_BANK_LIM", _lat.bank_corr_max, 0.0, _HALF_PI, "rad", "Heading bank limit",
+         "The heading correction's extra bank at most.", _LAT, 0.01),
+    _q16("LAT_ROT_K", _lat.rot_gain, -16.0, 16.0, "rad", "Tail rotation per bank",
+         "Tail rotation per unit bank demand (0: the folds alone bank).", _LAT, 0.01),
+    _q16("LAT_FOLD_K", _lat.fold_gain, 0.0, 1.0, "m", "Fold differential per bank",
+         "Wing fold differential per unit bank demand.", _LAT, 0.001),
+    _q16("FOLD_MIN", _lat.fold_min, 2**-16, Q16.to_si(FOLD_OPEN_Q16), "m", "Shortest wing",
+         "The shortest wing the folds command (the open wing is the maximum).", _LAT, 0.001),
+    _q16("ROLL_ABORT", _D.roll_abort_limit, 0.0, math.pi, "rad", "Roll abort limit",
+         "In flight, a roll beyond +- this angle aborts; 0 turns it off, and a turn reference "
+         "is then refused at arming.", _SAFE, 0.01),
 )  # fmt: skip
 INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}
 

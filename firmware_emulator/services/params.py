@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.core import BaroConfig, CoreConfig, FcState, PdConfig, core_init
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.trigger import TriggerConfig
 from firmware_emulator.mavlink import Frame
 from firmware_emulator.services import Out, statustexts
@@ -75,6 +76,17 @@ def config_from(values: Mapping[str, int]) -> CoreConfig:
         sensor_timeout_ticks=v["SENS_TO"],
         prearm_pitch_window=v["ARM_PITCH_WIN"],
         throttle_max_us=v["THR_MAX"],
+        lateral=LateralConfig(
+            enable=v["LAT_ENABLE"],
+            kp_roll=v["LAT_KP_ROLL"],
+            kd_roll=v["LAT_KD_ROLL"],
+            kp_yaw=v["LAT_KP_YAW"],
+            bank_corr_max=v["LAT_BANK_LIM"],
+            rot_gain=v["LAT_ROT_K"],
+            fold_gain=v["LAT_FOLD_K"],
+            fold_min=v["FOLD_MIN"],
+        ),
+        roll_abort_limit=v["ROLL_ABORT"],
     )
 
 

@@ -27,12 +27,19 @@ from firmware_emulator.core.baro import (
     baro_start_zeroing,
     baro_step,
 )
-from firmware_emulator.core.controller import CoreConfig, TickInputs, core_init, core_step
+from firmware_emulator.core.controller import (
+    CoreConfig,
+    TickInputs,
+    TickOutputs,
+    core_init,
+    core_step,
+)
+from firmware_emulator.core.lateral import LateralConfig, LateralInputs, lateral_step
 from firmware_emulator.core.pd import PdConfig, PdInputs, pd_reset, pd_step
 from firmware_emulator.core.reference import RefView
 from firmware_emulator.core.state_machine import FcState, next_state_mask
 from firmware_emulator.core.trigger import TriggerConfig, trigger_init, trigger_step
-from tests.firmware_core.scenarios import Event, launch_table, sensor_ticks
+from tests.firmware_core.scenarios import Event, launch_table, sensor_ticks, turn_table, turn_ticks
 
 GOLDEN_DIR = Path(__file__).with_name("golden")
 I32 = (fp.INT32_MIN, fp.INT32_MAX)
@@ -195,14 +202,23 @@ def replay_state_machine(data: dict[str, Any]) -> dict[str, Any]:
 # ---------------------------------------------------------------- whole core
 
 TICK_FIELDS = [f.name for f in dataclasses.fields(TickInputs)]
+OUTPUT_FIELDS = [f.name for f in dataclasses.fields(TickOutputs)]
+#: The whole-core flights recorded before the bank loop (core_nominal/abort/timeout.json):
+#: their tick rows hold the first ten TickInputs fields and their outputs the first 27
+#: TickOutputs fields. Replayed with the lateral inputs at 0 (what a launch has) those outputs
+#: are unchanged; files recorded since name their fields ("tick_fields", "output_fields").
+V1_TICK_FIELDS = TICK_FIELDS[:10]
+V1_OUTPUT_FIELDS = OUTPUT_FIELDS[:27]
 
 
 def _config_from_dict(d: dict[str, Any]) -> CoreConfig:
+    nested = ("pd", "trigger", "baro", "lateral")
     return CoreConfig(
         pd=PdConfig(**d["pd"]),
         trigger=TriggerConfig(**d["trigger"]),
         baro=BaroConfig(**d["baro"]),
-        **{k: v for k, v in d.items() if k not in ("pd", "trigger", "baro")},
+        lateral=LateralConfig(**d.get("lateral", {})),
+        **{k: v for k, v in d.items() if k not in nested},
     )
 
 
@@ -233,15 +249,63 @@ def replay_core(data: dict[str, Any]) -> dict[str, Any]:
     cfg = _config_from_dict(inp["config"])
     ref = _ref_from_dict(inp["ref"])
     st = core_init(cfg)
-    cols: dict[str, list[Any]] = {}
+    names = inp.get("tick_fields", V1_TICK_FIELDS)
+    keep = inp.get("output_fields", V1_OUTPUT_FIELDS)
+    cols: dict[str, list[Any]] = {k: [] for k in keep}
     for row in inp["ticks"]:
-        kwargs = dict(zip(TICK_FIELDS, row, strict=True))
+        kwargs = dict(zip(names, row, strict=True))
         for b in ("sensor_fresh", "arm_request", "disarm_request", "clear_request", "boot_done"):
             kwargs[b] = bool(kwargs[b])
         st, out = core_step(cfg, st, TickInputs(**kwargs), ref)
-        for k, v in dataclasses.asdict(out).items():
-            cols.setdefault(k, []).append(list(v) if isinstance(v, tuple) else int(v))
+        for k in keep:
+            v = getattr(out, k)
+            cols[k].append(list(v) if isinstance(v, tuple) else int(v))
     return cols
+
+
+def _turn_inputs(kind: str) -> dict[str, Any]:
+    """A lateral flight (the bank loop runs), recorded with its field names."""
+    ev = Event(arm_at=5, launch_at=40, clear_at=110 if kind == "roll_abort" else None)
+    ticks = turn_ticks(200, ev, seed=43, roll_spike_at=80 if kind == "roll_abort" else None)
+    return {
+        "config": dataclasses.asdict(CoreConfig()),
+        "ref": dataclasses.asdict(turn_table()),
+        "tick_fields": TICK_FIELDS,
+        "output_fields": OUTPUT_FIELDS,
+        "ticks": [[int(getattr(t, f)) for f in TICK_FIELDS] for t in ticks],
+    }
+
+
+# ---------------------------------------------------------------- lateral block
+
+LATERAL_IN = [f.name for f in dataclasses.fields(LateralInputs)]
+
+
+def _lateral_inputs() -> dict[str, Any]:
+    rng = random.Random(17)
+    pi = fp.PI_Q16
+    rows = []
+    for _ in range(300):
+        rows.append(
+            [rng.randint(-pi // 2, pi // 2), rng.randint(-3 * pi, 3 * pi),
+             rng.randint(-20000, 20000), rng.randint(-1000, 7000), rng.randint(-1000, 7000),
+             rng.randint(-pi // 2, pi // 2), rng.randint(-300000, 300000), rng.randint(-pi, pi),
+             rng.randint(-pi, pi)]
+        )  # fmt: skip
+    rows += [[fp.INT32_MAX] * 9, [fp.INT32_MIN] * 9, [pi, -pi, 0, 0, 0, -pi, 0, pi, -pi]]
+    cfg = LateralConfig(rot_gain=-(1 << 15), kp_roll=3 << 16, kd_roll=1 << 14)
+    return {"config": dataclasses.asdict(cfg), "rows": rows}
+
+
+def replay_lateral(data: dict[str, Any]) -> dict[str, Any]:
+    cfg = LateralConfig(**data["inputs"]["config"])
+    names = ("yaw_rel", "roll_err", "yaw_err", "bank", "tail_rot", "retract_r", "retract_l")
+    out: dict[str, list[int]] = {k: [] for k in names}
+    for row in data["inputs"]["rows"]:
+        o = lateral_step(cfg, LateralInputs(**dict(zip(LATERAL_IN, row, strict=True))))
+        for k in names:
+            out[k].append(getattr(o, k))
+    return out
 
 
 # ---------------------------------------------------------------- files
@@ -258,6 +322,9 @@ GOLDEN: dict[str, tuple[Callable[[], Any], Callable[[dict[str, Any]], Any]]] = {
     "core_nominal.json": (lambda: _core_inputs("nominal"), replay_core),
     "core_abort.json": (lambda: _core_inputs("abort"), replay_core),
     "core_timeout.json": (lambda: _core_inputs("timeout"), replay_core),
+    "lateral.json": (_lateral_inputs, replay_lateral),
+    "core_turn.json": (lambda: _turn_inputs("nominal"), replay_core),
+    "core_roll_abort.json": (lambda: _turn_inputs("roll_abort"), replay_core),
 }
 
 

@@ -103,7 +103,7 @@ def test_parameter_file_has_only_the_documented_fields_and_types() -> None:
             assert set(item) <= {"value", "description"}
             assert is_a(item["value"], NUM) and is_a(item["description"], STR)
         names.append(entry["name"])
-    assert len(names) == len(set(names)) == 21
+    assert len(names) == len(set(names)) == 30
 
 
 def _fresh_values(flash: Path) -> dict[str, tuple[float, int]]:

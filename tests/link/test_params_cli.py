@@ -58,7 +58,7 @@ def test_list_get_set_in_engineering_units_with_metadata(
         code, out, err = run(capsys, "params", "list", "--metadata", str(meta), *port)
         assert code == 0, err
         lines = {line.split(" = ")[0]: line for line in out.splitlines()}
-        assert len(lines) == 21
+        assert len(lines) == 30
         assert lines["PD_KP_PITCH"].split() == [
             "PD_KP_PITCH", "=", "1.00000", "rad/rad", "0..16", "Pitch", "P", "gain"
         ]  # fmt: skip
