@@ -208,8 +208,9 @@ class FuzzStream:
                                                hi + rng.randint(1, 1 << 20))))  # fmt: skip
         if r < 0.55:
             return rng.choice(NAN_BITS)
-        if r < 0.7 and allowed:
-            return wire_bits(name, 0)  # inside min..max but not allowed
+        gaps = [v for v in range(lo, hi + 1) if v not in allowed] if allowed else []
+        if r < 0.7 and gaps:
+            return wire_bits(name, rng.choice(gaps))  # inside min..max but not allowed
         if r < 0.85 and DOC_SCALE[name] != 65536:  # between two stored values
             return wire.float_bits((rng.randint(lo, hi - 1) + 0.5) / DOC_SCALE[name])
         return wire.float_bits(rng.choice((65536.0, -1e10, 3e38)))  # no Q16.16 / int32 form

@@ -37,6 +37,9 @@ from protocols.wire import GCS_SYSID, MavParamError, MavParamType
 
 #: An echo this close to the value sent confirms a set (the stored value's rounding).
 CONFIRM_TOLERANCE = 1e-5
+#: Sends of one request at most while the flight computer is heard meanwhile (a lossy but live
+#: link: the request or its answer was lost). ``retries`` counts only timeouts in silence.
+LIVE_SENDS = 32
 T = TypeVar("T")
 
 
@@ -75,11 +78,40 @@ def _error_name(code: int) -> str:
 
 
 class _ParamService(Service[T]):
+    """Timeouts as the FTP client counts them: a timeout with nothing heard from the flight
+    computer since the send is silence (``retries`` of those end the service); one after
+    which it was heard is a loss on a live link, re-sent up to :data:`LIVE_SENDS` times."""
+
+    retries: int
+
     def __init__(self, target: tuple[int, int]) -> None:
         self.target = target
         self.done = False
         self.deadline = None
         self._error: Exception | None = None
+        self._silent = 0  # timeouts in a row with nothing heard since the send
+        self._sends = 0  # sends of the current request
+        self._heard = False  # anything from the target since the last send
+
+    def _hear(self, event: MessageEvent) -> None:
+        if (event.sysid, event.compid) == self.target:
+            self._heard = True
+
+    def _sent(self, *, first: bool) -> None:
+        if first:
+            self._silent = self._sends = 0
+        self._sends += 1
+        self._heard = False
+
+    def _gave_up(self) -> str | None:
+        """At a timeout: why to stop now (None: send again)."""
+        if not self._heard:
+            self._silent += 1
+            if self._silent > self.retries:
+                return f"{self.retries} retries in silence"
+        if self._sends >= LIVE_SENDS:
+            return f"{self._sends} sends"
+        return None
 
     def _from_target(self, event: MessageEvent) -> ParamValue | None:
         if (event.sysid, event.compid) != self.target or not isinstance(event.message, ParamValue):
@@ -119,7 +151,6 @@ class ParamReadAll(_ParamService[dict[str, Param]]):
         self.retries = retries
         self.count: int | None = None
         self.params: dict[int, Param] = {}
-        self._tries = 0
         self._asking: int | None = None  # index re-requested one by one
 
     def _list(self) -> ParamRequestList:
@@ -130,9 +161,11 @@ class ParamReadAll(_ParamService[dict[str, Param]]):
 
     def start(self, now: float) -> Outgoing:
         self.deadline = now + self.first_timeout
+        self._sent(first=True)
         return [self._list()]
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
+        self._hear(event)
         msg = self._from_target(event)
         if msg is None or self.done:
             return []
@@ -162,35 +195,36 @@ class ParamReadAll(_ParamService[dict[str, Param]]):
             self.deadline = None
             return []
         self._asking = missing[0]
-        self._tries = 0
         self.deadline = now + self.read_timeout
+        self._sent(first=True)
         return [self._read(self._asking)]
 
     def poll(self, now: float) -> Outgoing:
         if self.done or self.deadline is None or not due(now, self.deadline):
             return []
         if self.count is None:  # nothing at all yet
-            self._tries += 1
-            if self._tries > self.retries:
+            why = self._gave_up()
+            if why is not None:
                 return self._fail(
                     LinkTimeout(
-                        f"no parameters from the flight computer after {self.retries} "
-                        f"PARAM_REQUEST_LIST retries"
+                        f"no parameters from the flight computer: PARAM_REQUEST_LIST, {why}"
                     )
                 )
             self.deadline = now + self.first_timeout
+            self._sent(first=False)
             return [self._list()]
         if self._asking is None:  # the stream went quiet with gaps
             return self._ask_next(now)
-        self._tries += 1
-        if self._tries > self.retries:
+        why = self._gave_up()
+        if why is not None:
             return self._fail(
                 LinkTimeout(
-                    f"parameter index {self._asking} never arrived after {self.retries} "
-                    f"PARAM_REQUEST_READ retries ({len(self.params)}/{self.count} read)"
+                    f"parameter index {self._asking} never arrived: PARAM_REQUEST_READ, {why} "
+                    f"({len(self.params)}/{self.count} read)"
                 )
             )
         self.deadline = now + self.read_timeout
+        self._sent(first=False)
         return [self._read(self._asking)]
 
     def result(self) -> dict[str, Param]:
@@ -207,29 +241,29 @@ class _OneParam(_ParamService[Param]):
         self.name = check_name(name)
         self.timeout = timeout_s
         self.retries = retries
-        self._tries = 0
         self._param: Param | None = None
 
     def _message(self) -> ParamRequestRead | ParamSet:
         raise NotImplementedError
 
-    def _silence(self) -> LinkTimeout:
+    def _silence(self, why: str) -> LinkTimeout:
         raise NotImplementedError
 
-    def _request(self, now: float) -> Outgoing:
+    def _request(self, now: float, *, first: bool) -> Outgoing:
         self.deadline = now + self.timeout
+        self._sent(first=first)
         return [self._message()]
 
     def start(self, now: float) -> Outgoing:
-        return self._request(now)
+        return self._request(now, first=True)
 
     def poll(self, now: float) -> Outgoing:
         if self.done or self.deadline is None or not due(now, self.deadline):
             return []
-        self._tries += 1
-        if self._tries > self.retries:
-            return self._fail(self._silence())
-        return self._request(now)
+        why = self._gave_up()
+        if why is not None:
+            return self._fail(self._silence(why))
+        return self._request(now, first=False)
 
     def result(self) -> Param:
         if self._error is not None:
@@ -254,13 +288,13 @@ class ParamRead(_OneParam):
     def _message(self) -> ParamRequestRead:
         return ParamRequestRead(self.target[0], self.target[1], self.name, -1)
 
-    def _silence(self) -> LinkTimeout:
+    def _silence(self, why: str) -> LinkTimeout:
         return LinkTimeout(
-            f"no answer for parameter {self.name!r} after {self.retries} retries: "
-            f"check the name with 'b2gs params list'"
+            f"no answer for parameter {self.name!r} ({why}): check the name with 'b2gs params list'"
         )
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
+        self._hear(event)
         if self.done:
             return []
         error = self._error_for(event, self.name)
@@ -296,10 +330,9 @@ class ParamWrite(_OneParam):
     def _message(self) -> ParamSet:
         return ParamSet(self.target[0], self.target[1], self.name, self.value, MavParamType.REAL32)
 
-    def _silence(self) -> LinkTimeout:
+    def _silence(self, why: str) -> LinkTimeout:
         return LinkTimeout(
-            f"no PARAM_VALUE echo for {self.name} after {self.retries} retries: "
-            f"check the name with 'b2gs params list'"
+            f"no PARAM_VALUE echo for {self.name} ({why}): check the name with 'b2gs params list'"
         )
 
     def _note(self, msg: StatusText) -> None:
@@ -313,6 +346,7 @@ class ParamWrite(_OneParam):
         return "; ".join(t for t in self._texts.values() if self.name in t) or fallback
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
+        self._hear(event)
         if self.done:
             return []
         if (event.sysid, event.compid) == self.target and isinstance(event.message, StatusText):

@@ -181,8 +181,44 @@ def test_param_error_about_another_name_or_from_another_system_is_ignored() -> N
 
 
 def test_silence_times_out_after_retries() -> None:
-    with pytest.raises(LinkTimeout, match="no PARAM_VALUE echo for P01 after 3 retries"):
-        run(lambda msg: [], ParamWrite("P01", 1.0))
+    sent = []
+
+    def deaf(msg: Any) -> list[Any]:
+        sent.append(msg.get_type())
+        return []
+
+    with pytest.raises(LinkTimeout, match=r"no PARAM_VALUE echo for P01 \(3 retries in silence\)"):
+        run(deaf, ParamWrite("P01", 1.0))
+    assert sent == ["PARAM_SET"] * 4
+
+
+def test_a_lossy_live_link_is_retried_beyond_the_silent_retries() -> None:
+    """The flight computer is heard (a heartbeat per request) but the first 7 answers are
+    lost: not silence, so the read goes on and succeeds, as the FTP client does."""
+    server = ParamPeer()
+    hb = server.m.MAVLink_heartbeat_message(16, 0, 33, 1, 3, 3)
+    asked: list[int] = []
+
+    def lossy(msg: Any) -> list[Any]:
+        asked.append(msg.param_index)
+        return [hb] if len(asked) <= 7 else server(msg)
+
+    p, _, _ = run(lossy, ParamRead("P05"))
+    assert p.value == TABLE["P05"] and len(asked) == 8
+
+
+def test_a_live_link_that_never_answers_gives_up_after_the_send_limit() -> None:
+    m = pym()
+    hb = m.MAVLink_heartbeat_message(16, 0, 33, 1, 3, 3)
+    sent = []
+
+    def heartbeats_only(msg: Any) -> list[Any]:
+        sent.append(msg)
+        return [hb]
+
+    with pytest.raises(LinkTimeout, match=r"no answer for parameter 'P05' \(32 sends\)"):
+        run(heartbeats_only, ParamRead("P05"))
+    assert len(sent) == 32
 
 
 @pytest.mark.parametrize("name", ["", "PÄRAM", "X" * 17, "A\0B", "TAB\tNAME"])

@@ -130,8 +130,7 @@ def _bad_values(name: str) -> list[int]:
     lo, hi, _d, allowed = DOC_PARAMS[name]
     out = [wire_bits(name, lo - 1), wire_bits(name, hi + 1), *NAN_BITS]
     out += [wire.float_bits(v) for v in (-3e38, 3e38, 65536.0, -1e10)]
-    if allowed:
-        out.append(wire_bits(name, 0))
+    out += [wire_bits(name, v) for v in range(lo, hi + 1) if allowed and v not in allowed]
     if DOC_SCALE[name] != 65536:
         out.append(wire.float_bits((lo + 0.5) / DOC_SCALE[name]))
     return out
