@@ -13,6 +13,9 @@ reference) and the Fig. 6-style ``fig6.png``. ``b2gs demo --turn`` does the same
 banked turn (``turn.b2r``, flown on the 3D plant with the bank loop) and draws Fig. 5 flown
 against planned, ``fig5.png`` (3D path and its xy projection, roll and yaw against time).
 
+The demo's folder is built beside ``DIR`` and moved into place when whole; an earlier demo's
+folder is replaced, a ``DIR`` holding anything else is refused (:data:`DEMO_OUTPUTS`).
+
 A reference with roll and yaw channels (a turn) is flown on the 3D plant; ``--plot`` and the
 Monte Carlo figure are then Fig. 5 instead of Fig. 6.
 """
@@ -27,6 +30,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from groundstation.errors import HilError
+from groundstation.fileio import atomic_directory, check_output, check_output_directory, shown
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, summary
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.reference import Reference, load
@@ -57,15 +61,13 @@ def _config(args: argparse.Namespace) -> FlightConfig:
     )
 
 
-def _check_new(path: Path) -> None:
-    if path.is_dir():
-        raise HilError(f"{path} is a directory; give a file name for the log")
-    path.parent.mkdir(parents=True, exist_ok=True)
+#: What ``b2gs demo`` writes into its folder (an earlier demo's folder holds nothing else).
+DEMO_OUTPUTS = frozenset(
+    {"launch.b2r", "turn.b2r", "flight.tlog", "tlog-csv", "flight.csv", "fig5.png", "fig6.png"}
+)
 
 
 def _fly_one(ref: Reference, cfg: FlightConfig, log: Path | None) -> FlightResult:
-    if log is not None:
-        _check_new(log)
     res = fly(ref, cfg, log_path=log)
     print(summary(res))
     return res
@@ -83,6 +85,10 @@ def _figure(ref: Reference, flights: list[FlightResult], path: Path | str, title
 
 
 def _run_hil(args: argparse.Namespace) -> int:
+    inputs = [args.ref] if args.ref else []
+    for path, what in ((args.log, "log"), (args.plot, "figure")):
+        if path:
+            check_output(path, force=args.force, inputs=inputs, what=what)
     ref = _reference(args)
     cfg = _config(args)
     out = Path(args.out)
@@ -145,8 +151,13 @@ def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.hil.export import write_flight_csv  # noqa: PLC0415
     from groundstation.telemetry.export import export  # noqa: PLC0415
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_directory(
+        args.out,
+        force=True,  # its help says so: an earlier demo's folder is replaced
+        ours=lambda entry: entry.name in DEMO_OUTPUTS,
+        inputs=[args.ref] if args.ref else [],
+        what="demo folder",
+    )
     if args.turn:
         ref = _turn_reference(args)
     else:
@@ -156,24 +167,25 @@ def _run_demo(args: argparse.Namespace) -> int:
             if args.ref or "no launch planner" not in str(exc):
                 raise
             ref = _fallback_reference()
-    ref_path = out / ("turn.b2r" if ref.lateral else "launch.b2r")
-    ref_path.write_bytes(ref.data)
     extra = ""
     if ref.lateral and ref.yaw is not None:
         extra = (f", bank {math.degrees(ref.launch_roll_rad):.0f} deg, yaw to "
                  f"{math.degrees(ref.yaw[-1]):.0f} deg")  # fmt: skip
-    print(f"plan: {ref_path} ({ref.duration_s:.2f} s, launch angle "
-          f"{math.degrees(ref.launch_angle_rad):.1f} deg{extra})")  # fmt: skip
-    log = out / "flight.tlog"
-    if log.exists():
-        log.unlink()  # a demo run replaces the previous one
     cfg = replace(_config(args), spread=LaunchSpread.none() if args.nominal else LaunchSpread())
-    res = _fly_one(ref, cfg, log)
-    tables, _ = export(log, "csv", out / "tlog-csv")
-    print(f"csv: {out / 'tlog-csv'} (the .tlog, one CSV per message: {len(tables)} tables)")
-    print(f"csv: {write_flight_csv(res, ref, out / 'flight.csv')} (plant truth vs reference)")
-    fig = out / ("fig5.png" if ref.lateral else "fig6.png")
-    print(f"plot: {_figure(ref, [res], fig, _default_title(ref, 1))}")
+    plan, fig = ("turn.b2r", "fig5.png") if ref.lateral else ("launch.b2r", "fig6.png")
+    shown_out = shown(args.out)
+    with atomic_directory(out, replace=out.exists()) as tmp:
+        (tmp / plan).write_bytes(ref.data)
+        print(f"plan: {shown_out}/{plan} ({ref.duration_s:.2f} s, launch angle "
+              f"{math.degrees(ref.launch_angle_rad):.1f} deg{extra})")  # fmt: skip
+        res = _fly_one(ref, cfg, tmp / "flight.tlog")
+        tables, _ = export(tmp / "flight.tlog", "csv", tmp / "tlog-csv")
+        write_flight_csv(res, ref, tmp / "flight.csv")
+        _figure(ref, [res], tmp / fig, _default_title(ref, 1))
+    print(f"log: {shown_out}/flight.tlog")
+    print(f"csv: {shown_out}/tlog-csv (the .tlog, one CSV per message: {len(tables)} tables)")
+    print(f"csv: {shown_out}/flight.csv (plant truth vs reference)")
+    print(f"plot: {shown_out}/{fig}")
     return 0
 
 
@@ -234,11 +246,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=".", help="directory for Monte Carlo outputs (.)")
     p.add_argument("--plot", metavar="FILE.png", help="draw Fig. 6 to FILE")
     p.add_argument("--log-all", action="store_true", help="Monte Carlo: keep every .tlog")
+    p.add_argument("--force", action="store_true", help="replace an existing --log or --plot")
     p.set_defaults(func=_run_hil)
 
     d = sub.add_parser("demo", help="plan the default launch, fly it in HIL, export and plot")
     _common(d)
-    d.add_argument("--out", default="b2gs-demo", help="output directory (./b2gs-demo)")
+    d.add_argument(
+        "--out",
+        default="b2gs-demo",
+        help="output folder (./b2gs-demo); an earlier demo's folder there is replaced, a "
+        "folder holding other files is refused",
+    )
     d.add_argument(
         "--turn",
         action="store_true",
