@@ -2,8 +2,9 @@
 
 Values are what the flight computer sends and takes (REAL32: radians, m/s^2, seconds,
 microseconds, counts); ``set`` prints the value it stored (a Q16.16 parameter keeps the
-nearest 2^-16). With the parameter metadata (units, range, description; read from the
-flight computer by MAVLink FTP, or from ``--metadata FILE``), ``list`` shows them too.
+nearest 2^-16). ``list`` shows each parameter's unit, range and description from the
+parameter metadata: read from the flight computer by MAVLink FTP (its component-metadata
+files), or from ``--metadata FILE``; ``--no-metadata`` lists the values only.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 from groundstation.cli.connect import add_port_arguments, connect
 from groundstation.errors import B2Error
+from groundstation.link import param_metadata
 from groundstation.link.client import FlightComputer
 from groundstation.link.param_metadata import ParamMeta, load_path
 from groundstation.link.params import Param, check_name
@@ -42,7 +44,7 @@ def _list_line(p: Param, meta: ParamMeta | None) -> str:
     if meta is None:
         return head
     rng = meta.range_text()
-    return f"{head:<32} {rng:<24} {meta.short_desc}".rstrip()
+    return f"{head:<34} {rng:<24} {meta.short_desc}".rstrip()
 
 
 def _check_args(args: argparse.Namespace) -> float | None:
@@ -69,6 +71,8 @@ def _params(args: argparse.Namespace) -> int:
     with connect(args) as conn:
         fc = FlightComputer(conn)
         if args.action == "list":
+            if args.metadata is None and not args.no_metadata:
+                metadata = param_metadata.fetch(lambda path: fc.download(path).data)
             for p in fc.read_params().values():
                 print(_list_line(p, metadata.get(p.name)))
         elif args.action == "get":
@@ -91,11 +95,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("action", choices=["list", "get", "set"])
     p.add_argument("name", nargs="?")
     p.add_argument("value", nargs="?", help="for set: the new value, in the parameter's unit")
-    p.add_argument(
+    meta = p.add_mutually_exclusive_group()
+    meta.add_argument(
         "--metadata",
         type=Path,
         metavar="FILE",
-        help="parameter metadata file (component metadata JSON, .xz or plain)",
+        help="parameter metadata file (component metadata JSON, .xz or plain) instead of the "
+        "flight computer's",
+    )
+    meta.add_argument(
+        "--no-metadata", action="store_true", help="list: values only, no metadata download"
     )
     add_port_arguments(p)
     p.set_defaults(func=_params, parser=p)

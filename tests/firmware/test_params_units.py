@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from firmware_emulator.board.flash import FlashStore
+from firmware_emulator.board.flash import FaultPlan, FlashOp, FlashStore
 from firmware_emulator.core import CoreConfig
 from firmware_emulator.mavlink import Frame
 from firmware_emulator.services.param_table import INDEX, PARAMS, Q16, TICKS, ValueRefused
@@ -165,20 +165,21 @@ def test_cross_parameter_check_uses_the_core_validation(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("code", [errno.ENOSPC, errno.EIO])
+@pytest.mark.parametrize("op", [FlashOp.OPEN, FlashOp.WRITE, FlashOp.SYNC, FlashOp.RENAME])
 def test_failed_flash_write_refuses_and_keeps_ram_and_flash(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, code: int
+    tmp_path: Path, code: int, op: FlashOp
 ) -> None:
-    flash = FlashStore(tmp_path)
+    """Each step of the atomic write failing (the flash layer's fault seam): refused, the
+    cause named, the old value in RAM and in flash, counted."""
+    faults = FaultPlan()
+    flash = FlashStore(tmp_path, faults=faults)
     table = ParamTable(flash)
     assert table.set("TRIG_COUNT", 5.0) is None
     stored = (tmp_path / "params.bin").read_bytes()
-
-    def fail(self: FlashStore, path: str, data: bytes) -> None:
-        raise OSError(code, errno.errorcode[code])
-
-    monkeypatch.setattr(FlashStore, "write_atomic", fail)
+    faults.add(code, ops=[op])  # the one write of this set
     svc = ParamService(table)
     outs = svc.handle(_set("TRIG_COUNT", 9.0), IDLE)
+    assert faults.log and faults.log[0][0] is op  # the fault did fire
     assert [o.name for o in outs] == ["STATUSTEXT", "PARAM_VALUE"]
     assert (
         outs[0].fields["text"]
@@ -188,8 +189,7 @@ def test_failed_flash_write_refuses_and_keeps_ram_and_flash(
     assert table.values["TRIG_COUNT"] == 5 and table.version == 1
     assert table.flash_failures == 1 and svc.refused == 1
     assert (tmp_path / "params.bin").read_bytes() == stored
-    monkeypatch.undo()
-    fresh = ParamTable(flash)
+    fresh = ParamTable(FlashStore(tmp_path))
     assert fresh.load() == [] and fresh.values["TRIG_COUNT"] == 5
 
 

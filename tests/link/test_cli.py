@@ -163,7 +163,7 @@ def test_commands_against_b2fc(tmp_path: Path, capsys: pytest.CaptureFixture[str
         assert run(capsys, "params", "set", "TRIG_COUNT", "4", *port)[:2] == (0, "TRIG_COUNT = 4\n")
         assert run(capsys, "params", "get", "TRIG_COUNT", *port)[:2] == (0, "TRIG_COUNT = 4\n")
         code, out, _ = run(capsys, "params", "list", *port)
-        assert code == 0 and "TRIG_COUNT = 4\n" in out and out.count(" = ") > 10
+        assert code == 0 and "\nTRIG_COUNT = 4  " in out and out.count(" = ") > 10  # + metadata
         code, _, err = run(capsys, "params", "set", "TRIG_COUNT", "-5", *port)
         assert code == 1 and err.count("\n") == 1, err
         assert (

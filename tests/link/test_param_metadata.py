@@ -13,17 +13,22 @@ from __future__ import annotations
 import json
 import lzma
 import re
+import zlib
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 import pytest
+from pymavlink import mavutil
+from pymavlink.mavftp import MAVFTP, FtpError
 
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.mavlink import Frame
 from firmware_emulator.services.param_metadata import ROM_FILES
 from firmware_emulator.services.params import ParamService, ParamTable
+from groundstation.link.client import FlightComputer
+from groundstation.link.connection import Connection
 from groundstation.link.param_metadata import (
     MetadataError,
     ParamMeta,
@@ -32,9 +37,10 @@ from groundstation.link.param_metadata import (
     parameter_file_path,
     parse_parameters,
 )
-from protocols.ftp import file_crc32
+from tests.firmware.ground import B2fc
 
 GENERAL = "/component_metadata/general.json.xz"
+PARAMETERS = "/component_metadata/parameters.json.xz"
 
 # parameter.schema.json, "parameters" items: field -> JSON type(s)
 NUM, STR, BOOL, INT, ARR = (int, float), (str,), (bool,), (int,), (list,)
@@ -82,7 +88,6 @@ def test_general_file_has_the_documented_fields() -> None:
     assert set(entry) <= METADATA_TYPE_FIELDS and {"type", "uri"} <= set(entry)
     assert entry["type"] == COMP_METADATA_TYPE_PARAMETER
     assert entry["uri"].startswith("mftp:///")  # on the vehicle, MAVLink FTP URL scheme
-    assert entry["fileCrc"] == file_crc32(ROM_FILES[parameter_path()])
 
 
 def test_parameter_file_has_only_the_documented_fields_and_types() -> None:
@@ -181,3 +186,53 @@ def test_xz_compression_is_what_a_stock_decoder_reads() -> None:
     for data in ROM_FILES.values():
         assert data[6:8] == b"\x00\x01"  # stream flags: check type 1 = CRC32
         assert lzma.decompress(data)  # and the check verifies
+
+
+def mavlink_crc32(data: bytes) -> int:
+    """The MAVLink CRC32 (mavlink.io guide/crc.md): the ISO 3309 polynomial started at 0 with no
+    final XOR, i.e. zlib's CRC-32 with both inversions undone."""
+    return ~zlib.crc32(data, 0xFFFFFFFF) & 0xFFFFFFFF
+
+
+def test_general_file_crc_is_the_mavlink_crc32_of_the_parameter_file() -> None:
+    (entry,) = raw_json(GENERAL)["metadataTypes"]
+    assert entry["fileCrc"] == mavlink_crc32(ROM_FILES[parameter_path()])
+
+
+@pytest.mark.slow
+def test_a_stock_ftp_client_and_our_loader_read_the_files_from_b2fc(tmp_path: Path) -> None:
+    """pymavlink's MAVFTP downloads the files from a real ``b2fc`` (the general file at its
+    well-known path, then the URI it names); the documented checks hold for those bytes, and
+    our loader over our FTP client reads the same metadata."""
+    fc = B2fc(tmp_path / "flash")
+    try:
+        m = mavutil.mavlink_connection(fc.paths["telemetry"], baud=115200, source_system=255)
+        try:
+            m.wait_heartbeat(timeout=30)
+            ftp = MAVFTP(m, 1, 1)
+
+            def get(path: str) -> bytes:
+                local = tmp_path / Path(path).name
+                assert ftp.cmd_get([path, str(local)]).error_code == FtpError.Success
+                assert ftp.process_ftp_reply("get", timeout=60).error_code == FtpError.Success
+                return local.read_bytes()
+
+            general = get(GENERAL)
+            (entry,) = json.loads(lzma.decompress(general))["metadataTypes"]
+            uri = entry["uri"].removeprefix("mftp://")
+            got = {GENERAL: general, uri: get(uri)}
+        finally:
+            m.close()
+        assert got == ROM_FILES  # what the checks above were made on
+        conn = Connection(fc.paths["telemetry"], 115200, reconnect=False)
+        conn.open()
+        try:
+            conn.wait_heartbeat(15.0)
+            client = FlightComputer(conn)
+            over_ftp = fetch(lambda p: client.download(p).data)
+        finally:
+            conn.close()
+        assert over_ftp == parse_parameters(got[PARAMETERS], "stock download")
+        assert over_ftp["TRIG_ACC"].units == "m/s^2" and over_ftp["TRIG_ACC"].maximum == 160.0
+    finally:
+        fc.kill()

@@ -65,6 +65,12 @@ def test_list_get_set_in_engineering_units_with_metadata(
         assert "TRIG_ACC = 15.00000 m/s^2" in lines["TRIG_ACC"] and "1..160" in lines["TRIG_ACC"]
         assert "SENS_TO = 0.10 s" in lines["SENS_TO"]
         assert "-1 reversed, 1 normal" in lines["SRV_DIR_L"]
+        # without --metadata: the same, from the flight computer's own files by MAVLink FTP
+        code, by_ftp, err = run(capsys, "params", "list", *port)
+        assert code == 0, err
+        assert by_ftp == out
+        code, bare, _ = run(capsys, "params", "list", "--no-metadata", *port)
+        assert "PD_KP_PITCH = 1\n" in bare and "rad/rad" not in bare
 
         code, out, err = run(capsys, "params", "set", "PD_KD_PITCH", "0.05", *port)
         assert (code, out) == (0, "PD_KD_PITCH = 0.0500031\n"), err  # the stored value
