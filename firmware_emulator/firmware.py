@@ -43,6 +43,7 @@ from firmware_emulator.mavlink import Dialect, Frame, Parser, Serializer
 from firmware_emulator.services import SEV_ERROR, SEV_INFO, SEV_WARNING, Out, statustexts
 from firmware_emulator.services.commands import CommandService
 from firmware_emulator.services.ftp import FRAME_MAX_BYTES, FtpServer
+from firmware_emulator.services.param_metadata import ROM_FILES
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
@@ -144,7 +145,7 @@ class Firmware:
         old_ftp = getattr(self, "ftp", None)
         if old_ftp is not None:
             old_ftp.close()  # a reboot closes the open session's file
-        self.ftp = FtpServer(self.flash)
+        self.ftp = FtpServer(self.flash, rom=ROM_FILES)  # component metadata, read-only
         self.commands = CommandService(self)
         self.sched = TelemetryScheduler(
             self.dialect, self.cfg.telem_baud, TICK_US, self.signing.config is not None

@@ -82,8 +82,8 @@ class FlightConfig:
     #: added to a lateral reference's launch bank (its first roll sample), deg
     roll_offset_deg: float = 0.0
     #: flight computer parameters set for this flight (PARAM_SET, confirmed by the echo;
-    #: every other parameter as the flight computer came), as (name, value) pairs in the
-    #: parameter's wire units, sorted by name, e.g. (("LAT_KP_ROLL", 0),)
+    #: every other parameter as the flight computer came), as (name, value) pairs in
+    #: engineering units (REAL32), sorted by name, e.g. (("LAT_KP_ROLL", 0.0),)
     fc_params: tuple[tuple[str, float], ...] = ()
 
 
