@@ -30,8 +30,6 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from groundstation.errors import CommandRefused, HilError
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.ground import GroundSession, Step, SyncLink, WaitFor, WaitHeartbeat
@@ -43,8 +41,8 @@ from groundstation.hil.vehicle import Vehicle
 from groundstation.link import commands
 from groundstation.link.commands import CommandService
 from groundstation.link.ftp import FtpUpload
-from groundstation.link.messages import MAV_PARAM_TYPE_REAL32, B2FcStatus
-from groundstation.link.params import Param, ParamReadAll, ParamWrite
+from groundstation.link.messages import B2FcStatus
+from groundstation.link.params import CONFIRM_TOLERANCE, Param, ParamReadAll, ParamWrite
 from groundstation.telemetry.tlog import TlogWriter
 from protocols.hil import TELEMETRY_BAUD
 from protocols.wire import STAGED_PATH, FcState, MavCmd
@@ -288,18 +286,16 @@ class HilSession:
             if have is None:
                 raise UnknownParameter(unknown_parameter(name, self.params))
             if not holds(have, value):
-                changed.append((name, ParamWrite(name, value, param_type=have.type)))
+                changed.append((name, ParamWrite(name, value)))
         for name, echoed in self.run(changed, on_tick=on_tick).items():
             self.params[name] = echoed
         return [name for name, _ in changed]
 
 
 def holds(param: Param, value: float) -> bool:
-    """Whether the flight computer's ``param`` already has ``value`` (a REAL32 compared as
-    the float32 it would store, so 0.1 is what it echoes for 0.1)."""
-    if param.type == MAV_PARAM_TYPE_REAL32:
-        return bool(np.float32(param.value) == np.float32(value))
-    return bool(param.value == value)
+    """Whether the flight computer's ``param`` already has ``value``: within the tolerance by
+    which an echo confirms a set (it stores 0.05 as the nearest Q16.16, 0.0500031)."""
+    return abs(param.value - value) <= CONFIRM_TOLERANCE
 
 
 def unknown_parameter(name: str, known: Mapping[str, object]) -> str:

@@ -11,8 +11,8 @@ import pytest
 from groundstation.hil import reference, refsim
 from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
 from groundstation.hil.session import HilSession, UnknownParameter, holds
-from groundstation.link.messages import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 from groundstation.link.params import Param
+from protocols.wire import MavParamType
 
 pytestmark = pytest.mark.slow
 
@@ -79,8 +79,9 @@ def test_an_unknown_parameter_is_named_before_the_flight(sim_ref: reference.Refe
 
 
 def test_a_value_is_held_as_the_flight_computer_stores_it() -> None:
-    """A REAL32 parameter echoes 0.1 as the float32 nearest it: that is 0.1, not a change."""
-    real = Param("X", float(np.float32(0.1)), MAV_PARAM_TYPE_REAL32, 0)
-    assert holds(real, 0.1) and not holds(real, 0.1000001)
-    integer = Param("N", 3, MAV_PARAM_TYPE_INT32, 1)
-    assert holds(integer, 3.0) and not holds(integer, 4.0)
+    """The flight computer stores 0.05 as the nearest Q16.16 step and echoes 0.0500031: that
+    is 0.05, not a change (the same tolerance confirms a set); 0.051 is a change."""
+    stored = Param("X", 3277 / 65536, MavParamType.REAL32, 0)
+    assert holds(stored, 0.05) and not holds(stored, 0.051)
+    count = Param("N", 3.0, MavParamType.REAL32, 1)
+    assert holds(count, 3.0) and not holds(count, 4.0)
