@@ -29,6 +29,7 @@ from bench.reliability.faults import table
 from bench.reliability.proc import FcChild, open_raw
 from bench.reliability.rig import rss_kib
 from bench.reliability.vrig import VirtualBench
+from firmware_emulator.board.uart import Uart
 from firmware_emulator.mavlink import Dialect, Parser
 from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
 from groundstation.hil.port import FdPort
@@ -167,6 +168,13 @@ def _rss_summary(samples: list[tuple[float, int]]) -> dict[str, Any]:
             samples[-1][1] - warm}  # fmt: skip
 
 
+def _queued(uart: Uart, name: str) -> int:
+    """Frames ``name`` still in the flight computer's TX queue when the run stops (the
+    lockstep board stops with its last HIL pair: they are late, not lost)."""
+    msgid = getattr(dialect.load(), f"MAVLINK_MSG_ID_{name}")
+    return sum(int.from_bytes(f[7:10], "little") == msgid for f in uart.tx_pending_frames())
+
+
 def inprocess(minutes: float) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="b2-soak-") as tmp:
         log = Path(tmp) / "soak.tlog"
@@ -191,6 +199,7 @@ def inprocess(minutes: float) -> dict[str, Any]:
         "tx_dropped": vb.fw.tx_drops(),
         "tx_dropped_predicted": 0,
         "b2_control_sent": vb.fc_out.frames["B2_CONTROL"],
+        "b2_control_queued_at_end": _queued(vb.fw.telem_uart, "B2_CONTROL"),
         "b2_control_predicted": ticks // vb.fw.sched.control_divisor,
         "frames_sent_by_fc": sum(vb.fc_out.frames.values()),
         "frames_received": sum(vb.ground.received.values()),

@@ -256,6 +256,10 @@ class Uart:
     def tx_idle(self) -> bool:
         return not self._cur
 
+    def tx_pending_frames(self) -> list[bytes]:
+        """Frames not wholly on the line yet: the one being shifted out, then the queue."""
+        return ([self._cur] if self._cur else []) + list(self._hi) + list(self._lo)
+
     def tx_queued_bytes(self) -> int:
         """Bytes waiting in the queue (excluding the frame on the shift register)."""
         return self._queued

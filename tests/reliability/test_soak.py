@@ -25,7 +25,8 @@ def test_soak_in_process_two_virtual_minutes() -> None:
     r = soak.inprocess(2.0)
     _check(r, 2.0)
     # the budget plan: B2_CONTROL every tick at 115200 baud unsigned, and all of it arrives
-    assert abs(r["b2_control_sent"] - r["b2_control_predicted"]) <= 1
+    # (what the stopped board still holds in its TX queue is on its way, not lost)
+    assert r["b2_control_sent"] + r["b2_control_queued_at_end"] == r["b2_control_predicted"]
     assert r["b2_control_in_log"] == r["b2_control_sent"]
     assert r["frames_received"] == r["frames_sent_by_fc"]
 
