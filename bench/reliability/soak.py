@@ -29,13 +29,15 @@ from bench.reliability.faults import table
 from bench.reliability.proc import FcChild, open_raw
 from bench.reliability.rig import rss_kib
 from bench.reliability.vrig import VirtualBench
+from firmware_emulator.board.uart import Uart
 from firmware_emulator.mavlink import Dialect, Parser
-from groundstation.hil.ground import GroundSession, SeqCounter, SyncLink, WaitHeartbeat
+from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
 from groundstation.hil.port import FdPort
 from groundstation.link import commands
 from groundstation.link.client import STAGED_PATH
 from groundstation.link.commands import CommandService
 from groundstation.link.ftp import FtpUpload
+from groundstation.link.monitor import SequenceLoss
 from groundstation.link.params import ParamReadAll
 from groundstation.telemetry.tlog import ReadReport, TlogWriter, read_frames
 from protocols import b2r, dialect
@@ -56,7 +58,7 @@ class ProcBench:
     """The real ``b2fc --lockstep``: a still plant on its HIL pty, the ground on telemetry."""
 
     def __init__(self, flash: Path, recorder: TlogWriter) -> None:
-        self.fc = FcChild(flash, "--pty", "--hil-pty", "--lockstep", wait_paths=2)
+        self.fc = FcChild(flash, "--pty", "--hil-pty", "--lockstep")
         self.hil = open_raw(self.fc.paths["hil"])
         self.port = FdPort(self.fc.paths["telemetry"])
         self.ground = SyncLink(self.port, recorder=recorder)
@@ -148,7 +150,7 @@ def fly_cycles(b: Bench, minutes: float, rss: Any) -> dict[str, Any]:
 
 def _log_figures(log: Path) -> dict[str, Any]:
     report = ReadReport()
-    seq = SeqCounter()
+    seq = SequenceLoss()
     ctl = 0
     for rec, f in read_frames(log, report):
         if rec.link == 0 and (f.sysid, f.compid) == (1, 1):
@@ -164,6 +166,13 @@ def _rss_summary(samples: list[tuple[float, int]]) -> dict[str, Any]:
     return {"rss_kib_samples": samples, "rss_kib_after_first_minute": warm,
             "rss_kib_end": samples[-1][1], "rss_growth_after_first_minute_kib":
             samples[-1][1] - warm}  # fmt: skip
+
+
+def _queued(uart: Uart, name: str) -> int:
+    """Frames ``name`` still in the flight computer's TX queue when the run stops (the
+    lockstep board stops with its last HIL pair: they are late, not lost)."""
+    msgid = getattr(dialect.load(), f"MAVLINK_MSG_ID_{name}")
+    return sum(int.from_bytes(f[7:10], "little") == msgid for f in uart.tx_pending_frames())
 
 
 def inprocess(minutes: float) -> dict[str, Any]:
@@ -190,6 +199,7 @@ def inprocess(minutes: float) -> dict[str, Any]:
         "tx_dropped": vb.fw.tx_drops(),
         "tx_dropped_predicted": 0,
         "b2_control_sent": vb.fc_out.frames["B2_CONTROL"],
+        "b2_control_queued_at_end": _queued(vb.fw.telem_uart, "B2_CONTROL"),
         "b2_control_predicted": ticks // vb.fw.sched.control_divisor,
         "frames_sent_by_fc": sum(vb.fc_out.frames.values()),
         "frames_received": sum(vb.ground.received.values()),

@@ -14,15 +14,39 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from groundstation.fileio import atomic_path
-from groundstation.hil.flight import FlightResult
+from groundstation.hil.analysis import LateralTracking
 from groundstation.hil.reference import Reference
 
 
-def _resampled(ref: Reference, flights: Sequence[FlightResult]) -> tuple[np.ndarray, np.ndarray]:
+class FlownTurn(Protocol):
+    """What Fig. 5 reads of a flight (a :class:`~groundstation.hil.flight.FlightResult`, or
+    a campaign's trace): per-tick time, CoM position, roll and yaw, the trigger time and the
+    lateral tracking."""
+
+    @property
+    def trigger_s(self) -> float | None: ...
+    @property
+    def t(self) -> np.ndarray: ...
+    @property
+    def px(self) -> np.ndarray: ...
+    @property
+    def py(self) -> np.ndarray: ...
+    @property
+    def pz(self) -> np.ndarray: ...
+    @property
+    def roll(self) -> np.ndarray: ...
+    @property
+    def yaw(self) -> np.ndarray: ...
+    @property
+    def lateral(self) -> LateralTracking | None: ...
+
+
+def _resampled(ref: Reference, flights: Sequence[FlownTurn]) -> tuple[np.ndarray, np.ndarray]:
     """(roll, yaw) of the triggered flights on the reference's time grid, rad (NaN after a
     flight ended)."""
     rolls, yaws = [], []
@@ -40,7 +64,7 @@ def _resampled(ref: Reference, flights: Sequence[FlightResult]) -> tuple[np.ndar
 
 def figure5(
     ref: Reference,
-    flights: Sequence[FlightResult],
+    flights: Sequence[FlownTurn],
     path: str | Path,
     *,
     title: str | None = None,

@@ -26,18 +26,19 @@ from serial.tools import list_ports
 
 from groundstation.errors import B2Error, CommandRefused, LinkError
 from groundstation.fileio import read_input
+from groundstation.link import param_metadata
 from groundstation.link.client import FlightComputer, validate_reference
 from groundstation.link.connection import Connection
 from groundstation.link.events import Event as LinkEventT
 from groundstation.link.events import LinkState, LinkStateEvent, MessageEvent, Subscription
 from groundstation.link.messages import (
-    MAV_PARAM_TYPE_INT32,
     B2Control,
     B2FcStatus,
     B2Lateral,
     ParamValue,
     StatusText,
 )
+from groundstation.link.param_metadata import MetadataError, ParamMeta
 from groundstation.telemetry.tlog import TlogWriter, open_flight_log
 from groundstation.tui import paramfile
 from groundstation.tui.backend import planner as planner_adapter
@@ -106,9 +107,24 @@ def lateral_from(msg: B2Lateral) -> LateralSample:
                          si.active)  # fmt: skip
 
 
-def row_from(name: str, value: float, param_type: int) -> ParamRow:
-    is_int = param_type == MAV_PARAM_TYPE_INT32
-    return ParamRow(name, int(value) if is_int else float(value), is_int)
+def row_from(name: str, value: float, meta: ParamMeta | None = None) -> ParamRow:
+    """A parameter as the flight computer sent it (REAL32, engineering units), with what its
+    component metadata says about it."""
+    if meta is None:
+        return ParamRow(name, float(value))
+    return ParamRow(
+        name,
+        float(value),
+        is_int=meta.is_integer,
+        minimum=meta.minimum,
+        maximum=meta.maximum,
+        description=meta.short_desc or meta.long_desc,
+        units=meta.units,
+        default=meta.default,
+        decimals=meta.decimal_places,
+        read_only=meta.read_only,
+        reboot_required=meta.reboot_required,
+    )
 
 
 class LinkBackend(Backend):
@@ -128,8 +144,9 @@ class LinkBackend(Backend):
         self._recorder: TlogWriter | None = None
         self._hil: HilSession | None = None
         self._flash_tmp: tempfile.TemporaryDirectory[str] | None = None
-        self._param_types: dict[str, int] = {}
         self._health = HealthMeter()
+        #: the flight computer's parameter metadata, read once per session (None: not yet)
+        self._metadata: dict[str, ParamMeta] | None = None
 
     # ------------------------------------------------------------------ plumbing
     def attach(self, sink: Sink) -> None:
@@ -148,7 +165,7 @@ class LinkBackend(Backend):
         """Drop everything the previous flight computer confirmed; tell the app."""
         self.telemetry.clear()
         self.lateral.clear()
-        self._param_types.clear()
+        self._metadata = None
         with self._lock:
             self._status = replace(
                 self._status,
@@ -204,8 +221,8 @@ class LinkBackend(Backend):
             elif isinstance(msg, StatusText):
                 self._emit(StatusTextEvent(msg.severity, msg.text))
             elif isinstance(msg, ParamValue):
-                self._param_types[msg.param_id] = msg.param_type
-                self._emit(ParamEvent(row_from(msg.param_id, msg.value, msg.param_type)))
+                meta = (self._metadata or {}).get(msg.param_id)
+                self._emit(ParamEvent(row_from(msg.param_id, msg.param_value, meta)))
         elif isinstance(event, LinkStateEvent):
             self._on_link_state(event)
 
@@ -356,20 +373,27 @@ class LinkBackend(Backend):
 
     # ------------------------------------------------------------------ parameters
     def params(self) -> Sequence[ParamRow]:
-        values = self._require().read_params()
-        self._param_types.update({p.name: p.type for p in values.values()})
-        return [row_from(p.name, p.value, p.type) for p in values.values()]
+        fc = self._require()
+        values = fc.read_params()
+        metadata = self._param_metadata(fc)
+        return [row_from(p.name, p.value, metadata.get(p.name)) for p in values.values()]
+
+    def _param_metadata(self, fc: FlightComputer) -> dict[str, ParamMeta]:
+        """The flight computer's component metadata (units, ranges, defaults, descriptions),
+        read by MAVLink FTP once per session. One that has none (another autopilot, an old
+        build) still shows its values; why there is no metadata is said, once."""
+        if self._metadata is None:
+            try:
+                self._metadata = param_metadata.fetch(lambda path: fc.download(path).data)
+            except (MetadataError, CommandRefused) as exc:
+                self._metadata = {}
+                why = f"no parameter metadata: {exc}"
+                self._emit(StatusTextEvent(MavSeverity.WARNING, why, "Parameters"))
+        return self._metadata
 
     def set_param(self, name: str, value: float) -> ParamRow:
-        fc = self._require()
-        ptype = self._param_types.get(name)
-        wire: int | float = value
-        if ptype == MAV_PARAM_TYPE_INT32:
-            if not float(value).is_integer():
-                raise ValueError(f"{name} is an integer parameter; {value!r} is not an integer")
-            wire = int(value)
-        p = fc.set_param(name, wire, ptype)
-        return row_from(p.name, p.value, p.type)
+        p = self._require().set_param(name, value)
+        return row_from(p.name, p.value, (self._metadata or {}).get(p.name))
 
     def read_param_file(self, path: Path) -> Mapping[str, float]:
         return paramfile.read(path)
