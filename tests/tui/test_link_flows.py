@@ -59,33 +59,50 @@ async def test_connect_fetch_and_set_parameters(
         await wait_until(pilot, lambda: "CONNECTED" in render_status(app.bar.status).plain, "bar")
         assert b2fc.telemetry in render_status(app.bar.status).plain
 
+        # read as the link comes up, with the flight computer's own metadata (MAVLink FTP)
+        await wait_until(pilot, lambda: "SRV_TRIM_L" in app.params_pane.rows, "parameters")
         await pilot.press("f4")
         await wait_until(pilot, lambda: app.focused is app.params_pane.query_one(DataTable), "f")
-        await pilot.press("ctrl+f")
-        await wait_until(pilot, lambda: "SRV_TRIM_L" in app.params_pane.rows, "parameters")
         rows = app.params_pane.rows
         assert rows["SRV_MAX"].value == 2000.0  # REAL32, engineering units
-        assert rows["PD_KP_PITCH"].value == 1.0  # not 65536
+        kp = rows["PD_KP_PITCH"]
+        assert kp.value == 1.0  # not 65536
+        assert (kp.units, kp.minimum, kp.maximum, kp.default) == ("rad/rad", 0.0, 16.0, 1.0)
+        assert kp.description == "Pitch P gain" and not kp.changed
+        table = app.params_pane.query_one(DataTable)
+        assert str(table.get_cell("PD_KP_PITCH", "unit")) == "rad/rad"
+        assert str(table.get_cell("PD_KP_PITCH", "range")) != "-"
+
+        # an SI value with a fraction (refused as "not an integer" when parameters were raw
+        # Q16.16): the flight computer stores the nearest Q16.16 step and echoes it
+        await edit_param(pilot, app, "PD_KP_PITCH", "1.2", arrows=True)
+        await wait_until(pilot, lambda: abs((rows_value(app, "PD_KP_PITCH") or 0) - 1.2) < 1e-4,
+                         "the echo of 1.2")  # fmt: skip
+        kp = app.params_pane.rows["PD_KP_PITCH"]
+        assert kp.changed and "*" in str(table.get_cell("PD_KP_PITCH", "value"))
+        assert kp.units == "rad/rad"  # the metadata stays with the echoed value
 
         # a value the flight computer takes: the table shows its echo
-        await edit_param(pilot, app, "SRV_TRIM_L", "25", arrows=True)
+        await edit_param(pilot, app, "SRV_TRIM_L", "25")
         await wait_until(pilot, lambda: rows_value(app, "SRV_TRIM_L") == 25, "the echo")
-        table = app.params_pane.query_one(DataTable)
-        assert str(table.get_cell("SRV_TRIM_L", "value")) == "25"
+        assert str(table.get_cell("SRV_TRIM_L", "value")).rstrip("*") == "25"
 
-        # out of range: refused by the flight computer, named in a notification, old value kept
+        # out of the range the metadata states: refused in the editor, naming it
         await edit_param(pilot, app, "SRV_MAX", "5000")
         await wait_until(
-            pilot, lambda: any("SRV_MAX" in n for n in notifications(pilot)), "the refusal"
+            pilot, lambda: any("Invalid value" in n for n in notifications(pilot)), "refusal"
         )
-        assert any("failed" in n for n in notifications(pilot)), notifications(pilot)
+        assert isinstance(app.screen, EditParamScreen)
+        await pilot.press("escape")
+        await wait_until(pilot, lambda: not isinstance(app.screen, EditParamScreen), "cancel")
         assert rows_value(app, "SRV_MAX") == 2000
-        assert str(table.get_cell("SRV_MAX", "value")) == "2000"
 
         # not a number: refused in the editor, nothing is sent
         await edit_param(pilot, app, "SRV_MIN", "abc")
         await wait_until(
-            pilot, lambda: any("Invalid value" in n for n in notifications(pilot)), "invalid"
+            pilot,
+            lambda: sum("Invalid value" in n for n in notifications(pilot)) == 2,
+            "invalid",
         )
         assert isinstance(app.screen, EditParamScreen)
         await pilot.press("escape")
