@@ -164,7 +164,8 @@ class B2App(App[int]):
         if notice:
             line = f"{source}: {text}" if source else text
             self.notices.append(line)
-            self.notice_line.show(self.board.post(line, severity, time.monotonic()))
+            notice = self.board.post(line, severity, time.monotonic(), body=text)
+            self.notice_line.show(notice)
         self.log_pane.redraw()
 
     def notify(

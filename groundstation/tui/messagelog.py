@@ -121,12 +121,13 @@ class MessageLog:
 
 @dataclass(frozen=True)
 class Notice:
-    text: str
+    text: str  # as shown: "source: what"
     severity: int
     shown_s: float
     expires_s: float
     count: int = 1
     replaced: int = 0  # other notices it replaced while they were still showing
+    body: str = ""  # what it says without the source (what merging compares)
 
 
 class NoticeBoard:
@@ -136,8 +137,11 @@ class NoticeBoard:
         self.current: Notice | None = None
         self.posted = 0  # notices posted (merged ones included)
 
-    def post(self, text: str, severity: int, now: float) -> Notice:
+    def post(self, text: str, severity: int, now: float, *, body: str | None = None) -> Notice:
+        """Show ``text``; ``body`` (default: ``text``) is what it says without its source,
+        which the merge compares: "FC: PreArm: ..." is in "Arm failed: ... PreArm: ..."."""
         self.posted += 1
+        body = text if body is None else body
         life = LIFETIME_S.get(MavSeverity(min(max(severity, 0), 7)), DEFAULT_LIFETIME_S)
         if severity < MavSeverity.ERROR:
             life = LIFETIME_S[MavSeverity.ERROR]
@@ -146,15 +150,14 @@ class NoticeBoard:
             if text == cur.text:
                 self.current = replace(cur, count=cur.count + 1, expires_s=now + life)
                 return self.current
-            if now - cur.shown_s <= MERGE_S and (text in cur.text or cur.text in text):
-                longer = text if len(text) >= len(cur.text) else cur.text
-                self.current = Notice(
-                    longer, min(severity, cur.severity), now, now + life, cur.count, cur.replaced
-                )
+            if now - cur.shown_s <= MERGE_S and (body in cur.body or cur.body in body):
+                keep = (text, body) if len(body) >= len(cur.body) else (cur.text, cur.body)
+                self.current = Notice(keep[0], min(severity, cur.severity), now, now + life,
+                                      cur.count, cur.replaced, keep[1])  # fmt: skip
                 return self.current
-            self.current = Notice(text, severity, now, now + life, 1, cur.replaced + 1)
+            self.current = Notice(text, severity, now, now + life, 1, cur.replaced + 1, body)
             return self.current
-        self.current = Notice(text, severity, now, now + life)
+        self.current = Notice(text, severity, now, now + life, body=body)
         return self.current
 
     def active(self, now: float) -> Notice | None:
