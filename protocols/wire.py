@@ -73,6 +73,7 @@ class MavCmd(enum.IntEnum):
     COMPONENT_ARM_DISARM = 400
     SET_MESSAGE_INTERVAL = 511
     REQUEST_MESSAGE = 512
+    REQUEST_AUTOPILOT_CAPABILITIES = 520
 
 
 class MavResult(enum.IntEnum):

@@ -2,10 +2,11 @@
 
 The ELF goes to ``<cache>/<hash>/core.elf`` where ``<cache>`` is ``$B2GS_ARM_CACHE`` or
 ``~/.cache/b2gs/arm`` (``$XDG_CACHE_HOME`` respected) and ``<hash>`` is the SHA-256 of the C
-sources, the generated barometer table header, the flags and the compiler binary (path, size,
-mtime). Nothing built is ever committed. The barometer table header is generated here from
+sources, the generated headers, the flags and the compiler binary (path, size, mtime).
+Nothing built is ever committed. The barometer table header is generated here from
 ``firmware_emulator.core.baro_table.make_table`` (the Python core's own table), so the two
-cannot drift; a test also reads the table back out of the ELF.
+cannot drift; a test also reads the table back out of the ELF. ``b2_wire.h`` (states, fault
+bits) is generated the same way from ``protocols.wire`` (``protocols/wire_header.py``).
 
 Also writes ``core.dis`` (``objdump -d``) and ``core.map`` beside the ELF, and checks the
 disassembly: a VFP instruction anywhere in the image fails the build (the control path is
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from firmware_emulator.core.baro_table import P_MAX_HPA, P_MIN_HPA, make_table
+from protocols.wire_header import wire_header
 
 SRC_DIR = Path(__file__).resolve().parent.parent / "c"
 CC_ENV = "B2_ARM_GCC"
@@ -117,6 +119,7 @@ def cache_key(cc: Path, header: str) -> str:
     h.update(f"{cc.resolve()}:{st.st_size}:{st.st_mtime_ns}\n".encode())
     h.update(" ".join(CFLAGS + LDFLAGS).encode() + b"\n")
     h.update(header.encode())
+    h.update(wire_header().encode())
     for p in sources():
         h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
@@ -141,6 +144,7 @@ def build(force: bool = False) -> ArmBuild:
     with tempfile.TemporaryDirectory(dir=out_dir.parent, prefix=".build-") as tmp_s:
         tmp = Path(tmp_s)
         (tmp / "baro_table.h").write_text(header)
+        (tmp / "b2_wire.h").write_text(wire_header())
         c_files = [str(p) for p in sources() if p.suffix == ".c"]
         cmd = [
             str(cc), *CFLAGS, f"-I{tmp}", f"-I{SRC_DIR}", *c_files,

@@ -13,9 +13,6 @@ Public API, re-exported from the block modules:
 
 from firmware_emulator.core.baro import BaroConfig, BaroState, altitude_from_pressure
 from firmware_emulator.core.controller import (
-    B2_FAULT_DISARMED_IN_FLIGHT,
-    B2_FAULT_PITCH_LIMIT,
-    B2_FAULT_SENSOR_TIMEOUT,
     CoreConfig,
     CoreState,
     TickInputs,
@@ -45,9 +42,6 @@ from firmware_emulator.core.state_machine import (
 from firmware_emulator.core.trigger import TriggerConfig
 
 __all__ = [
-    "B2_FAULT_DISARMED_IN_FLIGHT",
-    "B2_FAULT_PITCH_LIMIT",
-    "B2_FAULT_SENSOR_TIMEOUT",
     "PREARM_TEXT",
     "REASON_TEXT",
     "SERVO_NEUTRAL_US",

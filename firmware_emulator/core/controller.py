@@ -52,14 +52,12 @@ from firmware_emulator.core.reference import RefView
 from firmware_emulator.core.servo import THROTTLE_FULL_US, THROTTLE_OFF_US, throttle_to_pulse_us
 from firmware_emulator.core.state_machine import COND_BIT, FcState, Reason, next_state_mask
 from firmware_emulator.core.trigger import TriggerConfig, TriggerState, trigger_init, trigger_step
+from protocols.wire import Fault
 
-B2_FAULT_PITCH_LIMIT = 1
-B2_FAULT_SENSOR_TIMEOUT = 2
-B2_FAULT_DISARMED_IN_FLIGHT = 16
-_FAULT_OF_REASON = {
-    Reason.PITCH_LIMIT: B2_FAULT_PITCH_LIMIT,
-    Reason.SENSOR_TIMEOUT: B2_FAULT_SENSOR_TIMEOUT,
-    Reason.DISARMED_IN_FLIGHT: B2_FAULT_DISARMED_IN_FLIGHT,
+_FAULT_OF_REASON: dict[Reason, int] = {  # the latched B2_FAULT bit of each abort
+    Reason.PITCH_LIMIT: int(Fault.PITCH_LIMIT),
+    Reason.SENSOR_TIMEOUT: int(Fault.SENSOR_TIMEOUT),
+    Reason.DISARMED_IN_FLIGHT: int(Fault.DISARMED_IN_FLIGHT),
 }
 _STALE_CAP = 0xFFFF
 

@@ -36,9 +36,6 @@ class RefView:
     pitch_rate: tuple[int, ...]
     climb: tuple[int, ...]
     tail_rot: tuple[int, ...]
-    has_pitch_rate: bool = False
-    has_climb: bool = False
-    has_tail_rot: bool = False
 
 
 def ref_view(table: ReferenceTable) -> RefView:
@@ -75,12 +72,4 @@ def ref_view(table: ReferenceTable) -> RefView:
         pitch_rate=col("pitch_rate"),
         climb=col("climb"),
         tail_rot=col("tail_rot"),
-        has_pitch_rate="pitch_rate" in names,
-        has_climb="climb" in names,
-        has_tail_rot="tail_rot" in names,
     )
-
-
-def ref_index(ticks: int, tick_us: int, sample_period_us: int) -> int:
-    """Sample index reached after ``ticks`` control ticks (integer floor, not clamped)."""
-    return (ticks * tick_us) // sample_period_us

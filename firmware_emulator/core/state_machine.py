@@ -1,6 +1,6 @@
 """The flight computer's state machine: transitions are data, ``next_state`` is pure.
 
-States use the numeric values of ``B2_FC_STATE`` in ``protocols/b2.xml``. Each row of
+States are ``protocols.wire.FcState`` (``B2_FC_STATE`` of ``protocols/b2.xml``). Each row of
 :data:`TRANSITIONS` names a source state, the conditions that must be true, the
 conditions that must be false, the destination and a reason code. Within one source state
 the rows are mutually exclusive (every pair differs in a condition that one row requires
@@ -13,17 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from enum import IntEnum
 
-
-class FcState(IntEnum):
-    """``B2_FC_STATE`` (protocols/b2.xml)."""
-
-    BOOT = 0
-    IDLE = 1
-    REFERENCE_LOADED = 2
-    ARMED = 3
-    FLYING = 4
-    DONE = 5
-    ABORT = 6
+from protocols.wire import FcState
 
 
 class Reason(IntEnum):

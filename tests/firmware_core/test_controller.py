@@ -8,9 +8,6 @@ from dataclasses import replace
 import pytest
 
 from firmware_emulator.core import (
-    B2_FAULT_DISARMED_IN_FLIGHT,
-    B2_FAULT_PITCH_LIMIT,
-    B2_FAULT_SENSOR_TIMEOUT,
     CoreConfig,
     CoreState,
     FcState,
@@ -114,7 +111,7 @@ def test_pitch_limit_aborts_latches_fault_and_clear_recovers() -> None:
         (60, "ABORT", "PITCH_LIMIT"),
         (100, "REFERENCE_LOADED", "CLEARED"),
     ]
-    assert all(o.faults == B2_FAULT_PITCH_LIMIT for o in outs[60:100])
+    assert all(o.faults == 1 for o in outs[60:100])  # B2_FAULT_PITCH_LIMIT (b2.xml)
     assert all(o.throttle_us == 1000 and o.servo_left_us == 1500 for o in outs[60:])
     assert outs[100].faults == 0 and st.faults == 0
 
@@ -122,7 +119,7 @@ def test_pitch_limit_aborts_latches_fault_and_clear_recovers() -> None:
 def test_disarm_in_flight_aborts() -> None:
     _, outs = fly(sensor_ticks(80, Event(launch_at=40, disarm_at=50)), launch_table())
     assert transitions(outs)[-1] == (50, "ABORT", "DISARMED_IN_FLIGHT")
-    assert outs[-1].faults == B2_FAULT_DISARMED_IN_FLIGHT
+    assert outs[-1].faults == 16  # B2_FAULT_DISARMED_IN_FLIGHT (b2.xml)
     assert outs[50].throttle_us == 1000
 
 
@@ -134,7 +131,7 @@ def test_sensor_timeout_after_the_configured_stale_ticks() -> None:
     assert outs[50].pitch_meas == outs[49].pitch_meas  # held sample
     _, outs = fly(sensor_ticks(80, Event(stale_from=50, stale_ticks=timeout)), launch_table())
     assert transitions(outs)[-1] == (50 + timeout - 1, "ABORT", "SENSOR_TIMEOUT")
-    assert outs[-1].faults == B2_FAULT_SENSOR_TIMEOUT
+    assert outs[-1].faults == 2  # B2_FAULT_SENSOR_TIMEOUT (b2.xml)
 
 
 def test_prearm_refusals_name_their_reasons() -> None:
@@ -179,7 +176,7 @@ def test_reference_index_uses_integer_ticks_for_other_sample_periods() -> None:
 
 def test_reference_without_optional_channels() -> None:
     ref = launch_table(with_rates=False)
-    assert not ref.has_climb and set(ref.climb) == {0} and set(ref.tail_rot) == {0}
+    assert set(ref.climb) == {0} and set(ref.tail_rot) == {0}
     _, outs = fly(sensor_ticks(200, Event(launch_at=40)), ref)
     flying = [o for o in outs if o.state == FcState.FLYING]
     assert len(flying) == N_REF
