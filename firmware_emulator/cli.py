@@ -8,12 +8,18 @@ per line and flushed::
 
 then serves them until SIGINT or SIGTERM (exit 0; flash is always consistent because every
 flash write is atomic). ``--port PATH`` / ``--hil-port PATH`` use existing devices instead.
-Bad arguments: one line on stderr, exit 2. Runtime failures: one line, exit 1.
+Bad arguments: one line on stderr, exit 2. Runtime failures (a port that cannot be opened, a
+flash directory that cannot be made, the signing timestamp not saved at exit): one line,
+exit 1. Nothing received and nothing the flash does while serving ends the process: the
+dispatch guard answers it, and logs here, on stderr, one line per refusal (``b2fc: WARNING:
+PARAM_SET from 255/190 refused: flash: No space left on device (/params.bin)``) and the
+traceback of anything unexpected (a bug).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import select
 import signal
@@ -90,6 +96,16 @@ def _open_device(path: str, baud: int) -> int:
     return fd
 
 
+def _log_to_stderr() -> None:
+    log = logging.getLogger("firmware_emulator")
+    if not any(h.get_name() == "b2fc" for h in log.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.set_name("b2fc")
+        handler.setFormatter(logging.Formatter("b2fc: %(levelname)s: %(message)s"))
+        log.addHandler(handler)
+    log.setLevel(logging.INFO)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -102,6 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--sysid must be 1..254, got {args.sysid}")
     if args.lockstep and not (args.hil_pty or args.hil_port):
         parser.error("--lockstep needs the HIL link (--hil-pty or --hil-port): its clock")
+    _log_to_stderr()
     try:
         return _run(args)
     except (OSError, ProtocolError, DialectError) as exc:

@@ -1,17 +1,12 @@
-"""The flight computer's main loop: one :class:`Firmware` owns the board, services and core.
+"""The flight computer: one :class:`Firmware` owns the services, the control core and what
+happens at each servicing point of the board's main loop (``mainloop.py``).
 
-``step()`` moves host bytes onto the UARTs' RX pins, brings the board clock up to date
-(``board/clock.py``) servicing the board on the way (RX rings drained into the parsers,
-frames dispatched, control ticks, telemetry), and hands the bytes that left the TX pins to
-the host. Nothing here sleeps; the caller decides when to step again (:meth:`wait_hint_s`).
-
-UARTs are serviced on a 1 ms grid of board time (:data:`SUBSTEP_US`), at the grid points
-where bytes have completed since the last drain (computed, not stepped through), so a host
-hiccup never looks like firmware that failed to drain. Real time: the clock follows the
-host, ticks every 10 ms. Lockstep: the clock follows the plant's ``time_usec`` only; one
-tick per HIL pair, answered by one HIL_ACTUATOR_CONTROLS; telemetry is serviced on its grid
-and at ticks only, so its bytes depend on what the plant and the ground sent, never on the
-host's timing (``docs/firmware.md``, "Clock and lockstep").
+At boot everything comes from flash (parameters, the active reference, the signing key).
+Frames from the telemetry link go to their service under the dispatch guard
+(``dispatch.py``: a failing handler is answered, counted and logged, never the end of the
+process); HIL pairs go to the control core, one tick per pair in lockstep, every 10 ms in
+real time; housekeeping sends the telemetry that is due, latches board faults, keeps the
+signing timestamp, and runs a commanded reboot.
 """
 
 from __future__ import annotations
@@ -19,12 +14,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from firmware_emulator.board import HIL_TX_QUEUE_BYTES, TELEM_TX_QUEUE_BYTES, UART_RX_DMA_BYTES
-from firmware_emulator.board.clock import BoardClock, HilTimebase, HostClock
+from firmware_emulator.board.clock import HostClock
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import HostPort
 from firmware_emulator.board.pwm import PwmOutputs
-from firmware_emulator.board.uart import Uart
 from firmware_emulator.core import (
     PREARM_TEXT,
     REASON_TEXT,
@@ -38,42 +31,41 @@ from firmware_emulator.core import (
     core_reconfigure,
     core_step,
 )
+from firmware_emulator.dispatch import Guard
 from firmware_emulator.hil_io import HilInput, HilSample, actuator_fields
-from firmware_emulator.mavlink import Dialect, Frame, Parser, Serializer
-from firmware_emulator.services import SEV_ERROR, SEV_INFO, SEV_WARNING, Out, statustexts
-from firmware_emulator.services.commands import CommandService
+from firmware_emulator.mainloop import BoardLoop
+from firmware_emulator.mavlink import Frame, Serializer
+from firmware_emulator.services import Out, statustext, statustexts
+from firmware_emulator.services.commands import CommandService, command_ack
 from firmware_emulator.services.ftp_server import FtpServer
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
 from firmware_emulator.services.telemetry import B2_CONTROL, TelemetryScheduler
-from firmware_emulator.services.telemetry_msgs import build_stream, control_fields, status_fields
+from firmware_emulator.services.telemetry_msgs import (
+    TelemetrySnapshot,
+    boot_ms,
+    build_stream,
+    control_fields,
+    status_fields,
+)
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
+from protocols.wire import FC_COMPID, FC_SYSID, Fault, FcState, MavResult, MavSeverity
 
-SUBSTEP_US = 1000
-#: Bytes a UART's wire may hold ahead of the line (1.4 s at 115200 baud); see step().
-HOST_RX_BACKLOG = 16384
-#: A frame still incomplete after the RX line has been idle this long is abandoned (the IDLE
-#: flag after DMA reception, as STM32 firmware uses it). Well above the 1 ms gaps a USB
-#: full-speed serial adapter leaves between the 64-byte packets of one frame, and above the
-#: scheduling stalls of a loaded host feeding a pty; below the 50 ms FTP ACK timeout, so a
-#: corrupt LEN costs at most the first retry.
-RX_IDLE_ABANDON_US = 20_000
-B2_FAULT_UART_OVERRUN = 4
-B2_FAULT_TX_DROP = 8
-B2_FAULT_FLASH = 32
+#: Handlers of the telemetry link's requests (the dispatch guard runs each one).
+TelemetryHandler = Callable[[Frame], list[Out]]
 
 
 @dataclass(frozen=True, slots=True)
 class FirmwareConfig:
-    sysid: int = 1
-    compid: int = 1
+    sysid: int = FC_SYSID
+    compid: int = FC_COMPID
     telem_baud: int = TELEMETRY_BAUD
     hil_baud: int = HIL_BAUD
     lockstep: bool = False
 
 
-class Firmware:
+class Firmware(BoardLoop):
     """The emulated flight computer (see module docstring)."""
 
     def __init__(
@@ -86,52 +78,54 @@ class Firmware:
         *,
         core: Callable[..., tuple[CoreState, TickOutputs]] | None = None,  # ArmCore().step
     ) -> None:
+        super().__init__(
+            telem, hil, host_clock,
+            telem_baud=cfg.telem_baud, hil_baud=cfg.hil_baud, lockstep=cfg.lockstep,
+        )  # fmt: skip
         self.cfg = cfg
         self.core_step = core or core_step
         self.flash = flash
-        self.telem_port = telem
-        self.hil_port = hil
-        self.host = host_clock or HostClock()
-        self.clock = BoardClock()
-        self.timebase = HilTimebase()
-        self.telem_uart = Uart(
-            "USART1", cfg.telem_baud, self.clock,
-            rx_buffer=UART_RX_DMA_BYTES, tx_queue_bytes=TELEM_TX_QUEUE_BYTES,
-        )  # fmt: skip
-        self.hil_uart = Uart(
-            "USART2", cfg.hil_baud, self.clock,
-            rx_buffer=UART_RX_DMA_BYTES, tx_queue_bytes=HIL_TX_QUEUE_BYTES,
-        )  # fmt: skip
-        self.dialect = Dialect.load()
-        self.telem_parser = Parser(self.dialect)
-        self.hil_parser = Parser(self.dialect)
         self.telem_ser = Serializer(self.dialect, cfg.sysid, cfg.compid)
         self.hil_ser = Serializer(self.dialect, cfg.sysid, cfg.compid)
         self.pwm = PwmOutputs()
         self.wrong_target = 0
         self.boots = 0
-        self._anchor = (0, self.host.now_us())  # (board us, host us): real-time board clock
+        self.faults = 0
+        self.guard = Guard(self._send_all, self._flash_error)
+        self._handlers: dict[str, TelemetryHandler] = {
+            "FILE_TRANSFER_PROTOCOL": self._on_ftp,
+            "COMMAND_LONG": self._on_command,
+            "COMMAND_INT": self._on_command_int,
+            "PARAM_REQUEST_LIST": self._on_param,
+            "PARAM_REQUEST_READ": self._on_param,
+            "PARAM_SET": self._on_param,
+            "SETUP_SIGNING": self._on_setup_signing,
+        }
+        self._pair: HilSample | None = None  # the HIL pair the guarded input handler accepted
         self._boot()
 
     # --- boot ---------------------------------------------------------------------------
     def _boot(self) -> None:
-        """Power-on or reboot: everything from flash, core in BOOT (UART queues survive)."""
+        """Power-on or reboot: everything from flash, core in BOOT (UART queues survive).
+        A flash that fails here gives defaults, a STATUSTEXT and ``Fault.FLASH``, never a
+        stop (the dispatch guard's tasks)."""
         self.boots += 1
         self.boot_us = self.clock.now_us
         self.faults = 0
+        self.guard.task("removing stale temporaries", self._remove_stale_temporaries)
         self.params = ParamTable(self.flash)
-        problems = self.params.load()
+        problems = self._load("loading parameters", self.params.load)
         self.param_service = ParamService(self.params)
         self.refstore = ReferenceStore(self.flash)
         ref_problem = self.refstore.boot_load()
         if ref_problem:
             problems.append(ref_problem)
         self.signing = SigningStore(self.flash)
-        problems += self.signing.load()
+        problems += self._load("loading the signing key", self.signing.load)
         self._apply_signing()
         old_ftp = getattr(self, "ftp", None)
-        if old_ftp is not None:
-            old_ftp.close()  # a reboot closes the open session's file
+        if old_ftp is not None:  # a reboot closes the open session's file
+            self.guard.task("closing the FTP session", old_ftp.close)
         self.ftp = FtpServer(self.flash)
         self.commands = CommandService(self)
         self.sched = TelemetryScheduler(
@@ -147,12 +141,25 @@ class Firmware:
         self._next_tick_us = self.clock.now_us
         self._arm = self._disarm = self._clear = False
         self._reboot = False
-        self._seen_overruns = self.telem_uart.overruns + self.hil_uart.overruns
-        self._seen_drops = self.tx_drops()
+        self.board_faults()  # those before the reboot were latched before it
         if problems:
-            self.faults |= B2_FAULT_FLASH
+            self.faults |= Fault.FLASH
             for p in problems:
-                self._send_all(statustexts(SEV_WARNING, p))
+                self._send_all(statustexts(MavSeverity.WARNING, p))
+
+    def _load(self, what: str, loader: Callable[[], list[str]]) -> list[str]:
+        """The problems ``loader`` found in flash (none when the flash itself failed: the
+        guard reported that)."""
+        found: list[str] = []
+        self.guard.task(what, lambda: found.extend(loader()))
+        return found
+
+    def _remove_stale_temporaries(self) -> list[Out]:
+        removed = self.flash.remove_stale_temporaries()
+        return [statustext(MavSeverity.NOTICE, f"removed {p} (a write cut short)") for p in removed]
+
+    def _flash_error(self) -> None:
+        self.faults |= Fault.FLASH
 
     def _apply_signing(self) -> None:
         sc = self.signing.config
@@ -185,158 +192,21 @@ class Firmware:
     def request_message(self, msgid: int) -> bool:
         return self.sched.request(msgid)
 
-    # --- main loop ----------------------------------------------------------------------
-    def session_active(self) -> bool:
-        """Lockstep and the plant's first HIL pair has arrived (board time follows it)."""
-        return self.cfg.lockstep and self.timebase.active
-
-    def step(self) -> None:
-        """Bring the board up to the present and service it (never blocks)."""
-        # HIL first: once a byte of the plant's next pair is seen, everything the ground wrote
-        # before it (it writes telemetry before the pair) is readable, so it goes on the
-        # telemetry wire at the same board time whatever the host's scheduling.
-        # A peer writing faster than the line carries (a pty has no baud) waits in the host's
-        # buffer, not in the wire model: at most HOST_RX_BACKLOG bytes are on a wire (bounded
-        # memory); a lockstep peer never has that much outstanding, so timing is unchanged.
-        if self.hil_uart.rx_pending() < HOST_RX_BACKLOG:
-            self.hil_uart.line_receive(self.hil_port.read(HOST_RX_BACKLOG))
-        if self.telem_uart.rx_pending() < HOST_RX_BACKLOG:
-            self.telem_uart.line_receive(self.telem_port.read(HOST_RX_BACKLOG))
-        if self.cfg.lockstep:
-            self._run_lockstep()
-        else:
-            self._run_realtime(self._anchor[0] + self.host.now_us() - self._anchor[1])
-        # telemetry before the HIL answer: by the time the plant has the answer, the ground
-        # can read every telemetry byte of that tick
-        self.telem_port.write(self.telem_uart.take_output())  # b"" retries a host backlog
-        self.hil_port.write(self.hil_uart.take_output())
-
-    def _run_realtime(self, target: int) -> None:
-        clock = self.clock
-        self._service()
-        while clock.now_us < target:
-            nxt = min(target, self._next_tick_us)
-            for uart in (self.telem_uart, self.hil_uart):
-                g = uart.rx_next_service_us(SUBSTEP_US)
-                if g is not None and g < nxt:
-                    nxt = g
-            clock.advance_to(nxt)
-            self._service()
-
-    def _run_lockstep(self) -> None:
-        """The CPU waits on its HIL UART: time passes until the wire is idle both ways."""
-        uart = self.hil_uart
-        clock = self.clock
-        while True:
-            t = uart.rx_wire_done_us()
-            tx = uart.tx_done_us()
-            if tx is not None and (t is None or tx > t):
-                t = tx
-            if t is None or t <= clock.now_us:
-                return
-            self._advance_lockstep(t, hil=True)
-
-    def _advance_lockstep(self, t: int, *, hil: bool) -> None:
-        """Lockstep: move the clock to ``t``. Telemetry is serviced on its 1 ms grid before
-        ``t`` (and at ``t`` with ``hil``; without, the caller services ``t``: a tick); with
-        ``hil`` the HIL UART is drained on its grid and at ``t``, the end of its wire."""
-        clock = self.clock
-        telem, hil_uart = self.telem_uart, self.hil_uart
-        while True:
-            nxt = t
-            g = telem.rx_next_service_us(SUBSTEP_US)
-            if g is not None and g < nxt:
-                nxt = g
-            h = hil_uart.rx_next_service_us(SUBSTEP_US) if hil else None
-            if h is not None and h < nxt:
-                nxt = h
-            clock.advance_to(nxt)
-            if nxt == t:
-                if hil:
-                    if g == t:
-                        self._drain_telem()
-                        self._housekeeping()
-                    if h is not None:  # else nothing on the HIL wire nor in its ring
-                        self._drain_hil()
-                return
-            if nxt == g:
-                self._drain_telem()
-                self._housekeeping()
-            if nxt == h:
-                self._drain_hil()
-
-    def wait_hint_s(self) -> float | None:
-        """How long the caller may wait for input before calling :meth:`step` again
-        (``None``: until the HIL link has bytes; in lockstep only the plant moves time)."""
-        if self.cfg.lockstep:
-            return None
-        if self.telem_uart.rx_pending() or not self.telem_uart.tx_idle():
-            return 0.001
-        due = self._next_tick_us - self.clock.now_us
-        return min(max(due, 0) / 1e6, 0.01)
-
-    def _drain_telem(self) -> None:
-        data = self.telem_uart.read()
-        if data:
-            for frame in self.telem_parser.feed(data):
-                self._on_telem(frame)
-
-    def _drain_hil(self) -> None:
-        data = self.hil_uart.read()
-        if data:
-            for frame in self.hil_parser.feed(data):
-                self._on_hil(frame)
-
-    def _service(self) -> None:
-        """Real time: drain both UARTs, run the ticks that are due, then housekeeping."""
-        self._drain_telem()
-        self._drain_hil()
-        while self.clock.now_us >= self._next_tick_us:
-            self._next_tick_us += TICK_US
-            sample = self.latest if self._latest_new else None
-            self._latest_new = False
-            self._tick(sample)
-            self._send_actuators(self.latest.time_usec if self.latest else 0)
-        self._housekeeping()
-
-    def _abandon_on_idle(self) -> None:
-        """Give up a partial frame once its UART has been idle (see RX_IDLE_ABANDON_US)."""
-        if self.telem_parser.pending and self.telem_uart.rx_idle_us() >= RX_IDLE_ABANDON_US:
-            for frame in self.telem_parser.abandon_partial():
-                self._on_telem(frame)
-        if self.hil_parser.pending and self.hil_uart.rx_idle_us() >= RX_IDLE_ABANDON_US:
-            for frame in self.hil_parser.abandon_partial():
-                self._on_hil(frame)
-
     def _housekeeping(self) -> None:
         """Telemetry streams due, board faults, signing timestamp, a requested reboot."""
         self._abandon_on_idle()
         now = self.clock.now_us
         for mid in self.sched.due(now):
             self._send_stream(mid)
-        self._check_board_faults()
+        self.faults |= self.board_faults()
+        signing_now = self.timebase.elapsed_us(now)  # the first HIL pair's jump left out
         if self.signing.config is not None:
-            self.signing.config.advance_from_board_clock(now)
-            self.signing.save_periodically(now)
-        if self._reboot:
-            self.signing.save()  # else the timestamp restarts from the last save
+            self.signing.config.advance_from_board_clock(signing_now)
+        if self.signing.save_due(signing_now):
+            self.guard.task("saving the signing timestamp", self.signing.save)
+        if self._reboot:  # saved first, else the timestamp restarts from the last save
+            self.guard.task("saving the signing timestamp", self.signing.save)
             self._boot()
-
-    def tx_drops(self) -> int:
-        t, h = self.telem_uart, self.hil_uart
-        return t.tx_dropped + t.tx_dropped_priority + h.tx_dropped + h.tx_dropped_priority
-
-    def _check_board_faults(self) -> None:
-        ovr = self.telem_uart.overruns + self.hil_uart.overruns
-        if ovr != self._seen_overruns:
-            self._seen_overruns = ovr
-            self.faults |= B2_FAULT_UART_OVERRUN
-            self.telem_uart.clear_ore()
-            self.hil_uart.clear_ore()
-        drops = self.tx_drops()
-        if drops != self._seen_drops:
-            self._seen_drops = drops
-            self.faults |= B2_FAULT_TX_DROP
 
     # --- control tick -------------------------------------------------------------------
     def _tick(self, sample: HilSample | None) -> None:
@@ -361,40 +231,63 @@ class Firmware:
         self.pwm.write_ccr(out.ccr_left, out.ccr_right, out.ccr_throttle)
         self.ticks += 1
         if out.reason:
-            sev = SEV_ERROR if out.state == 6 else SEV_INFO
+            sev = MavSeverity.ERROR if out.state == FcState.ABORT else MavSeverity.INFO
             self._send_all(statustexts(sev, REASON_TEXT[Reason(out.reason)]))
-            self._send(Out("B2_FC_STATUS", status_fields(self)))
+            self._send(Out("B2_FC_STATUS", status_fields(self.snapshot())))
         if self.commands.pending:
             texts = [PREARM_TEXT[PrearmFailure(p)] for p in out.prearm_failures]
             self._send_all(self.commands.tick_done(out.state, texts))
         if self.sched.control_due(self.ticks):
-            self._send(Out("B2_CONTROL", control_fields(self, out), priority=False))
+            self._send(Out("B2_CONTROL", control_fields(self._boot_ms(), out), priority=False))
+
+    def _realtime_tick(self) -> None:
+        sample = self.latest if self._latest_new else None
+        self._latest_new = False
+        self._tick(sample)
+        self._send_actuators(self.latest.time_usec if self.latest else 0)
 
     def _send_actuators(self, time_usec: int) -> None:
         armed = self.last_out.armed if self.last_out else False
         fields = actuator_fields(time_usec, self.pwm.pulses(), armed, self.cfg.lockstep)
         self.hil_uart.send(self.hil_ser.pack("HIL_ACTUATOR_CONTROLS", **fields), priority=True)
 
-    # --- dispatch -----------------------------------------------------------------------
+    # --- dispatch (each handler under the guard: firmware_emulator/dispatch.py) ----------
     def _on_hil(self, frame: Frame) -> None:
-        name = frame.name
-        if name == "HIL_SENSOR":
+        if frame.name not in ("HIL_SENSOR", "HIL_STATE_QUATERNION"):
+            return
+        self.guard.frame(frame, self._hil_input)
+        sample, self._pair = self._pair, None
+        if sample is None:
+            return
+        self.latest = sample
+        if self.cfg.lockstep:
+            t = self.timebase.on_pair(sample.time_usec, self.clock.now_us)
+            # to the pair's time; the loop keeps draining the telemetry UART meanwhile
+            self._advance_lockstep(t, hil=False)
+            self._drain_telem()
+            self._tick(sample)
+            self._send_actuators(sample.time_usec)
+            self._housekeeping()
+        else:
+            self._latest_new = True
+
+    def _hil_input(self, frame: Frame) -> list[Out]:
+        """Pair the HIL frames; a completed pair whose time jumps ahead is refused."""
+        if frame.name == "HIL_SENSOR":
             self.hil_in.on_sensor(frame.fields)
-        elif name == "HIL_STATE_QUATERNION":
-            sample = self.hil_in.on_state(frame.fields)
-            if sample is None:
-                return
-            self.latest = sample
-            if self.cfg.lockstep:
-                t = self.timebase.on_pair(sample.time_usec, self.clock.now_us)
-                # to the pair's time; the loop keeps draining the telemetry UART meanwhile
-                self._advance_lockstep(t, hil=False)
-                self._drain_telem()
-                self._tick(sample)
-                self._send_actuators(sample.time_usec)
-                self._housekeeping()
-            else:
-                self._latest_new = True
+            return []
+        sample = self.hil_in.on_state(frame.fields)
+        if sample is None:
+            return []
+        tb = self.timebase
+        if not tb.admit(sample.time_usec, self.clock.now_us):
+            n = tb.refused
+            if n & (n - 1):  # told on the 1st, 2nd, 4th, 8th, ... refusal
+                return []
+            why = f"HIL pair refused ({n} so far): time_usec {sample.time_usec} jumps ahead"
+            return statustexts(MavSeverity.WARNING, why)
+        self._pair = sample
+        return []
 
     def _on_telem(self, frame: Frame) -> None:
         f = frame.fields
@@ -404,48 +297,94 @@ class Firmware:
             if ts not in (0, self.cfg.sysid) or tc not in (0, self.cfg.compid):
                 self.wrong_target += 1
                 return
-        name = frame.name
-        if name == "FILE_TRANSFER_PROTOCOL":
-            reply = self.ftp.handle(bytes(f["payload"]))
-            to = {"target_network": 0, "target_system": frame.sysid,
-                  "target_component": frame.compid}  # fmt: skip
-            self._send(Out("FILE_TRANSFER_PROTOCOL", {**to, "payload": reply}))
-        elif name == "COMMAND_LONG":
-            self._send_all(self.commands.handle(frame))
-        elif name == "COMMAND_INT":  # unsupported (COMMAND_LONG carries every command): say so
-            self.commands.counters.unsupported += 1
-            ack = {"command": f["command"], "result": 3, "target_system": frame.sysid,
-                   "target_component": frame.compid}  # fmt: skip
-            self._send(Out("COMMAND_ACK", ack))
-        elif name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
-            version = self.params.version
-            self._send_all(self.param_service.handle(frame, self.core_state.fc_state))
+        handler = self._handlers.get(frame.name)
+        if handler is not None:
+            self.guard.frame(frame, handler)
+
+    def _on_ftp(self, frame: Frame) -> list[Out]:
+        reply = self.ftp.handle(bytes(frame.fields["payload"]))
+        to = {"target_network": 0, "target_system": frame.sysid,
+              "target_component": frame.compid}  # fmt: skip
+        return [Out("FILE_TRANSFER_PROTOCOL", {**to, "payload": reply})]
+
+    def _on_command(self, frame: Frame) -> list[Out]:
+        return self.commands.handle(frame)
+
+    def _on_command_int(self, frame: Frame) -> list[Out]:
+        """Unsupported (COMMAND_LONG carries every command): say so."""
+        self.commands.counters.unsupported += 1
+        cmd = frame.fields["command"]
+        return [command_ack(cmd, MavResult.UNSUPPORTED, frame.sysid, frame.compid)]
+
+    def _on_param(self, frame: Frame) -> list[Out]:
+        version = self.params.version
+        try:
+            return self.param_service.handle(frame, self.core_state.fc_state)
+        finally:  # the core follows the RAM table, also when the handler failed midway
             if self.params.version != version:
                 self.core_cfg = self.params.config()
                 self.core_state = core_reconfigure(self.core_cfg, self.core_state)
-        elif name == "SETUP_SIGNING":
-            outs = self.signing.setup(f, self.clock.now_us)
-            self._apply_signing()
-            self._send_all(outs)
-            self.sched.set_signed(self.signing.config is not None)
+
+    def _on_setup_signing(self, frame: Frame) -> list[Out]:
+        addressed = frame.fields["target_system"] == self.cfg.sysid
+        now = self.timebase.elapsed_us(self.clock.now_us)
+        outs = self.signing.setup(frame.fields, now, self.core_state.fc_state, addressed=addressed)
+        self._apply_signing()
+        self.sched.set_signed(self.signing.config is not None)
+        return outs
 
     # --- output -------------------------------------------------------------------------
     def _send(self, out: Out) -> None:
-        frame = self.telem_ser.pack(out.name, **out.fields)
-        self.telem_uart.send(frame, priority=out.priority)
+        self._send_all([out])
 
     def _send_all(self, outs: list[Out]) -> None:
-        for o in outs:
-            self._send(o)
+        """Pack every message, then queue them: a message that cannot be packed raises
+        before any of them is sent (the guard then answers instead)."""
+        packed = [(self.telem_ser.pack(o.name, **o.fields), o.priority) for o in outs]
+        for frame, priority in packed:
+            self.telem_uart.send(frame, priority=priority)
+
+    def _boot_ms(self) -> int:
+        return boot_ms(self.clock.now_us, self.boot_us)
+
+    def snapshot(self) -> TelemetrySnapshot:
+        """What the telemetry messages report, now."""
+        tp, hp = self.telem_parser.counters, self.hil_parser.counters
+        st = self.core_state
+        return TelemetrySnapshot(
+            now_us=self.clock.now_us,
+            time_boot_ms=self._boot_ms(),
+            fc_state=st.fc_state,
+            held_pitch=st.pitch,
+            trigger_time_us=st.trigger_time_us,
+            faults=st.faults | self.faults,
+            ref_id=self.refstore.identity if self.refstore.active is not None else 0,
+            signing=self.signing.config is not None,
+            tx_dropped=self.tx_drops(),
+            uart_overruns=self.telem_uart.overruns + self.hil_uart.overruns,
+            rx_bad_crc=tp.bad_crc + hp.bad_crc,
+            rx_bad_signature=tp.bad_signature + tp.unsigned_refused + tp.replayed,
+            rx_dropped_bytes=tp.dropped_bytes + hp.dropped_bytes,
+            pulses=self.pwm.pulses(),
+            sample=self.latest,
+        )
 
     def _send_stream(self, msgid: int) -> None:
         if msgid == B2_CONTROL:
             if self.last_out is not None:
-                self._send(Out("B2_CONTROL", control_fields(self, self.last_out), False))
+                fields = control_fields(self._boot_ms(), self.last_out)
+                self._send(Out("B2_CONTROL", fields, priority=False))
             return
-        self._send(build_stream(self, msgid))
+        self._send(build_stream(self.snapshot(), msgid))
 
     def shutdown(self) -> None:
-        """Stop cleanly: close the FTP session, persist the signing timestamp."""
-        self.ftp.close()
-        self.signing.save()
+        """Stop cleanly: close the FTP session, persist the signing timestamp (both tried;
+        the first flash error is raised)."""
+        errors: list[OSError] = []
+        for step in (self.ftp.close, self.signing.save):
+            try:
+                step()
+            except OSError as exc:
+                errors.append(exc)
+        if errors:
+            raise errors[0]

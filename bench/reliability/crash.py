@@ -36,8 +36,8 @@ from groundstation.link.messages import CommandLong
 from groundstation.link.service import run_service
 from groundstation.telemetry.tlog import ReadReport, read_frames
 from protocols import b2r
+from protocols.wire import Fault
 
-B2_FAULT_FLASH = 32
 DEFAULTS = {k: v[2] for k, v in DOC_PARAMS.items()}  # no params.bin: every default
 
 
@@ -67,7 +67,7 @@ def _restart_check(flash: Path, old: bytes, new: bytes, params: dict[str, int]) 
     return {
         "flash_active": "new" if active == new else "old" if active == old else "MIXED",
         "flash_params_intact": all(stored.get(k) == v for k, v in params.items()),
-        "boot_flash_fault": bool(st.faults & B2_FAULT_FLASH),
+        "boot_flash_fault": bool(st.faults & Fault.FLASH),
         "boot_ref_matches_flash": st.ref_id == b2r.identity(active),
         "boot_params_match": got == params,
         "upload_after_restart": after.ref_id == b2r.identity(again),

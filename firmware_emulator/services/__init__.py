@@ -10,12 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-#: MAV_SEVERITY values used in STATUSTEXT.
-SEV_CRITICAL = 2
-SEV_ERROR = 3
-SEV_WARNING = 4
-SEV_NOTICE = 5
-SEV_INFO = 6
+from protocols.wire import MavSeverity
+
+# Old names of the severities, still imported by services/params.py (use MavSeverity).
+SEV_ERROR = MavSeverity.ERROR
+SEV_WARNING = MavSeverity.WARNING
 
 STATUSTEXT_MAX = 50
 
@@ -32,7 +31,12 @@ class Out:
 _chunk_id = [0]
 
 
-def statustext(severity: int, text: str) -> Out:
+class Refused(Exception):
+    """A request a service refuses for the cause in its message: the dispatch guard answers
+    and counts it like a flash failure, without a traceback (``firmware_emulator.dispatch``)."""
+
+
+def statustext(severity: MavSeverity, text: str) -> Out:
     """A STATUSTEXT event of at most 50 bytes of UTF-8 (longer: see :func:`statustexts`).
     Cut in bytes, not characters: a name with non-ASCII bytes (decoded with U+FFFD, three
     bytes each) must not overflow ``char[50]``."""
@@ -40,7 +44,7 @@ def statustext(severity: int, text: str) -> Out:
     return Out("STATUSTEXT", {"severity": severity, "text": raw})
 
 
-def statustexts(severity: int, text: str) -> list[Out]:
+def statustexts(severity: MavSeverity, text: str) -> list[Out]:
     """A STATUSTEXT event of any length, chunked as MAVLink 2 has it.
 
     Up to 50 characters: one frame with ``id`` 0. Longer: frames sharing a non-zero ``id``

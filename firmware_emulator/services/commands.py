@@ -35,25 +35,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from firmware_emulator.core import FcState
 from firmware_emulator.mavlink import Frame
-from firmware_emulator.services import SEV_ERROR, SEV_INFO, Out, statustext, statustexts
+from firmware_emulator.services import Out, statustext, statustexts
+from firmware_emulator.services.telemetry import AUTOPILOT_VERSION
+from protocols.wire import B2Command, FcState, MavCmd, MavResult, MavSeverity
 
-CMD_ARM_DISARM = 400
-CMD_REBOOT = 246
-CMD_SET_MESSAGE_INTERVAL = 511
-CMD_REQUEST_MESSAGE = 512
-CMD_REQUEST_CAPABILITIES = 520
-CMD_B2_ACTIVATE_REFERENCE = 45300
-CMD_B2_CLEAR_FAULTS = 45301
-
-ACCEPTED = 0
-TEMPORARILY_REJECTED = 1
-DENIED = 2
-UNSUPPORTED = 3
-FAILED = 4
-
-_BUSY = (int(FcState.ARMED), int(FcState.FLYING))
+ACCEPTED, DENIED, UNSUPPORTED = MavResult.ACCEPTED, MavResult.DENIED, MavResult.UNSUPPORTED
+ERROR = MavSeverity.ERROR
+_BUSY = (FcState.ARMED, FcState.FLYING)
 
 
 class CommandTarget(Protocol):
@@ -120,14 +109,14 @@ class CommandService:
         out: list[Out] = []
         if arm:
             ok = state in _BUSY
-            out += [statustext(SEV_ERROR, text) for text in prearm_texts]
+            out += [statustext(ERROR, text) for text in prearm_texts]
             if not ok and not prearm_texts:
-                out.append(statustext(SEV_ERROR, f"arm refused in {FcState(state).name}"))
+                out.append(statustext(ERROR, f"arm refused in {FcState.name_of(state)}"))
         else:
             ok = state not in _BUSY
             if not ok:
-                out.append(statustext(SEV_ERROR, f"disarm refused in {FcState(state).name}"))
-        out.append(_ack(cmd, ACCEPTED if ok else DENIED, sysid, compid))
+                out.append(statustext(ERROR, f"disarm refused in {FcState.name_of(state)}"))
+        out.append(command_ack(cmd, ACCEPTED if ok else DENIED, sysid, compid))
         self._last_key, self._last_ack = key, out
         return out
 
@@ -135,51 +124,59 @@ class CommandService:
         t = self.target
         s, c = frame.sysid, frame.compid
         state = t.fc_state()
-        if cmd == CMD_ARM_DISARM:
+        if cmd == MavCmd.COMPONENT_ARM_DISARM:
             if p[0] not in (0.0, 1.0):
-                return [_ack(cmd, DENIED, s, c), statustext(SEV_ERROR, "arm: param1 must be 0/1")]
+                return [
+                    command_ack(cmd, DENIED, s, c),
+                    statustext(ERROR, "arm: param1 must be 0/1"),
+                ]
             if p[0] == 0.0 and state not in _BUSY:
-                return [_ack(cmd, ACCEPTED, s, c)]
+                return [command_ack(cmd, ACCEPTED, s, c)]
             t.request_arm(p[0] == 1.0)
             return None
-        if cmd == CMD_B2_ACTIVATE_REFERENCE:
+        if cmd == B2Command.ACTIVATE_REFERENCE:
             if state in _BUSY:
-                why = f"activate refused while {FcState(state).name}"
-                return [statustext(SEV_ERROR, why), _ack(cmd, DENIED, s, c)]
+                why = f"activate refused while {FcState.name_of(state)}"
+                return [statustext(ERROR, why), command_ack(cmd, DENIED, s, c)]
             lo, hi = p[0], p[1]
             if not (_u16(lo) and _u16(hi)):
                 why = "activate: identity halves must be integers 0..65535"
-                return [statustext(SEV_ERROR, why), _ack(cmd, DENIED, s, c)]
+                return [statustext(ERROR, why), command_ack(cmd, DENIED, s, c)]
             cause = t.activate_reference(int(lo) | (int(hi) << 16))
             if cause:
-                return [*statustexts(SEV_ERROR, cause), _ack(cmd, DENIED, s, c)]
-            return [statustext(SEV_INFO, "reference activated"), _ack(cmd, ACCEPTED, s, c)]
-        if cmd == CMD_B2_CLEAR_FAULTS:
+                return [*statustexts(ERROR, cause), command_ack(cmd, DENIED, s, c)]
+            return [
+                statustext(MavSeverity.INFO, "reference activated"),
+                command_ack(cmd, ACCEPTED, s, c),
+            ]
+        if cmd == B2Command.CLEAR_FAULTS:
             if state in _BUSY:
-                why = f"clear faults refused while {FcState(state).name}"
-                return [statustext(SEV_ERROR, why), _ack(cmd, DENIED, s, c)]
+                why = f"clear faults refused while {FcState.name_of(state)}"
+                return [statustext(ERROR, why), command_ack(cmd, DENIED, s, c)]
             t.request_clear()
-            return [_ack(cmd, ACCEPTED, s, c)]
-        if cmd == CMD_REBOOT:
+            return [command_ack(cmd, ACCEPTED, s, c)]
+        if cmd == MavCmd.PREFLIGHT_REBOOT_SHUTDOWN:
             if p[0] not in (0.0, 1.0):
-                return [_ack(cmd, UNSUPPORTED, s, c)]
+                return [command_ack(cmd, UNSUPPORTED, s, c)]
             if state in _BUSY:
-                why = f"reboot refused while {FcState(state).name}"
-                return [statustext(SEV_ERROR, why), _ack(cmd, DENIED, s, c)]
+                why = f"reboot refused while {FcState.name_of(state)}"
+                return [statustext(ERROR, why), command_ack(cmd, DENIED, s, c)]
             if p[0] == 1.0:
                 t.schedule_reboot()
-            return [_ack(cmd, ACCEPTED, s, c)]
-        if cmd == CMD_SET_MESSAGE_INTERVAL:
+            return [command_ack(cmd, ACCEPTED, s, c)]
+        if cmd == MavCmd.SET_MESSAGE_INTERVAL:
             msgid, interval = _as_int(p[0]), _as_int(p[1])
             ok = msgid is not None and interval is not None
             ok = ok and t.set_message_interval(msgid, interval)  # type: ignore[arg-type]
-            return [_ack(cmd, ACCEPTED if ok else DENIED, s, c)]
-        if cmd in (CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES):
-            msgid = 148 if cmd == CMD_REQUEST_CAPABILITIES else _as_int(p[0])
+            return [command_ack(cmd, ACCEPTED if ok else DENIED, s, c)]
+        if cmd in (MavCmd.REQUEST_MESSAGE, MavCmd.REQUEST_AUTOPILOT_CAPABILITIES):
+            msgid = (
+                AUTOPILOT_VERSION if cmd == MavCmd.REQUEST_AUTOPILOT_CAPABILITIES else _as_int(p[0])
+            )
             ok = msgid is not None and t.request_message(msgid)
-            return [_ack(cmd, ACCEPTED if ok else DENIED, s, c)]
+            return [command_ack(cmd, ACCEPTED if ok else DENIED, s, c)]
         self.counters.unsupported += 1
-        return [_ack(cmd, UNSUPPORTED, s, c)]
+        return [command_ack(cmd, UNSUPPORTED, s, c)]
 
 
 def _as_int(v: float) -> int | None:
@@ -194,7 +191,8 @@ def _u16(v: float) -> bool:
     return i is not None and 0 <= i <= 0xFFFF
 
 
-def _ack(cmd: int, result: int, sysid: int, compid: int) -> Out:
+def command_ack(cmd: int, result: MavResult, sysid: int, compid: int) -> Out:
+    """COMMAND_ACK of ``cmd`` to its sender."""
     return Out(
         "COMMAND_ACK",
         {"command": cmd, "result": result, "target_system": sysid, "target_component": compid},

@@ -1,16 +1,21 @@
-"""Fields of the telemetry messages, from the firmware's state (see telemetry.py for rates).
+"""Fields of the telemetry messages, from a :class:`TelemetrySnapshot` of the firmware's state
+(see telemetry.py for rates).
 
-Values leave the integer world here, for display only: Q16.16 fields of B2_CONTROL stay
-raw; ATTITUDE's pitch is the core's held pitch ``/ 65536``; roll, yaw, rates, pressure and
-temperature are the last HIL sample's floats (telemetry only, never the control path).
+The builders read only the snapshot (the firmware makes one per message it sends), never the
+firmware itself. Values leave the integer world here, for display only: Q16.16 fields of
+B2_CONTROL stay raw; ATTITUDE's pitch is the core's held pitch ``/ 65536``; roll, yaw, rates,
+pressure and temperature are the last HIL sample's floats (telemetry only, never the control
+path).
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
-from firmware_emulator.core import FcState, TickOutputs
+from firmware_emulator.core import TickOutputs
+from firmware_emulator.hil_io import HilSample
 from firmware_emulator.services import Out
 from firmware_emulator.services.telemetry import (
     ATTITUDE,
@@ -20,9 +25,7 @@ from firmware_emulator.services.telemetry import (
     SCALED_PRESSURE,
     SERVO_OUTPUT_RAW,
 )
-
-if TYPE_CHECKING:
-    from firmware_emulator.firmware import Firmware
+from protocols.wire import FcState
 
 MAV_TYPE_FLAPPING_WING = 16
 MAV_AUTOPILOT_GENERIC = 0
@@ -39,15 +42,38 @@ _SYSTEM_STATUS = {
     FcState.ABORT: MAV_STATE_CRITICAL,
 }
 _U16 = 0xFFFF
+_U32 = 0xFFFFFFFF
 
 
-def _boot_ms(fw: Firmware) -> int:
-    return ((fw.clock.now_us - fw.boot_us) // 1000) & 0xFFFFFFFF
+@dataclass(frozen=True, slots=True)
+class TelemetrySnapshot:
+    """What the telemetry messages report, read from the firmware at one board time."""
+
+    now_us: int  # board clock
+    time_boot_ms: int  # since the last boot, uint32 wrap
+    fc_state: int
+    held_pitch: int  # the core's held VN-100 pitch, Q16.16 rad
+    trigger_time_us: int
+    faults: int  # core and board B2_FAULT bits
+    ref_id: int  # identity of the active table, 0: none
+    signing: bool
+    tx_dropped: int
+    uart_overruns: int
+    rx_bad_crc: int
+    rx_bad_signature: int  # bad signature + unsigned refused + replayed
+    rx_dropped_bytes: int
+    pulses: tuple[int, int, int]  # TIM3 CCR1..3 pulse widths, us
+    sample: HilSample | None  # the last HIL pair
 
 
-def control_fields(fw: Firmware, o: TickOutputs) -> dict[str, Any]:
+def boot_ms(now_us: int, boot_us: int) -> int:
+    """``time_boot_ms`` of a message sent at board time ``now_us``."""
+    return ((now_us - boot_us) // 1000) & _U32
+
+
+def control_fields(time_boot_ms: int, o: TickOutputs) -> dict[str, Any]:
     return {
-        "time_boot_ms": _boot_ms(fw),
+        "time_boot_ms": time_boot_ms,
         "t_ref_ms": o.t_ref_ms & 0xFFFFFFFF,
         "ref_index": min(o.ref_index, _U16),
         "pitch_meas": o.pitch_meas,
@@ -66,26 +92,24 @@ def control_fields(fw: Firmware, o: TickOutputs) -> dict[str, Any]:
     }
 
 
-def status_fields(fw: Firmware) -> dict[str, Any]:
-    tp, hp = fw.telem_parser.counters, fw.hil_parser.counters
-    st = fw.core_state
+def status_fields(s: TelemetrySnapshot) -> dict[str, Any]:
     return {
-        "time_boot_ms": _boot_ms(fw),
-        "ref_id": fw.refstore.identity if fw.refstore.active is not None else 0,
-        "trigger_time_ms": (st.trigger_time_us // 1000) & 0xFFFFFFFF,
-        "faults": st.faults | fw.faults,
-        "tx_dropped": min(fw.tx_drops(), 0xFFFFFFFF),
-        "uart_overruns": min(fw.telem_uart.overruns + fw.hil_uart.overruns, _U16),
-        "rx_bad_crc": min(tp.bad_crc + hp.bad_crc, _U16),
-        "rx_bad_signature": min(tp.bad_signature + tp.unsigned_refused + tp.replayed, _U16),
-        "rx_dropped_bytes": min(tp.dropped_bytes + hp.dropped_bytes, _U16),
-        "state": st.fc_state,
-        "signing": 1 if fw.signing.config is not None else 0,
+        "time_boot_ms": s.time_boot_ms,
+        "ref_id": s.ref_id,
+        "trigger_time_ms": (s.trigger_time_us // 1000) & _U32,
+        "faults": s.faults,
+        "tx_dropped": min(s.tx_dropped, _U32),
+        "uart_overruns": min(s.uart_overruns, _U16),
+        "rx_bad_crc": min(s.rx_bad_crc, _U16),
+        "rx_bad_signature": min(s.rx_bad_signature, _U16),
+        "rx_dropped_bytes": min(s.rx_dropped_bytes, _U16),
+        "state": s.fc_state,
+        "signing": 1 if s.signing else 0,
     }
 
 
-def heartbeat_fields(fw: Firmware) -> dict[str, Any]:
-    state = fw.core_state.fc_state
+def heartbeat_fields(snap: TelemetrySnapshot) -> dict[str, Any]:
+    state = snap.fc_state
     armed = state in (FcState.ARMED, FcState.FLYING)
     base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MAV_MODE_FLAG_HIL_ENABLED
     return {
@@ -98,29 +122,29 @@ def heartbeat_fields(fw: Firmware) -> dict[str, Any]:
     }
 
 
-def build_stream(fw: Firmware, msgid: int) -> Out:
+def build_stream(snap: TelemetrySnapshot, msgid: int) -> Out:
     """The periodic or requested message ``msgid`` (not B2_CONTROL)."""
-    s = fw.latest
+    s = snap.sample
     if msgid == HEARTBEAT:
-        return Out("HEARTBEAT", heartbeat_fields(fw), priority=True)
+        return Out("HEARTBEAT", heartbeat_fields(snap), priority=True)
     if msgid == B2_FC_STATUS:
-        return Out("B2_FC_STATUS", status_fields(fw), priority=False)
+        return Out("B2_FC_STATUS", status_fields(snap), priority=False)
     if msgid == ATTITUDE:
-        f: dict[str, Any] = {"time_boot_ms": _boot_ms(fw), "pitch": fw.core_state.pitch / 65536}
+        f: dict[str, Any] = {"time_boot_ms": snap.time_boot_ms, "pitch": snap.held_pitch / 65536}
         if s is not None:
             f.update(roll=s.roll, yaw=s.yaw, rollspeed=s.rollspeed)
             f.update(pitchspeed=s.pitchspeed, yawspeed=s.yawspeed)
         return Out("ATTITUDE", f, priority=False)
     if msgid == SCALED_PRESSURE:
-        f = {"time_boot_ms": _boot_ms(fw)}
+        f = {"time_boot_ms": snap.time_boot_ms}
         if s is not None:
             f["press_abs"] = s.abs_pressure_hpa
             if math.isfinite(s.temperature_c):
                 f["temperature"] = max(-32768, min(32767, int(s.temperature_c * 100)))
         return Out("SCALED_PRESSURE", f, priority=False)
     if msgid == SERVO_OUTPUT_RAW:
-        left, right, thr = fw.pwm.pulses()
-        f = {"time_usec": fw.clock.now_us & 0xFFFFFFFF}
+        left, right, thr = snap.pulses
+        f = {"time_usec": snap.now_us & _U32}
         f.update(servo1_raw=left, servo2_raw=right, servo3_raw=thr)
         return Out("SERVO_OUTPUT_RAW", f, priority=False)
     if msgid == AUTOPILOT_VERSION:

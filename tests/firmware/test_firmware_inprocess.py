@@ -8,7 +8,7 @@ from typing import Any
 from firmware_emulator.board.clock import HostClock
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import MemoryPort, memory_pair
-from firmware_emulator.firmware import B2_FAULT_UART_OVERRUN, Firmware, FirmwareConfig
+from firmware_emulator.firmware import Firmware, FirmwareConfig
 from firmware_emulator.services.params import PARAMS
 from protocols import dialect
 
@@ -72,7 +72,7 @@ def test_stalled_firmware_overruns_and_reports_it(tmp_path: Path) -> None:
     host.t += 600_000
     fw.step()
     status = [m for m in _msgs(mav, g_tel.read()) if m.get_type() == "B2_FC_STATUS"]
-    assert status and status[-1].faults & B2_FAULT_UART_OVERRUN
+    assert status and status[-1].faults & 4  # B2_FAULT_UART_OVERRUN (b2.xml)
     assert status[-1].uart_overruns == 1
 
 

@@ -21,7 +21,7 @@ from bench.reliability.fuzzgen import FTP_PATHS
 from bench.reliability.proc import FcChild, PtyReader, open_raw
 from bench.reliability.rig import InProcessFc, rss_kib
 from firmware_emulator.board.flash import FlashStore
-from firmware_emulator.firmware import HOST_RX_BACKLOG
+from firmware_emulator.mainloop import HOST_RX_BACKLOG
 from firmware_emulator.services import STATUSTEXT_MAX, statustext
 from firmware_emulator.services.ftp_server import (
     ERR_FILE_PROTECTED,
