@@ -33,6 +33,7 @@ import logging
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from firmware_emulator.mavlink import Frame
 from firmware_emulator.services import Out, Refused, statustexts
@@ -53,22 +54,26 @@ class GuardCounters:
     failed: Counter[str] = field(default_factory=Counter)
 
 
-def cause_of(exc: BaseException) -> str:
-    """One line naming why: ``flash: No space left on device (/params.bin)``, a refusal's
-    own text, or the type of an unexpected exception."""
+def cause_of(exc: BaseException, flash_root: Path | None = None) -> str:
+    """One line naming why: ``flash: No space left on device (/params.bin)`` (a host path
+    under ``flash_root`` shown as the firmware's path), a refusal's own text, or the type of
+    an unexpected exception."""
     if isinstance(exc, OSError):
-        where = f" ({exc.filename})" if exc.filename else ""
+        name = str(exc.filename) if exc.filename else ""
+        if flash_root is not None and name.startswith(f"{flash_root}/"):
+            name = name[len(str(flash_root)) :]
+        where = f" ({name})" if name else ""
         return f"flash: {exc.strerror or errno_mod.errorcode.get(exc.errno or 0, exc)}{where}"
     if isinstance(exc, Refused):
         return str(exc)
     return f"internal error ({type(exc).__name__})"
 
 
-def failure_answer(frame: Frame, exc: BaseException) -> list[Out]:
+def failure_answer(frame: Frame, exc: BaseException, cause: str) -> list[Out]:
     """What the sender of ``frame`` is told when its handler raised ``exc``."""
     f = frame.fields
     to = {"target_system": frame.sysid, "target_component": frame.compid}
-    outs = statustexts(MavSeverity.ERROR, f"{frame.name} refused: {cause_of(exc)}")
+    outs = statustexts(MavSeverity.ERROR, f"{frame.name} refused: {cause}")
     if frame.name == "FILE_TRANSFER_PROTOCOL":
         req = FtpPayload.decode(bytes(f["payload"]))
         err = exc.errno if isinstance(exc, OSError) else None
@@ -93,10 +98,13 @@ class Guard:
         self,
         send: Callable[[list[Out]], None],
         on_flash_error: Callable[[], None],
+        *,
+        flash_root: Path | None = None,
         log: logging.Logger = LOG,
     ) -> None:
         self._send = send
         self._on_flash_error = on_flash_error
+        self.flash_root = flash_root
         self.log = log
         self.counters = GuardCounters()
 
@@ -106,27 +114,29 @@ class Guard:
             self._send(handler(frame))
         except Exception as exc:  # the guard: every failure is answered
             who = f"{frame.name} from {frame.sysid}/{frame.compid}"
-            self._count(frame.name, who, exc)
-            self._send(failure_answer(frame, exc))
+            self._send(failure_answer(frame, exc, self._count(frame.name, who, exc)))
 
     def task(self, what: str, fn: Callable[[], list[Out] | None]) -> bool:
         """Run a task nobody asked for over the link; False (and a STATUSTEXT) on failure."""
         try:
             outs = fn()
         except Exception as exc:  # the guard
-            self._count(what, what, exc)
-            self._send(statustexts(MavSeverity.ERROR, f"{what} failed: {cause_of(exc)}"))
+            cause = self._count(what, what, exc)
+            self._send(statustexts(MavSeverity.ERROR, f"{what} failed: {cause}"))
             return False
         if outs:
             self._send(outs)
         return True
 
-    def _count(self, key: str, who: str, exc: Exception) -> None:
+    def _count(self, key: str, who: str, exc: Exception) -> str:
+        """Count and log a failure; returns its cause."""
+        cause = cause_of(exc, self.flash_root)
         if isinstance(exc, OSError):
             self._on_flash_error()
         if isinstance(exc, _KNOWN):
             self.counters.refused[key] += 1
-            self.log.warning("%s refused: %s", who, cause_of(exc))
+            self.log.warning("%s refused: %s", who, cause)
         else:
             self.counters.failed[key] += 1
             self.log.error("%s failed", who, exc_info=exc)
+        return cause

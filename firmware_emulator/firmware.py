@@ -91,7 +91,7 @@ class Firmware(BoardLoop):
         self.wrong_target = 0
         self.boots = 0
         self.faults = 0
-        self.guard = Guard(self._send_all, self._flash_error)
+        self.guard = Guard(self._send_all, self._flash_error, flash_root=flash.root)
         self._handlers: dict[str, TelemetryHandler] = {
             "FILE_TRANSFER_PROTOCOL": self._on_ftp,
             "COMMAND_LONG": self._on_command,

@@ -23,9 +23,10 @@ sector, EIO, ENOTDIR, ...). :class:`FaultPlan` is such a hook with counted, filt
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -131,6 +132,17 @@ class Usage:
     entries: int  # files and directories below it
 
 
+@contextlib.contextmanager
+def _named(path: str) -> Iterator[None]:
+    """An OSError of an operation on a file descriptor names the firmware path it was for."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None:
+            raise OSError(exc.errno, exc.strerror, path) from exc
+        raise
+
+
 class FlashFile:
     """A flash file open for writing (an FTP write session); :meth:`close` syncs it."""
 
@@ -145,9 +157,10 @@ class FlashFile:
     def write_at(self, offset: int, data: bytes) -> None:
         self._store.fault_point(FlashOp.WRITE, self.path)
         view = memoryview(data)
-        while view:
-            n = os.pwrite(self._fd, view, offset)
-            view, offset = view[n:], offset + n
+        with _named(self.path):
+            while view:
+                n = os.pwrite(self._fd, view, offset)
+                view, offset = view[n:], offset + n
 
     def close(self) -> None:
         """Sync and close (closed even when the sync fails; the failure is raised)."""
@@ -156,7 +169,8 @@ class FlashFile:
         fd, self._fd = self._fd, -1
         try:
             self._store.fault_point(FlashOp.SYNC, self.path)
-            os.fsync(fd)
+            with _named(self.path):
+                os.fsync(fd)
         finally:
             os.close(fd)
 
@@ -220,22 +234,24 @@ class FlashStore:
         self.fault_point(FlashOp.OPEN, fw)
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         try:
-            try:
-                self.fault_point(FlashOp.WRITE, fw)
-                view = memoryview(data)
-                while view:
-                    n = os.write(fd, view)
-                    view = view[n:]
-                self.fault_point(FlashOp.SYNC, fw)
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-            self.fault_point(FlashOp.RENAME, fw)
-            os.replace(tmp, host)
+            with _named(fw):
+                try:
+                    self.fault_point(FlashOp.WRITE, fw)
+                    view = memoryview(data)
+                    while view:
+                        n = os.write(fd, view)
+                        view = view[n:]
+                    self.fault_point(FlashOp.SYNC, fw)
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+                self.fault_point(FlashOp.RENAME, fw)
+                os.replace(tmp, host)
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
-        self._sync_dir(host.parent)
+        with _named(fw):
+            self._sync_dir(host.parent)
 
     def _sync_dir(self, host_dir: Path) -> None:
         self.fault_point(FlashOp.SYNC, self.firmware_path(host_dir))

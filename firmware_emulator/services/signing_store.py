@@ -63,9 +63,9 @@ class SigningStore:
     ) -> list[Out]:
         """SETUP_SIGNING (see module docstring); raises Refused with the cause."""
         if fc_state in (FcState.ARMED, FcState.FLYING):
-            raise Refused(f"signing unchanged while {FcState.name_of(fc_state)}")
+            raise Refused(f"not while {FcState.name_of(fc_state)}")
         if not addressed:
-            raise Refused("signing unchanged: SETUP_SIGNING must name this system")
+            raise Refused("it must name this system, not broadcast")
         key = bytes(fields["secret_key"]).ljust(32, b"\0")
         if not any(key):
             with contextlib.suppress(FileNotFoundError):  # already off
@@ -74,7 +74,7 @@ class SigningStore:
             return [statustext(MavSeverity.NOTICE, "signing disabled")]
         ts = int(fields["initial_timestamp"])
         if ts > TIMESTAMP_MAX:
-            raise Refused(f"signing unchanged: initial_timestamp {ts} beyond 2^48-1")
+            raise Refused(f"initial_timestamp {ts} beyond 2^48-1")
         if self.config is not None:
             ts = max(ts, self.config.timestamp)
         new = SigningConfig(key, LINK_ID, ts, require_signed=True)

@@ -173,7 +173,7 @@ def test_services_failing_mid_flight_never_stop_the_flight(
     assert acts[-1].time_usec == bench.t_hil and acts[-1].controls[2] > 0  # throttle on
     texts = bench.texts()
     assert "FILE_TRANSFER_PROTOCOL refused: internal error (KeyError)" in texts
-    assert "signing unchanged while FLYING" in texts
+    assert "SETUP_SIGNING refused: not while FLYING" in texts
     assert "not set: refused while FLYING" in texts
 
 
