@@ -10,6 +10,12 @@ After a campaign: the active reference is byte-identical to the one loaded befor
 parameters (RAM, ``/params.bin`` decoded independently, and read back over the link) equal
 the oracle's (defaults + the deliberate in-range sets), the signing key is unchanged.
 
+With ``hil=True`` the HIL link is fuzzed too (``fuzzhil``), and with ``flash_faults=True``
+each chunk may arm one flash fault (ENOSPC, EIO, ENOTDIR) in the flight computer's fault plan;
+the oracle then expects the one deliberate parameter set that fault refuses to have changed
+nothing. After any campaign the dispatch guard must have counted no unexpected failure (a
+traceback in the flight computer is a bug: ``guard_failed``, with the first tracebacks).
+
 ``python -m bench.reliability fuzz --frames 1000000`` prints one JSON object.
 """
 
@@ -17,10 +23,12 @@ from __future__ import annotations
 
 import faulthandler
 import hashlib
+import logging
 import math
 import tempfile
 import time
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -61,11 +69,57 @@ def inprocess(
     chunk: int = 200,
     workdir: Path | None = None,
     baud: int = 115200,
+    hil: bool = False,
+    flash_faults: bool = False,
 ) -> dict[str, Any]:
     """Run ``frames`` items of fuzz traffic in-process; returns the campaign's figures."""
     with tempfile.TemporaryDirectory(prefix="b2-fuzz-", dir=_shm()) as tmp:
         work = workdir or Path(tmp)
-        return _inprocess(frames, seed, signing=signing, chunk=chunk, work=work, baud=baud)
+        opts = _Options(signing, chunk, baud, hil, flash_faults)
+        with _GuardLog() as log:
+            return {**_inprocess(frames, seed, opts, work=work), **log.report()}
+
+
+@dataclass(frozen=True)
+class _Options:
+    signing: bool
+    chunk: int
+    baud: int
+    hil: bool
+    flash_faults: bool
+
+
+class _GuardLog(logging.Handler):
+    """The flight computer's log during a campaign: refusals counted, the first few
+    tracebacks of unexpected failures kept (bugs), nothing printed."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.refusals = 0
+        self.tracebacks: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if record.exc_info is None:
+            self.refusals += 1
+        elif len(self.tracebacks) < 5:
+            self.tracebacks.append(logging.Formatter().format(record))
+
+    def __enter__(self) -> _GuardLog:
+        log = logging.getLogger("firmware_emulator")
+        self._saved = (log.propagate, log.level)
+        log.addHandler(self)
+        log.propagate = False
+        log.setLevel(logging.WARNING)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        log = logging.getLogger("firmware_emulator")
+        log.removeHandler(self)
+        log.propagate, level = self._saved
+        log.setLevel(level)
+
+    def report(self) -> dict[str, Any]:
+        return {"guard_log_refusals": self.refusals, "guard_tracebacks": self.tracebacks}
 
 
 def _shm() -> str | None:
@@ -73,9 +127,8 @@ def _shm() -> str | None:
     return str(shm) if shm.is_dir() else None
 
 
-def _inprocess(
-    frames: int, seed: int, *, signing: bool, chunk: int, work: Path, baud: int
-) -> dict[str, Any]:
+def _inprocess(frames: int, seed: int, opts: _Options, *, work: Path) -> dict[str, Any]:
+    signing, chunk, baud = opts.signing, opts.chunk, opts.baud
     flash = work / "flash"
     (flash / "ref").mkdir(parents=True, exist_ok=True)
     ref = reference()
@@ -90,10 +143,12 @@ def _inprocess(
         if rig.fw.signing.config is None:
             raise RuntimeError("SETUP_SIGNING was not accepted")
     signing_bin = (flash / "signing.bin").read_bytes() if signing else None
-    stream = FuzzStream(seed, key=key, ts0=SIGNING_TS0 + 1)
+    stream = FuzzStream(seed, key=key, ts0=SIGNING_TS0 + 1, reference=ref, hil=opts.hil,
+                        flash_faults=opts.flash_faults)  # fmt: skip
     oracle = ParamOracle()
     kinds: dict[str, int] = {}
     sent = refusable = replays = probes_missed = 0
+    faults_armed = faults_fired = params_refused_by_flash = oracle_fault_mismatch = 0
     crash: dict[str, Any] | None = None
     rss: list[tuple[int, int]] = [(0, rss_kib())]
     wall0 = time.perf_counter()
@@ -103,8 +158,14 @@ def _inprocess(
         if key is not None:  # our stream's timestamps follow the board clock (10 us units)
             stream.advance_ts(SIGNING_TS0 + rig.now_us // 10)
         c = stream.chunk(n)
+        fault = None
+        if c.fault is not None:
+            f = c.fault
+            fault = rig.faults.add(f.errno, ops=f.ops, path=f.path, skip=f.skip)
+            faults_armed += 1
         faulthandler.dump_traceback_later(HANG_S, exit=True)
         try:
+            rig.send_hil(c.hil)
             rig.send(c.data)
             if not rig.run_until_idle(c.probe):
                 probes_missed += 1
@@ -115,7 +176,17 @@ def _inprocess(
                      "traceback": traceback.format_exc(limit=6)}  # fmt: skip
         finally:
             faulthandler.cancel_dump_traceback_later()
-        oracle.apply(c.effects)
+        failed_write = None
+        if fault is not None:
+            faults_fired += fault.fired
+            rig.faults.clear()
+            if c.effects:  # a fault on /params.bin: the skip-th value-changing set refused
+                failed_write = c.fault.skip if c.fault is not None else None
+        writes = oracle.apply(c.effects, failed_write=failed_write)
+        if failed_write is not None and fault is not None:
+            hit = writes > failed_write
+            params_refused_by_flash += hit
+            oracle_fault_mismatch += hit != bool(fault.fired)
         for k, v in c.kinds.items():
             kinds[k] = kinds.get(k, 0) + v
         refusable += c.intact_refusable
@@ -162,6 +233,13 @@ def _inprocess(
         "statustext_kinds": len(out.texts),
         "deliberate_param_sets": kinds.get("effect", 0),
         "services": rig.fw.service_totals(),  # summed over every boot
+        "guard_refused": dict(rig.fw.guard.counters.refused),
+        "guard_failed": dict(rig.fw.guard.counters.failed),  # unexpected: bugs, must be {}
+        "hil_pairs_refused": rig.fw.timebase.refused,
+        "flash_faults_armed": faults_armed,
+        "flash_faults_fired": faults_fired,
+        "params_refused_by_flash": params_refused_by_flash,
+        "oracle_fault_mismatch": oracle_fault_mismatch,  # the oracle's prediction vs the plan
         "boots": rig.fw.boots,
         "files_in_ref": len(list((flash / "ref").iterdir())),
         **checks,

@@ -1,17 +1,25 @@
-"""Seeded generator of hostile telemetry-link traffic, and the oracle of what it may change.
+"""Seeded generator of hostile traffic for both links, and the oracle of what it may change.
 
-Each chunk is a byte stream of ``n`` items drawn from these kinds (weights in ``WEIGHTS``):
+Each chunk is a byte stream of ``n`` items whose kinds come from a deck (:data:`SHARES`:
+each kind exactly its share of every 100 items, in a seeded random order), so every kind of
+hostility the campaign counts is in every stream, whatever the seed:
 
 =============  ==============================================================================
 garbage        random bytes (1..300), rich in 0xFD/0xFE start markers
 random_valid   any message id of the dialect, random payload, correct CRC (right CRC_EXTRA)
 resized        a valid frame whose payload is cut (zero-extension!) or extended, CRC right
-ftp            well-formed FTP: random opcodes, sessions, sizes, offsets, hostile paths,
-               repeated requests (the retry cache)
+ftp            well-formed FTP: random opcodes, sessions, sizes, offsets, paths from a
+               grammar (missing parents, paths under files, ``..``, long names), repeated
+               requests (the retry cache); :mod:`bench.reliability.fuzzftp`
+ftp_*          the FTP scenarios counted: traversal, missing parent, under a file, a long
+               name listed, a write past the budget (``fuzzftp.SCENARIOS``)
 param          PARAM_REQUEST_* with random indexes/names; PARAM_SET refused by construction:
                out of range, NaN/inf bit patterns, wrong type, not allowed, unknown names
 command        COMMAND_LONG: every supported command with bad or random params, unknown
                commands, random confirmations
+command_int    COMMAND_INT of any command (UNSUPPORTED)
+setup_signing  SETUP_SIGNING for us that is refused by construction (initial_timestamp
+               beyond 2^48-1, or broadcast) or, signing off, an all-zero key (signing stays off)
 mavlink1       MAVLink 1 frames with correct CRCs (refused: MAVLink 2 only)
 wrong_target   in-range PARAM_SET / commands addressed to another system or component
 mutated        any of the above, then bit flips, byte edits, insertions, deletions,
@@ -20,45 +28,53 @@ unauth         (signing on) frames signed with a wrong key, with a broken signat
                replays of frames the flight computer accepted before
 =============  ==============================================================================
 
-plus, rarely, ``effect`` items: an in-range PARAM_SET of a parameter without cross-checks
-(signed when signing is on), preceded by 280 zero bytes so that no pending candidate can
-swallow it. These are the only requests meant to change anything; :class:`ParamOracle`
-applies them in stream order, using the ranges of ``docs/firmware.md`` written out here
-(not the firmware's table). Random payloads never carry a SETUP_SIGNING for us (its target
-is forced elsewhere) and SET_MESSAGE_INTERVAL never switches HEARTBEAT off (both are valid
-requests that would end the campaign's own measurements).
+plus, every :data:`EFFECT_EVERY` items, an ``effect``: an in-range PARAM_SET of a parameter
+without cross-checks (signed when signing is on), preceded by 280 zero bytes so that no
+pending candidate can swallow it. These are the only requests meant to change anything;
+:class:`ParamOracle` applies them in stream order, using the ranges of ``docs/firmware.md``
+written out here (not the firmware's table). Every :data:`RESTAGE_EVERY` items a
+``restage`` uploads the active table again and activates it (the activation's flash write
+path; the table stays the same). Random payloads never carry a SETUP_SIGNING for us (its
+target is forced elsewhere) and SET_MESSAGE_INTERVAL never switches HEARTBEAT off (both are
+valid requests that would end the campaign's own measurements).
+
+With ``hil=True`` each chunk also carries HIL-link bytes (``Chunk.hil``,
+:mod:`bench.reliability.fuzzhil`), and with ``flash_faults=True`` a flash fault to arm for
+it (``Chunk.fault``).
 """
 
 from __future__ import annotations
 
 import random
-import struct
 from collections import Counter
 from dataclasses import dataclass
 
 from bench.reliability import wire
+from bench.reliability.fuzzftp import SCENARIOS, FtpTraffic
+from bench.reliability.fuzzhil import FlashFaults, FlashFaultSpec, HilTraffic, deck
 from bench.reliability.oracle import DOC_PARAMS, SIMPLE
+from protocols import b2r
 
 FLUSH = bytes(280)  # longer than any frame: whatever candidate is pending completes and fails
 
-WEIGHTS: dict[str, float] = {
-    "garbage": 8, "random_valid": 18, "resized": 10, "ftp": 16, "param": 12, "command": 10,
-    "mavlink1": 3, "wrong_target": 3, "mutated": 20,
+#: Items of each kind in every 100 (the deck).
+SHARES: dict[str, int] = {
+    "garbage": 8, "random_valid": 16, "resized": 9, "ftp": 10, "ftp_traversal": 2,
+    "ftp_missing_parent": 1, "ftp_under_file": 2, "ftp_long_name": 1, "ftp_budget": 1,
+    "param": 12, "command": 9, "command_int": 2, "setup_signing": 2, "mavlink1": 3,
+    "wrong_target": 3, "mutated": 19,
 }  # fmt: skip
-UNAUTH_WEIGHT = 8.0
-#: Kinds whose frame arrives whole with a valid CRC (with signing on: each one refused).
-INTACT = frozenset({"random_valid", "resized", "ftp", "param", "command", "wrong_target",
-                    "unauth"})  # fmt: skip
-EFFECT_RATE = 0.004
+UNAUTH_SHARE = 8  # with signing on, added to every 100
+#: Kinds whose frames arrive whole with a valid CRC (with signing on: each one refused).
+INTACT = frozenset({"random_valid", "resized", "ftp", "param", "command", "command_int",
+                    "setup_signing", "wrong_target", "unauth", *SCENARIOS})  # fmt: skip
+EFFECT_EVERY = 250
+RESTAGE_EVERY = 2000
 PROBE_BASE = 31_000  # probe: unsupported COMMAND_LONG 31000 + k -> COMMAND_ACK UNSUPPORTED
+HIL_PER_ITEM = 0.25  # HIL items per telemetry item (hil=True)
+TIMESTAMP_MAX = (1 << 48) - 1
 
 NAN_BITS = (0x7FC00000, 0xFFC00000, 0x7F800000, 0xFF800000, 0x7FA00000, 0x7F800001)
-FTP_PATHS = (
-    b"/ref/staged.b2r", b"/ref/active.b2r", b"/params.bin", b"/signing.bin", b"/", b"/ref",
-    b"/ref/a.b2r", b"/ref/b", b"/ref/.active.b2r.tmp", b"../../etc/passwd", b"/ref/../../x",
-    b"//ref//a.b2r", b"/ref/./a.b2r", b"/etc/passwd", b"/ref/a\0b", b"\xff\xfe/ref/x",
-    b"/ref/" + b"x" * 230, b"",
-)  # fmt: skip
 COMMANDS = (400, 246, 511, 512, 520, 45300, 45301, 176, 179, 31, 0, 65535)
 STREAM_IDS = (30, 29, 36, 52501, 52500, 148, 0, 99, 65535)
 
@@ -67,30 +83,43 @@ STREAM_IDS = (30, 29, 36, 52501, 52500, 148, 0, 99, 65535)
 class Chunk:
     data: bytes
     kinds: Counter[str]
-    effects: list[tuple[str, int]]  # accepted PARAM_SETs in order (name, value)
+    effects: list[tuple[str, int]]  # deliberate in-range PARAM_SETs in order (name, value)
     probe: int  # the COMMAND_ACK command id that answers this chunk's closing probe
     intact_refusable: int = 0  # signing on: CRC-valid frames that must be refused
     replays: int = 0
+    hil: bytes = b""  # HIL-link bytes to send alongside
+    fault: FlashFaultSpec | None = None  # a flash fault to arm for this chunk
 
 
 class FuzzStream:
     """Chunks of hostile traffic (see module docstring); same seed, same bytes."""
 
-    def __init__(self, seed: int, *, key: bytes | None = None, ts0: int = 0) -> None:
+    def __init__(
+        self,
+        seed: int,
+        *,
+        key: bytes | None = None,
+        ts0: int = 0,
+        reference: bytes | None = None,
+        hil: bool = False,
+        flash_faults: bool = False,
+    ) -> None:
         self.rng = random.Random(seed)
         self.key = key  # signing on: the flight computer's key (effects and probes signed)
         self.ts = ts0  # next signing timestamp of our (255, 190, link 0) stream
         self.seq = 0
         self.probes = 0
-        self._ftp_seq = 0
-        self._last_ftp: bytes | None = None
+        self.items = 0
+        self.ftp_traffic = FtpTraffic(self.rng)
+        self.hil = HilTraffic(self.rng) if hil else None
+        self.faults = FlashFaults(self.rng) if flash_faults else None
+        self.reference = reference  # restaged every RESTAGE_EVERY items (None: never)
         self._accepted: list[bytes] = []  # signed frames accepted before (replay material)
         self.mutated_intact = False
-        kinds = dict(WEIGHTS)
+        self._shares = dict(SHARES)
         if key is not None:
-            kinds["unauth"] = UNAUTH_WEIGHT
-        self._kinds = list(kinds)
-        self._weights = list(kinds.values())
+            self._shares["unauth"] = UNAUTH_SHARE
+        self._deck: list[str] = []
 
     # --- framing --------------------------------------------------------------------
     def _seq(self) -> int:
@@ -168,33 +197,16 @@ class FuzzStream:
         return self._command_msg()
 
     def _ftp_body(self) -> bytes:
-        rng = self.rng
-        if self._last_ftp is not None and rng.random() < 0.1:
-            return self._last_ftp  # a retry: answered from the cache
-        r = rng.random()
-        op = rng.choice((0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)) if r < 0.85 else (
-            rng.randrange(256)
-        )  # fmt: skip
-        self._ftp_seq = (self._ftp_seq + rng.choice((1, 2, 2, 2, 0, 7))) & 0xFFFF
-        session = 0 if rng.random() < 0.8 else rng.randrange(256)
-        if op in (3, 4, 6, 8, 9, 11, 14, 10, 12, 13):
-            data = rng.choice(FTP_PATHS)
-            if rng.random() < 0.15:
-                data = rng.randbytes(rng.randint(0, 239))
-        else:
-            data = rng.randbytes(rng.randint(0, 239))
-        size = None if rng.random() < 0.7 else rng.randrange(256)
-        offset = rng.choice((0, 0, rng.randrange(4096), rng.randrange(65536 - 300, 65536 + 300),
-                             rng.randrange(1 << 32)))  # fmt: skip
-        body = wire.ftp_payload(self._ftp_seq, op, session=session, size=size, offset=offset,
-                                data=data, burst=rng.randrange(2))  # fmt: skip
-        target = wire.FC if rng.random() < 0.9 else (0, 0)
-        payload = struct.pack("<BBB", rng.choice((0, 0, 7)), *target) + body
-        self._last_ftp = payload
-        return payload
+        return self.ftp_traffic.random()
 
     def ftp(self) -> bytes:
         return self._frame(110, self._ftp_body())
+
+    def ftp_scenario(self, kind: str) -> tuple[bytes, int]:
+        """(bytes, frames) of one counted FTP scenario, from the ground station's system."""
+        before, msgs = self.ftp_traffic.scenario(kind)
+        frames = [wire.frame_v2(110, m, seq=self._seq()) for m in msgs]
+        return before + b"".join(frames), len(frames)
 
     def _bad_value(self, name: str) -> int:
         lo, hi, _d, allowed = DOC_PARAMS[name]
@@ -261,6 +273,27 @@ class FuzzStream:
 
     def command(self) -> bytes:
         return self._frame(*self._command_msg())
+
+    def command_int(self) -> bytes:
+        rng = self.rng
+        cmd = rng.choice(COMMANDS) if rng.random() < 0.8 else rng.randrange(65536)
+        params = [rng.uniform(-1e6, 1e6) for _ in range(5)]
+        target = wire.FC if rng.random() < 0.8 else (0, 0)
+        x, y = rng.randrange(-(1 << 31), 1 << 31), rng.randrange(-(1 << 31), 1 << 31)
+        return self._frame(*wire.command_int(cmd, *params, x=x, y=y, target=target))
+
+    def setup_signing(self) -> bytes:
+        """SETUP_SIGNING for us that changes nothing (see module docstring)."""
+        rng = self.rng
+        key = rng.randbytes(32)
+        r = rng.random()
+        if r < 0.5:
+            ts, target = rng.randint(TIMESTAMP_MAX + 1, (1 << 64) - 1), wire.FC
+        elif r < 0.8 or self.key is not None:
+            ts, target = rng.randrange(1 << 48), (0, rng.choice((0, 1)))  # broadcast
+        else:
+            ts, target, key = rng.randrange(1 << 48), wire.FC, bytes(32)  # off, stays off
+        return wire.frame_v2(*wire.pack("SETUP_SIGNING", ts, *target, key), seq=self._seq())
 
     def mavlink1(self) -> bytes:
         rng = self.rng
@@ -348,27 +381,62 @@ class FuzzStream:
         self.probes += 1
         return FLUSH + self._request(*wire.command_long(cmd)), cmd
 
+    def restage(self) -> bytes:
+        """Upload the active table again (CreateFile, WriteFile, TerminateSession) and
+        activate it: the activation's flash write, nothing changed."""
+        assert self.reference is not None
+        ftp = self.ftp_traffic
+        msgs = [ftp._next(2), ftp._next(6, data=b"/ref/staged.b2r")]
+        ref = self.reference
+        msgs += [ftp._next(7, offset=o, data=ref[o : o + 239]) for o in range(0, len(ref), 239)]
+        msgs.append(ftp._next(1))
+        frames = [self._request(110, m) for m in msgs]
+        ident = b2r.identity(ref)
+        frames.append(self._request(*wire.command_long(45300, ident & 0xFFFF, ident >> 16)))
+        return FLUSH + b"".join(frames)
+
+    def _next_kind(self) -> str:
+        if not self._deck:
+            self._deck = deck(self.rng, self._shares)
+        return self._deck.pop()
+
     def chunk(self, n: int) -> Chunk:
-        rng = self.rng
         parts: list[bytes] = []
         kinds: Counter[str] = Counter()
         effects: list[tuple[str, int]] = []
         refusable = replays = 0
         signing = self.key is not None
-        for kind in rng.choices(self._kinds, self._weights, k=n):
-            if rng.random() < EFFECT_RATE:
+        for _ in range(n):
+            self.items += 1
+            if self.items % EFFECT_EVERY == 0:
                 raw, eff = self.effect()
                 parts.append(raw)
                 effects.append(eff)
                 kinds["effect"] += 1
+            if self.reference is not None and self.items % RESTAGE_EVERY == 0:
+                parts.append(self.restage())
+                kinds["restage"] += 1
+            kind = self._next_kind()
             before = self._accepted[:] if kind == "unauth" else None
-            raw = getattr(self, kind)()
+            frames = 1
+            if kind in SCENARIOS:
+                raw, frames = self.ftp_scenario(kind)
+            else:
+                raw = getattr(self, kind)()
             parts.append(raw)
             kinds[kind] += 1
             if signing and (kind in INTACT or (kind == "mutated" and self.mutated_intact)):
-                refusable += 1
+                refusable += frames
                 if kind == "unauth" and before is not None and raw in before:
                     replays += 1
         raw, cmd = self.probe()
         parts.append(raw)
-        return Chunk(b"".join(parts), kinds, effects, cmd, refusable, replays)
+        hil = b""
+        if self.hil is not None:
+            hil, hil_kinds = self.hil.chunk(max(1, round(n * HIL_PER_ITEM)))
+            kinds.update(hil_kinds)
+        fault = None
+        if self.faults is not None:  # with effects: on /params.bin, so the oracle knows
+            fault = self.faults.next(params_only=bool(effects))
+        data = b"".join(parts)
+        return Chunk(data, kinds, effects, cmd, refusable, replays, hil, fault)

@@ -40,6 +40,15 @@ class ParamOracle:
 
     values: dict[str, int] = field(default_factory=lambda: {k: v[2] for k, v in DOC_PARAMS.items()})
 
-    def apply(self, effects: list[tuple[str, int]]) -> None:
+    def apply(self, effects: list[tuple[str, int]], *, failed_write: int | None = None) -> int:
+        """Apply the deliberate sets in order, but the value-changing one numbered
+        ``failed_write`` (from 0), whose flash write failed: refused, the old value kept.
+        Returns how many sets changed a value (each one a flash write)."""
+        writes = 0
         for name, value in effects:
-            self.values[name] = value
+            if self.values[name] == value:
+                continue  # nothing to change: nothing written
+            if writes != failed_write:
+                self.values[name] = value
+            writes += 1
+        return writes

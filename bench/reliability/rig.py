@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from firmware_emulator.board.clock import HostClock
-from firmware_emulator.board.flash import FlashStore
+from firmware_emulator.board.flash import FaultPlan, FlashStore
 from firmware_emulator.board.hostport import MemoryPort, memory_pair
 from firmware_emulator.firmware import Firmware, FirmwareConfig
 from firmware_emulator.mavlink import Dialect, Parser
@@ -117,7 +117,9 @@ class InProcessFc:
         self.g_tel, f_tel = memory_pair()
         self.g_hil, f_hil = memory_pair()
         cfg = FirmwareConfig(telem_baud=baud, lockstep=lockstep)
-        self.fw = CountingFirmware(cfg, FlashStore(flash_dir), f_tel, f_hil, HostClock(self.host))
+        self.faults = FaultPlan()  # the flash's fault-injection seam (empty: no faults)
+        flash = FlashStore(flash_dir, faults=self.faults)
+        self.fw = CountingFirmware(cfg, flash, f_tel, f_hil, HostClock(self.host))
         self.out = OutputTally()
         self.hil_out: MemoryPort = self.g_hil
 
@@ -133,6 +135,9 @@ class InProcessFc:
 
     def send(self, data: bytes) -> None:
         self.g_tel.write(data)
+
+    def send_hil(self, data: bytes) -> None:
+        self.g_hil.write(data)
 
     def run_until_idle(self, probe: int | None = None, max_extra_us: int = 3_000_000) -> bool:
         """Step until the RX wire is empty and (with ``probe``) its answer came back; False

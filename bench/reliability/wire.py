@@ -30,7 +30,10 @@ LAYOUTS: dict[str, tuple[int, struct.Struct]] = {
     "PARAM_REQUEST_READ": (20, struct.Struct("<hBB16s")),
     "PARAM_REQUEST_LIST": (21, struct.Struct("<BB")),
     "PARAM_SET": (23, struct.Struct("<fBB16sB")),
+    "COMMAND_INT": (75, struct.Struct("<4fiifHBBBBB")),
     "COMMAND_LONG": (76, struct.Struct("<7fHBBB")),
+    "HIL_SENSOR": (107, struct.Struct("<Q13fIB")),
+    "HIL_STATE_QUATERNION": (115, struct.Struct("<Q4f3f3i3h2H3h")),
     "FILE_TRANSFER_PROTOCOL": (110, struct.Struct("<BBB251s")),
     "SETUP_SIGNING": (256, struct.Struct("<QBB32s")),
 }
@@ -149,6 +152,25 @@ def command_long(
 ) -> tuple[int, bytes]:
     p = [*params, *([0.0] * (7 - len(params)))]
     return pack("COMMAND_LONG", *p, command, target[0], target[1], confirmation)
+
+
+def command_int(
+    command: int, *params: float, x: int = 0, y: int = 0, target: tuple[int, int] = FC
+) -> tuple[int, bytes]:
+    p = [*params, *([0.0] * (5 - len(params)))]
+    return pack("COMMAND_INT", *p[:4], x, y, p[4], command, target[0], target[1], 0, 0, 0)
+
+
+def hil_sensor(time_usec: int, values: tuple[float, ...]) -> tuple[int, bytes]:
+    """HIL_SENSOR: xacc, yacc, zacc, xgyro, ygyro, zgyro, xmag, ymag, zmag, abs_pressure,
+    diff_pressure, pressure_alt, temperature (13 floats), all fields updated."""
+    return pack("HIL_SENSOR", time_usec, *values, 0x1FFF, 0)
+
+
+def hil_state(time_usec: int, q: tuple[float, float, float, float]) -> tuple[int, bytes]:
+    """HIL_STATE_QUATERNION with attitude ``q`` (w, x, y, z); rates, position zero."""
+    return pack("HIL_STATE_QUATERNION", time_usec, *q, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0, 0, 0,
+                0, 0, 0)  # fmt: skip
 
 
 def int32_bits(value: int) -> int:

@@ -11,7 +11,7 @@ import pytest
 
 from bench.reliability import wire
 from bench.reliability.fuzz import inprocess, reference
-from bench.reliability.fuzzgen import FuzzStream
+from bench.reliability.fuzzgen import EFFECT_EVERY, SHARES, FuzzStream
 from bench.reliability.oracle import DOC_PARAMS
 from bench.reliability.ptyfuzz import over_pty
 from firmware_emulator.services.params import PARAMS
@@ -54,6 +54,7 @@ def test_same_seed_same_bytes() -> None:
 
 def _check_common(r: dict[str, Any]) -> None:
     assert r["crashes"] == 0, r["crash"]
+    assert r["guard_failed"] == {}, r["guard_tracebacks"]  # no handler raised unexpectedly
     assert r["probes_unanswered"] == 0  # every chunk's closing request was answered
     assert r["max_heartbeat_gap_s"] <= 1.5  # 1 Hz heartbeat kept coming (board time)
     assert r["uart_overruns"] == 0
@@ -64,23 +65,35 @@ def _check_common(r: dict[str, Any]) -> None:
     assert r["rss_growth_after_warmup_kib"] < 2048
 
 
+def test_every_kind_is_its_exact_share_of_the_stream_whatever_the_seed() -> None:
+    """Kinds come from a deck, not a weighted draw: seed 11 once sent no write past the
+    budget, and the test had to move to another seed."""
+    for seed in (11, 12, 99):
+        kinds = FuzzStream(seed).chunk(1000).kinds
+        assert {k: kinds[k] for k in SHARES} == {k: 10 * n for k, n in SHARES.items()}
+        assert kinds["effect"] == 1000 // EFFECT_EVERY
+
+
 def test_inprocess_fuzz_changes_only_what_valid_requests_change() -> None:
-    r = inprocess(25_000, seed=12)  # seed 11 happens to send no write past the budget
+    r = inprocess(25_000, seed=11)
     _check_common(r)
-    p = r["parser"]
+    p, kinds = r["parser"], r["kinds"]
     assert r["params_changed_by_deliberate_sets"] >= 3  # the oracle did follow real changes
     # every kind of hostility reached its handler and was refused there
     assert p["bad_crc"] > 1000 and p["mavlink1"] > 300 and p["unknown_id"] > 300
     assert p["bad_incompat"] > 1000
     assert r["wrong_target_ignored"] > 300
     sv = r["services"]
-    assert sv["ftp_traversal_refused"] > 50 and sv["ftp_budget_refused"] > 0
+    assert sv["ftp_traversal_refused"] >= kinds["ftp_traversal"] == 500
+    assert sv["ftp_budget_refused"] >= kinds["ftp_budget"] == 250  # each one refused
     assert sv["ftp_resends"] > 100  # repeated requests answered from the cache
     assert sv["param_refused"] > 1000 and sv["reference_refusals"] > 50
+    assert sv["reference_activations"] >= 1  # a restage went through: the same table
     assert r["boots"] > 5  # reboots in the stream: everything reloaded from flash
     naks = {k for k in r["ftp_replies"] if k.startswith("NAK:")}
     assert {"NAK:3", "NAK:4", "NAK:7", "NAK:9", "NAK:10"} <= naks
-    assert r["command_ack_results"]["3"] > 500  # UNSUPPORTED
+    assert r["command_ack_results"]["3"] > 500 + kinds["command_int"]  # UNSUPPORTED
+    assert r["guard_refused"]["SETUP_SIGNING"] >= kinds["setup_signing"] // 2
 
 
 def test_inprocess_fuzz_with_signing_refuses_and_counts_every_unauthenticated_frame() -> None:
@@ -93,9 +106,30 @@ def test_inprocess_fuzz_with_signing_refuses_and_counts_every_unauthenticated_fr
     assert p["bad_signature"] > 500
     assert r["signing_key_unchanged"] and r["status_signing"] == 1
     assert r["status_rx_bad_signature"] == min(refused, 0xFFFF)
-    # nothing unauthenticated reached a service: no FTP request, no refused parameter
-    assert r["services"]["ftp_requests"] == 0 and r["services"]["param_refused"] == 0
+    # nothing unauthenticated reached a service: no FTP request but the signed restages'
+    # (all answered ACK), no refused parameter
+    sv = r["services"]
+    assert sv["ftp_naks"] == 0 and sv["param_refused"] == 0
+    assert sv["ftp_requests"] == sv["ftp_acks"] > 0 and r["kinds"]["restage"] > 0
     assert r["params_changed_by_deliberate_sets"] >= 3  # signed sets went through
+
+
+@pytest.mark.parametrize("signing", [False, True])
+def test_inprocess_fuzz_of_both_links_with_flash_faults_keeps_reference_and_parameters(
+    signing: bool,
+) -> None:
+    """Faults injected into the flash (ENOSPC, EIO, ENOTDIR) during every write path while
+    both links are fuzzed: nothing unexpected raised, the reference whole, the parameters
+    what the valid requests made them (one refused by the flash changed nothing)."""
+    r = inprocess(12_000, seed=13 + signing, signing=signing, hil=True, flash_faults=True)
+    _check_common(r)
+    kinds = r["kinds"]
+    assert r["hil_pairs_refused"] >= kinds["time_jump"] > 100  # each jump ahead refused
+    assert r["flash_faults_armed"] >= 30 and r["flash_faults_fired"] >= 3
+    assert r["params_refused_by_flash"] >= 1 and r["oracle_fault_mismatch"] == 0
+    assert r["guard_refused"].get("PARAM_SET", 0) >= r["params_refused_by_flash"]
+    if signing:
+        assert r["signing_key_unchanged"]
 
 
 @pytest.mark.slow
