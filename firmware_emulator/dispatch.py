@@ -20,8 +20,10 @@ anything else               (the STATUSTEXT below only)
 plus a STATUSTEXT naming the request and the cause. A *known refusal* (``OSError``: the
 flash said no; :class:`~firmware_emulator.services.Refused`: a service said why) is counted in
 :attr:`GuardCounters.refused` and logged as one warning line; anything else is a bug, counted
-in :attr:`GuardCounters.failed` and logged with its traceback (stderr under ``b2fc``). Either
-way the loop goes on: the control tick is never inside the guard, so a failing service never
+in :attr:`GuardCounters.failed` and logged with its traceback (stderr under ``b2fc``). The
+log takes the 1st, 2nd, 4th, 8th, ... of each request name and kind, with the count so far,
+so a peer repeating a refused request at the line rate cannot flood it. Either way the loop
+goes on: the control tick is never inside the guard, so a failing service never
 stops a flight. An ``OSError`` also calls ``on_flash_error`` (the firmware latches
 ``Fault.FLASH``).
 """
@@ -133,10 +135,15 @@ class Guard:
         cause = cause_of(exc, self.flash_root)
         if isinstance(exc, OSError):
             self._on_flash_error()
-        if isinstance(exc, _KNOWN):
-            self.counters.refused[key] += 1
-            self.log.warning("%s refused: %s", who, cause)
+        known = isinstance(exc, _KNOWN)
+        counter = self.counters.refused if known else self.counters.failed
+        counter[key] += 1
+        n = counter[key]
+        if n & (n - 1):
+            return cause  # logged on the 1st, 2nd, 4th, 8th, ... only
+        so_far = f" ({n} so far)" if n > 1 else ""
+        if known:
+            self.log.warning("%s refused: %s%s", who, cause, so_far)
         else:
-            self.counters.failed[key] += 1
-            self.log.error("%s failed", who, exc_info=exc)
+            self.log.error("%s failed%s", who, so_far, exc_info=exc)
         return cause

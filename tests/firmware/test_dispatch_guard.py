@@ -265,3 +265,19 @@ def test_boot_survives_a_failing_flash_and_removes_stale_temporaries(tmp_path: P
     assert "loading parameters failed: flash: Input/output error" in bench.texts()
     assert bench.fw.boots == 2 and bench.fw.core_state.fc_state == REF_LOADED
     assert _status(bench).faults & FLASH_FAULT
+
+
+def test_a_repeated_refusal_is_counted_each_time_and_logged_sparsely(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """A peer repeating a refused request at the line rate cannot flood the log."""
+    bench = Bench(tmp_path)
+    bench.step()
+    for _ in range(10):
+        bench.send(MAV.MAVLink_setup_signing_message(1, 1, KEY, 1 << 60))
+    with caplog.at_level(logging.WARNING, logger="firmware_emulator"):
+        bench.run(300_000)
+    assert bench.fw.guard.counters.refused["SETUP_SIGNING"] == 10
+    assert bench.texts().count("initial_timestamp") == 10  # every sender is answered
+    tails = [r.getMessage().rsplit("2^48-1", 1)[1] for r in caplog.records]
+    assert tails == ["", " (2 so far)", " (4 so far)", " (8 so far)"]
