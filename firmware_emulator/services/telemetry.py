@@ -34,13 +34,11 @@ TELEMETRY_SHARE_PERCENT = 75
 FRAME_OVERHEAD = 12
 SIGNATURE_OVERHEAD = 13
 
-HEARTBEAT = 0
-SCALED_PRESSURE = 29
-ATTITUDE = 30
-SERVO_OUTPUT_RAW = 36
-AUTOPILOT_VERSION = 148
-B2_FC_STATUS = 52500
-B2_CONTROL = 52501
+#: Message ids of what the firmware sends on its own, from the dialect (not written here).
+_ID = {s.name: s.id for s in Dialect.load().by_name.values()}
+HEARTBEAT, SCALED_PRESSURE, ATTITUDE = _ID["HEARTBEAT"], _ID["SCALED_PRESSURE"], _ID["ATTITUDE"]
+SERVO_OUTPUT_RAW, AUTOPILOT_VERSION = _ID["SERVO_OUTPUT_RAW"], _ID["AUTOPILOT_VERSION"]
+B2_FC_STATUS, B2_CONTROL = _ID["B2_FC_STATUS"], _ID["B2_CONTROL"]
 
 #: Periodic streams: message id -> default interval (us).
 DEFAULT_INTERVALS: dict[int, int] = {
