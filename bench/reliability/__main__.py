@@ -1,9 +1,10 @@
 """``python -m bench.reliability CAMPAIGN [--quick]``: run one campaign, print one JSON object.
 
-Campaigns: ``fuzz`` (10^6 frames in-process + signing on + the real b2fc over its pty),
-``faults`` (uploads and flights through a faulty line, link loss), ``crash`` (SIGKILL of
-b2fc mid-upload and mid-flight), ``soak`` (30 min of virtual flight telemetry through the
-recorder). ``--quick`` runs a small slice of each (what the tests run, roughly).
+Campaigns: ``fuzz`` (10^6 frames in-process, signing on, both links with flash faults, the
+real b2fc over its pty), ``faults`` (uploads and flights through a faulty line, link loss),
+``crash`` (SIGKILL of b2fc mid-upload and mid-flight), ``soak`` (30 min of virtual flight
+telemetry through the recorder). ``--quick`` runs a small slice of each (what the tests run,
+roughly).
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ def _fuzz(a: argparse.Namespace) -> list[dict[str, Any]]:
     return [
         inprocess(n, seed=a.seed),
         inprocess(n // 4, seed=a.seed + 1, signing=True),
+        inprocess(n // 4, seed=a.seed + 4, hil=True, flash_faults="any", chunk=50),
+        inprocess(n // 8, seed=a.seed + 5, signing=True, hil=True, flash_faults="any", chunk=50),
+        inprocess(n // 8, seed=a.seed + 6, flash_faults="params"),
         over_pty(1_000 if q else 20_000, seed=a.seed + 2, baud=115200),
         over_pty(2_000 if q else 100_000, seed=a.seed + 3, signing=True, baud=921600),
     ]

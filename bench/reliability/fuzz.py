@@ -10,17 +10,20 @@ After a campaign: the active reference is byte-identical to the one loaded befor
 parameters (RAM, ``/params.bin`` decoded independently, and read back over the link) equal
 the oracle's (defaults + the deliberate in-range sets), the signing key is unchanged.
 
-With ``hil=True`` the HIL link is fuzzed too (``fuzzhil``), and with ``flash_faults=True``
-each chunk may arm one flash fault (ENOSPC, EIO, ENOTDIR) in the flight computer's fault plan;
-the oracle then expects the one deliberate parameter set that fault refuses to have changed
-nothing. After any campaign the dispatch guard must have counted no unexpected failure (a
-traceback in the flight computer is a bug: ``guard_failed``, with the first tracebacks).
+With ``hil=True`` the HIL link is fuzzed too (``fuzzhil``). With ``flash_faults="any"`` each
+chunk without deliberate parameter sets may arm one flash fault (ENOSPC, EIO, ENOTDIR) on any
+operation and path in the flight computer's fault plan; with ``"params"`` each chunk with
+deliberate sets arms one on the writes of ``/params.bin``, and the oracle expects the set it
+refuses to have changed nothing. After any campaign the dispatch guard must have counted no
+unexpected failure (a traceback in the flight computer is a bug: ``guard_failed``, with the
+first tracebacks).
 
 ``python -m bench.reliability fuzz --frames 1000000`` prints one JSON object.
 """
 
 from __future__ import annotations
 
+import errno
 import faulthandler
 import hashlib
 import logging
@@ -70,7 +73,7 @@ def inprocess(
     workdir: Path | None = None,
     baud: int = 115200,
     hil: bool = False,
-    flash_faults: bool = False,
+    flash_faults: str | None = None,
 ) -> dict[str, Any]:
     """Run ``frames`` items of fuzz traffic in-process; returns the campaign's figures."""
     with tempfile.TemporaryDirectory(prefix="b2-fuzz-", dir=_shm()) as tmp:
@@ -86,7 +89,7 @@ class _Options:
     chunk: int
     baud: int
     hil: bool
-    flash_faults: bool
+    flash_faults: str | None
 
 
 class _GuardLog(logging.Handler):
@@ -149,6 +152,7 @@ def _inprocess(frames: int, seed: int, opts: _Options, *, work: Path) -> dict[st
     kinds: dict[str, int] = {}
     sent = refusable = replays = probes_missed = 0
     faults_armed = faults_fired = params_refused_by_flash = oracle_fault_mismatch = 0
+    fired_on: dict[str, int] = {}
     crash: dict[str, Any] | None = None
     rss: list[tuple[int, int]] = [(0, rss_kib())]
     wall0 = time.perf_counter()
@@ -179,6 +183,10 @@ def _inprocess(frames: int, seed: int, opts: _Options, *, work: Path) -> dict[st
         failed_write = None
         if fault is not None:
             faults_fired += fault.fired
+            for op, path, err in rig.faults.log:
+                where = f"{op.value} {path} {errno.errorcode[err]}"
+                fired_on[where] = fired_on.get(where, 0) + 1
+            rig.faults.log.clear()
             rig.faults.clear()
             if c.effects:  # a fault on /params.bin: the skip-th value-changing set refused
                 failed_write = c.fault.skip if c.fault is not None else None
@@ -238,6 +246,7 @@ def _inprocess(frames: int, seed: int, opts: _Options, *, work: Path) -> dict[st
         "hil_pairs_refused": rig.fw.timebase.refused,
         "flash_faults_armed": faults_armed,
         "flash_faults_fired": faults_fired,
+        "flash_faults_fired_on": fired_on,  # "operation path errno": times
         "params_refused_by_flash": params_refused_by_flash,
         "oracle_fault_mismatch": oracle_fault_mismatch,  # the oracle's prediction vs the plan
         "boots": rig.fw.boots,

@@ -39,8 +39,10 @@ target is forced elsewhere) and SET_MESSAGE_INTERVAL never switches HEARTBEAT of
 valid requests that would end the campaign's own measurements).
 
 With ``hil=True`` each chunk also carries HIL-link bytes (``Chunk.hil``,
-:mod:`bench.reliability.fuzzhil`), and with ``flash_faults=True`` a flash fault to arm for
-it (``Chunk.fault``).
+:mod:`bench.reliability.fuzzhil`), and with ``flash_faults`` a flash fault to arm for it
+(``Chunk.fault``): ``"any"``, in chunks without deliberate sets, on any operation and path
+(on the activation's write of ``/ref/active.b2r`` in a chunk with a restage); ``"params"``,
+on a write of ``/params.bin``, in chunks with them.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from bench.reliability.fuzzftp import SCENARIOS, FtpTraffic
 from bench.reliability.fuzzhil import FlashFaults, FlashFaultSpec, HilTraffic, deck
 from bench.reliability.oracle import DOC_PARAMS, SIMPLE
 from protocols import b2r
+from protocols.wire import ACTIVE_PATH
 
 FLUSH = bytes(280)  # longer than any frame: whatever candidate is pending completes and fails
 
@@ -69,7 +72,7 @@ UNAUTH_SHARE = 8  # with signing on, added to every 100
 INTACT = frozenset({"random_valid", "resized", "ftp", "param", "command", "command_int",
                     "setup_signing", "wrong_target", "unauth", *SCENARIOS})  # fmt: skip
 EFFECT_EVERY = 250
-RESTAGE_EVERY = 2000
+RESTAGE_EVERY = 1100  # not a multiple of EFFECT_EVERY: restages in chunks without effects
 PROBE_BASE = 31_000  # probe: unsupported COMMAND_LONG 31000 + k -> COMMAND_ACK UNSUPPORTED
 HIL_PER_ITEM = 0.25  # HIL items per telemetry item (hil=True)
 TIMESTAMP_MAX = (1 << 48) - 1
@@ -102,7 +105,7 @@ class FuzzStream:
         ts0: int = 0,
         reference: bytes | None = None,
         hil: bool = False,
-        flash_faults: bool = False,
+        flash_faults: str | None = None,  # "any", "params" (module docstring)
     ) -> None:
         self.rng = random.Random(seed)
         self.key = key  # signing on: the flight computer's key (effects and probes signed)
@@ -112,6 +115,9 @@ class FuzzStream:
         self.items = 0
         self.ftp_traffic = FtpTraffic(self.rng)
         self.hil = HilTraffic(self.rng) if hil else None
+        if flash_faults not in (None, "any", "params"):
+            raise ValueError(f"flash_faults {flash_faults!r}: 'any', 'params' or None")
+        self.fault_mode = flash_faults
         self.faults = FlashFaults(self.rng) if flash_faults else None
         self.reference = reference  # restaged every RESTAGE_EVERY items (None: never)
         self._accepted: list[bytes] = []  # signed frames accepted before (replay material)
@@ -330,8 +336,8 @@ class FuzzStream:
             elif op == 3 and n > 1:
                 at = rng.randrange(n)
                 del base[at : at + rng.randint(1, 20)]
-            elif op == 4 and n > 1:
-                del base[rng.randrange(1, n) :]
+            elif op == 4 and n > 3:  # cut >= 3 bytes: a frame missing only its last CRC
+                del base[rng.randrange(1, n - 2) :]  # byte is completed by the next byte 1 in 256
             elif op == 5 and n > 2:
                 base[1] = rng.randrange(256)  # length byte
             elif op == 6 and n > 3:
@@ -405,6 +411,7 @@ class FuzzStream:
         kinds: Counter[str] = Counter()
         effects: list[tuple[str, int]] = []
         refusable = replays = 0
+        restaged = False
         signing = self.key is not None
         for _ in range(n):
             self.items += 1
@@ -416,6 +423,7 @@ class FuzzStream:
             if self.reference is not None and self.items % RESTAGE_EVERY == 0:
                 parts.append(self.restage())
                 kinds["restage"] += 1
+                restaged = True
             kind = self._next_kind()
             before = self._accepted[:] if kind == "unauth" else None
             frames = 1
@@ -436,7 +444,8 @@ class FuzzStream:
             hil, hil_kinds = self.hil.chunk(max(1, round(n * HIL_PER_ITEM)))
             kinds.update(hil_kinds)
         fault = None
-        if self.faults is not None:  # with effects: on /params.bin, so the oracle knows
-            fault = self.faults.next(params_only=bool(effects))
+        if self.faults is not None and (self.fault_mode == "params") == bool(effects):
+            write_of = "/params.bin" if effects else ACTIVE_PATH if restaged else None
+            fault = self.faults.next(write_of=write_of)  # params: the oracle knows
         data = b"".join(parts)
         return Chunk(data, kinds, effects, cmd, refusable, replays, hil, fault)

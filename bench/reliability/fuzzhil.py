@@ -135,10 +135,10 @@ class FlashFaults:
         self.rng = rng
         self._deck: list[str] = []
 
-    def next(self, *, params_only: bool = False) -> FlashFaultSpec | None:
-        """The next chunk's fault. ``params_only`` (a chunk with deliberate parameter sets):
-        on a write of /params.bin, so the ``skip``-th value-changing set (from 0) is the one
-        refused, and nothing else fails."""
+    def next(self, *, write_of: str | None = None) -> FlashFaultSpec | None:
+        """The next chunk's fault; ``write_of`` a path: on the first atomic write of that
+        file (a chunk with a deliberate parameter set: ``/params.bin``, so that set is the
+        one refused; with a restage: ``/ref/active.b2r``, the activation's write)."""
         rng = self.rng
         if not self._deck:
             self._deck = deck(rng, FAULT_SHARES)
@@ -146,8 +146,8 @@ class FlashFaults:
         if kind == "none":
             return None
         err, skip = getattr(errno, kind), rng.randrange(4)
-        if params_only:
-            return FlashFaultSpec(err, (rng.choice(_ATOMIC_OPS),), PARAMS_PATH, skip)
+        if write_of is not None:  # a chunk holds at most one such write: the first fails
+            return FlashFaultSpec(err, (rng.choice(_ATOMIC_OPS),), write_of, 0)
         ops = (rng.choice(_WRITE_OPS),) if rng.random() < 0.7 else (FlashOp.READ,)
         path = rng.choice(_PATHS)
         if path is None and ops == (FlashOp.SYNC,):

@@ -281,3 +281,29 @@ def test_a_repeated_refusal_is_counted_each_time_and_logged_sparsely(
     assert bench.texts().count("initial_timestamp") == 10  # every sender is answered
     tails = [r.getMessage().rsplit("2^48-1", 1)[1] for r in caplog.records]
     assert tails == ["", " (2 so far)", " (4 so far)", " (8 so far)"]
+
+
+def test_a_signed_setup_signing_rotates_the_key(tmp_path: Path) -> None:
+    """Key rotation on the flight computer's side: the new key comes signed with the old
+    one, is saved, and from then on only the new key is heard (the timestamp never goes
+    back)."""
+    bench = Bench(tmp_path)
+    bench.step()
+    bench.send(MAV.MAVLink_setup_signing_message(1, 1, KEY, 10_000))
+    bench.run(50_000)
+    bench.ground.signing.secret_key = KEY
+    bench.ground.signing.timestamp = 20_000
+    bench.ground.signing.link_id = 0
+    bench.ground.signing.sign_outgoing = True
+    new = bytes(range(200, 232))
+    bench.send(MAV.MAVLink_setup_signing_message(1, 1, new, 5_000))  # an older timestamp
+    bench.run(50_000)
+    sc = bench.fw.signing.config
+    assert sc is not None and sc.secret_key == new and sc.timestamp >= 20_000
+    assert (tmp_path / "signing.bin").read_bytes()[:32] == new
+    refused = bench.fw.telem_parser.counters.bad_signature
+    bench.send(MAV.MAVLink_command_long_message(1, 1, 31_998, 0, 0, 0, 0, 0, 0, 0, 0))
+    bench.run(50_000)
+    assert bench.fw.telem_parser.counters.bad_signature == refused + 1
+    bench.ground.signing.secret_key = new
+    _alive(bench)

@@ -114,30 +114,37 @@ def test_inprocess_fuzz_with_signing_refuses_and_counts_every_unauthenticated_fr
     assert r["params_changed_by_deliberate_sets"] >= 3  # signed sets went through
 
 
-_PARAMS_FIX = pytest.mark.xfail(
-    strict=True,
-    reason="services/params.py here keeps a value whose flash write failed in RAM (the "
-    "parameters engineer's wt/params fixes it, 1235692): remove this mark when it is merged",
-)
-
-
-@pytest.mark.parametrize("signing", [False, pytest.param(True, marks=_PARAMS_FIX)])
+@pytest.mark.parametrize("signing", [False, True])
 def test_inprocess_fuzz_of_both_links_with_flash_faults_keeps_reference_and_parameters(
     signing: bool,
 ) -> None:
-    """Faults injected into the flash (ENOSPC, EIO, ENOTDIR) during every write path while
-    both links are fuzzed: nothing unexpected raised, the reference whole, the parameters
-    what the valid requests made them (one refused by the flash changed nothing)."""
-    r = inprocess(12_000, seed=13 + signing, signing=signing, hil=True, flash_faults=True)
+    """Faults injected into the flash (ENOSPC, EIO, ENOTDIR) on every operation and path
+    while both links are fuzzed: nothing unexpected raised, the reference whole, the
+    parameters what the valid requests made them, the key kept."""
+    r = inprocess(
+        12_000, seed=13 + signing, signing=signing, hil=True, flash_faults="any", chunk=50
+    )
     _check_common(r)
     kinds = r["kinds"]
     # every jump ahead that arrived whole refused (garbage before one may swallow it)
     assert r["hil_pairs_refused"] >= 0.9 * kinds["time_jump"] > 250
-    assert r["flash_faults_armed"] >= 30 and r["flash_faults_fired"] >= 3
-    assert r["params_refused_by_flash"] >= 1 and r["oracle_fault_mismatch"] == 0
-    assert r["guard_refused"].get("PARAM_SET", 0) >= r["params_refused_by_flash"]
+    assert r["flash_faults_armed"] >= 100 and r["flash_faults_fired"] >= 3
+    fired = " ".join(r["flash_faults_fired_on"])
+    assert "/ref/active.b2r" in fired  # the activation's write refused: the table stayed
     if signing:
         assert r["signing_key_unchanged"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="services/params.py here keeps a value whose flash write failed in RAM (the "
+    "parameters engineer's wt/params fixes it, 1235692): remove this mark when it is merged",
+)
+def test_a_parameter_set_the_flash_refuses_changes_nothing_under_fuzz() -> None:
+    r = inprocess(12_000, seed=15, flash_faults="params")
+    assert r["params_refused_by_flash"] >= 5 and r["oracle_fault_mismatch"] == 0
+    assert r["guard_refused"].get("PARAM_SET", 0) >= r["params_refused_by_flash"]
+    _check_common(r)
 
 
 @pytest.mark.slow

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from bench.reliability import wire
 from bench.reliability.fuzz import reference
-from bench.reliability.fuzzgen import FTP_PATHS
+from bench.reliability.fuzzftp import FTP_PATHS
 from bench.reliability.proc import FcChild, PtyReader, open_raw
 from bench.reliability.rig import InProcessFc, rss_kib
 from firmware_emulator.board.flash import FlashStore
