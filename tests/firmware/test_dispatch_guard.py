@@ -60,7 +60,7 @@ def test_an_unexpected_ftp_failure_is_a_nak_fail_built_from_the_request(
     bench = Bench(tmp_path)
     bench.step()
 
-    def broken(payload: bytes) -> bytes:
+    def broken(payload: bytes, *sender_and_time: object) -> bytes:
         raise KeyError("a bug in the FTP server")
 
     monkeypatch.setattr(bench.fw.ftp, "handle", broken)
@@ -82,7 +82,7 @@ def test_a_flash_error_in_ftp_is_failerrno_with_its_errno_and_latches_the_flash_
     bench = Bench(tmp_path)
     bench.step()
 
-    def full(payload: bytes) -> bytes:
+    def full(payload: bytes, *sender_and_time: object) -> bytes:
         raise OSError(errno.ENOSPC, "No space left on device", "/ref/staged.b2r")
 
     monkeypatch.setattr(bench.fw.ftp, "handle", full)
@@ -156,7 +156,7 @@ def test_services_failing_mid_flight_never_stop_the_flight(
     bench = _with_reference(tmp_path, lockstep=True)
     _fly(bench)
     bench.faults.add(errno.ENOSPC, times=None)  # the flash is full from now on
-    monkeypatch.setattr(bench.fw.ftp, "handle", lambda payload: {}["boom"])
+    monkeypatch.setattr(bench.fw.ftp, "handle", lambda *request: {}["boom"])
     before = bench.fw.ticks
     for k in range(30):
         if k == 3:

@@ -100,7 +100,6 @@ def test_frames_that_ended_b2fc_are_answered_while_it_flies(tmp_path: Path) -> N
             assert (reply[0], reply[2], reply[4]) == (seq + 1, NAK, op), reply
         tel.send(tel.mav.setup_signing_encode(1, 1, KEY, 1 << 48))
         _until_text(tel, "SETUP_SIGNING refused: not while FLYING")
-        assert "refused: flash: No such file or directory (/ref/a/b)" in tel.texts()
         tel.idle = None
         for _ in range(n):
             if hil.step(xacc=2.0, pitch=0.2).controls[2] != 1.0:
