@@ -83,7 +83,9 @@ def failure_answer(frame: Frame, exc: BaseException, cause: str) -> list[Out]:
             data = bytes((FtpError.FAIL_ERRNO, err))
         else:
             data = bytes((FtpError.FAIL,))
-        nak = FtpPayload(req.seq + 1, req.session, FtpOpcode.NAK, len(data), req.opcode, 0, 0, data)
+        nak = FtpPayload(
+            req.seq + 1, req.session, FtpOpcode.NAK, len(data), req_opcode=req.opcode, data=data
+        )
         payload = nak.encode().ljust(FTP_PAYLOAD_LEN, b"\0")
         outs.insert(
             0, Out("FILE_TRANSFER_PROTOCOL", {"target_network": 0, **to, "payload": payload})
@@ -118,17 +120,14 @@ class Guard:
             who = f"{frame.name} from {frame.sysid}/{frame.compid}"
             self._send(failure_answer(frame, exc, self._count(frame.name, who, exc)))
 
-    def task(self, what: str, fn: Callable[[], list[Out] | None]) -> bool:
-        """Run a task nobody asked for over the link; False (and a STATUSTEXT) on failure."""
+    def task(self, what: str, fn: Callable[[], list[Out] | None]) -> None:
+        """Run a task nobody asked for over the link, and send what it returns; a failure is
+        told in a STATUSTEXT ``WHAT failed: cause``."""
         try:
-            outs = fn()
+            self._send(fn() or [])
         except Exception as exc:  # the guard
             cause = self._count(what, what, exc)
             self._send(statustexts(MavSeverity.ERROR, f"{what} failed: {cause}"))
-            return False
-        if outs:
-            self._send(outs)
-        return True
 
     def _count(self, key: str, who: str, exc: Exception) -> str:
         """Count and log a failure; returns its cause."""

@@ -119,12 +119,6 @@ class Uart:
             return None
         return self._done_at(self._rx_t0, self._rx_started + len(self._rx_wire))
 
-    def rx_next_done_us(self) -> int | None:
-        """Board time at which the next byte on the wire completes (None: wire idle)."""
-        if not self._rx_wire:
-            return None
-        return self._done_at(self._rx_t0, self._rx_started + 1)
-
     def rx_next_service_us(self, period_us: int) -> int | None:
         """The first multiple of ``period_us`` at or after the completion of the oldest byte
         not yet read (in the ring, else on the wire); None when there is nothing to read.
