@@ -41,12 +41,13 @@ from firmware_emulator.services.ftp_server import FtpServer
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
-from firmware_emulator.services.telemetry import B2_CONTROL, TelemetryScheduler
+from firmware_emulator.services.telemetry import B2_CONTROL, B2_LATERAL, TelemetryScheduler
 from firmware_emulator.services.telemetry_msgs import (
     TelemetrySnapshot,
     boot_ms,
     build_stream,
     control_fields,
+    lateral_fields,
     status_fields,
 )
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
@@ -222,13 +223,19 @@ class Firmware(BoardLoop):
             self._disarm,
             self._clear,
             True,
+            s.roll if s else 0,
+            s.roll_rate if s else 0,
+            s.yaw if s else 0,
+            s.yaw_rate if s else 0,
         )
         self._arm = self._disarm = self._clear = False
         self.core_state, out = self.core_step(
             self.core_cfg, self.core_state, inp, self.refstore.active
         )
         self.last_out = out
-        self.pwm.write_ccr(out.ccr_left, out.ccr_right, out.ccr_throttle)
+        self.pwm.write_ccr(
+            out.ccr_left, out.ccr_right, out.ccr_throttle, out.ccr_fold_r, out.ccr_fold_l
+        )
         self.ticks += 1
         if out.reason:
             sev = MavSeverity.ERROR if out.state == FcState.ABORT else MavSeverity.INFO
@@ -370,12 +377,15 @@ class Firmware(BoardLoop):
         )
 
     def _send_stream(self, msgid: int) -> None:
-        if msgid == B2_CONTROL:
-            if self.last_out is not None:
-                fields = control_fields(self._boot_ms(), self.last_out)
-                self._send(Out("B2_CONTROL", fields, priority=False))
-            return
-        self._send(build_stream(self.snapshot(), msgid))
+        if msgid not in (B2_CONTROL, B2_LATERAL):
+            self._send(build_stream(self.snapshot(), msgid))
+        elif (out := self.last_out) is not None:  # both from the last tick
+            t = self._boot_ms()
+            if msgid == B2_CONTROL:
+                self._send(Out("B2_CONTROL", control_fields(t, out), priority=False))
+            else:
+                fields = lateral_fields(t, self.core_state.roll_rate, out)
+                self._send(Out("B2_LATERAL", fields, priority=False))
 
     def shutdown(self) -> None:
         """Stop cleanly: close the FTP session, persist the signing timestamp (both tried;

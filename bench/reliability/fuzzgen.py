@@ -223,8 +223,9 @@ class FuzzStream:
                                                hi + rng.randint(1, 1 << 20))))  # fmt: skip
         if r < 0.55:
             return rng.choice(NAN_BITS)
-        if r < 0.7 and allowed:
-            return 0  # inside min..max but not allowed
+        outside = [v for v in (0, lo + 1, hi - 1) if lo <= v <= hi and v not in allowed]
+        if r < 0.7 and allowed and outside:
+            return outside[0]  # inside min..max but not allowed
         if r < 0.85:
             return rng.choice((0x80000000, 0x7FFFFFFF, wire.float_bits(1.5), wire.float_bits(-0.0)))
         return wire.int32_bits(hi + 1 + rng.randrange(1 << 24))

@@ -8,10 +8,13 @@ with a byte flipped. Every pair's pressure is outside the barometer table (or no
 the pre-arm check always refuses to arm: the campaign keeps the flight computer on the ground,
 where its deliberate parameter sets must be accepted.
 
-Flash faults (:func:`flash_faults`): per chunk, one fault (ENOSPC, EIO or ENOTDIR) on one kind
-of flash operation on one path, firing after a random number of matching operations, from a
-deterministic share of the chunks; the campaign arms it in the flight computer's fault plan for
-that chunk only.
+Flash faults (:class:`FlashFaults`): per chunk, one fault (ENOSPC, EIO or ENOTDIR) on one
+kind of flash operation on one path, firing after a random number of matching operations,
+from a deterministic share of the chunks; the campaign arms it in the flight computer's fault
+plan for that chunk only. Reads only fail on ``/ref/staged.b2r``: a boot that cannot read
+the parameters, the key or the active table runs on the defaults, unsigned or without a
+table by design (``B2_FAULT_FLASH``, tested on its own), which is not what the campaign's
+oracle measures.
 """
 
 from __future__ import annotations
@@ -126,6 +129,7 @@ _WRITE_OPS = (FlashOp.OPEN, FlashOp.WRITE, FlashOp.SYNC, FlashOp.RENAME, FlashOp
 _ATOMIC_OPS = (FlashOp.OPEN, FlashOp.WRITE, FlashOp.SYNC, FlashOp.RENAME)  # one each per write
 PARAMS_PATH = "/params.bin"
 _PATHS = (None, PARAMS_PATH, "/signing.bin", "/ref/", "/ref/active.b2r", "/ref/staged.b2r")
+_READ_PATHS = ("/ref/staged.b2r",)  # read by an activation (and FTP); the rest only at boot
 
 
 class FlashFaults:
@@ -148,7 +152,9 @@ class FlashFaults:
         err, skip = getattr(errno, kind), rng.randrange(4)
         if write_of is not None:  # a chunk holds at most one such write: the first fails
             return FlashFaultSpec(err, (rng.choice(_ATOMIC_OPS),), write_of, 0)
-        ops = (rng.choice(_WRITE_OPS),) if rng.random() < 0.7 else (FlashOp.READ,)
+        if rng.random() < 0.3:  # not what boot reads: a boot that cannot read runs on defaults
+            return FlashFaultSpec(err, (FlashOp.READ,), rng.choice(_READ_PATHS), skip)
+        ops = (rng.choice(_WRITE_OPS),)
         path = rng.choice(_PATHS)
         if path is None and ops == (FlashOp.SYNC,):
             path = "/ref/"  # (SYNC, any path) would hit a directory's sync after a rename

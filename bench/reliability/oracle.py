@@ -28,6 +28,15 @@ DOC_PARAMS: dict[str, tuple[int, int, int, tuple[int, ...]]] = {
     "PITCH_ABORT": (1, 205887, 68629, ()),
     "SENS_TO": (1, 100, 10, ()),
     "ARM_PITCH_WIN": (0, 102944, 0, ()),
+    "LAT_ENABLE": (0, 1, 1, (0, 1)),
+    "LAT_KP_ROLL": (0, 1048576, 65536, ()),
+    "LAT_KD_ROLL": (0, 1048576, 3277, ()),
+    "LAT_KP_YAW": (0, 1048576, 32768, ()),
+    "LAT_BANK_LIM": (0, 102944, 22877, ()),
+    "LAT_ROT_K": (-1048576, 1048576, 0, ()),
+    "LAT_FOLD_K": (0, 65536, 6554, ()),
+    "FOLD_MIN": (1, 14418, 8651, ()),
+    "ROLL_ABORT": (0, 205887, 68629, ()),
 }
 #: Parameters whose acceptance depends on their own range only (no cross-parameter check).
 SIMPLE = ("TRIG_COUNT", "SRV_TRIM_L", "SRV_TRIM_R", "BARO_WIN", "BARO_ZERO_N", "SENS_TO",

@@ -23,6 +23,7 @@ from firmware_emulator.core.controller import (
     core_step,
 )
 from firmware_emulator.core.driver import SensorSample, convert_sensors, vn100_pitch
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig
 from firmware_emulator.core.prearm import PREARM_TEXT, PrearmFailure
 from firmware_emulator.core.reference import RefView, ref_view
@@ -54,6 +55,7 @@ __all__ = [
     "CoreConfig",
     "CoreState",
     "FcState",
+    "LateralConfig",
     "PdConfig",
     "PrearmFailure",
     "Reason",

@@ -62,7 +62,7 @@ class TelemetrySnapshot:
     rx_bad_crc: int
     rx_bad_signature: int  # bad signature + unsigned refused + replayed
     rx_dropped_bytes: int
-    pulses: tuple[int, int, int]  # TIM3 CCR1..3 pulse widths, us
+    pulses: tuple[int, int, int, int, int]  # TIM3/TIM4 pulse widths (PwmOutputs.pulses), us
     sample: HilSample | None  # the last HIL pair
 
 
@@ -89,6 +89,29 @@ def control_fields(time_boot_ms: int, o: TickOutputs) -> dict[str, Any]:
         "throttle": o.throttle_us,
         "state": o.state,
         "saturated": o.saturated,
+    }
+
+
+def lateral_fields(time_boot_ms: int, roll_rate: int, o: TickOutputs) -> dict[str, Any]:
+    """B2_LATERAL from the last tick: the bank loop's Q16.16 values as the core holds them
+    (``roll_rate``: the core's held roll rate)."""
+    return {
+        "time_boot_ms": time_boot_ms,
+        "roll_meas": o.roll_meas,
+        "roll_ref": o.roll_ref,
+        "yaw_meas": o.yaw_meas,
+        "yaw_rel": o.yaw_rel,
+        "yaw_ref": o.yaw_ref,
+        "roll_err": o.roll_err,
+        "yaw_err": o.yaw_err,
+        "bank_cmd": o.bank_cmd,
+        "roll_rate": roll_rate,
+        "fold_r_cmd": o.fold_r_cmd,
+        "fold_l_cmd": o.fold_l_cmd,
+        "servo_fold_r": o.servo_fold_r_us,
+        "servo_fold_l": o.servo_fold_l_us,
+        "state": o.state,
+        "active": 1 if o.lateral_active else 0,
     }
 
 
@@ -143,9 +166,10 @@ def build_stream(snap: TelemetrySnapshot, msgid: int) -> Out:
                 f["temperature"] = max(-32768, min(32767, int(s.temperature_c * 100)))
         return Out("SCALED_PRESSURE", f, priority=False)
     if msgid == SERVO_OUTPUT_RAW:
-        left, right, thr = snap.pulses
+        left, right, thr, fold_r, fold_l = snap.pulses
         f = {"time_usec": snap.now_us & _U32}
         f.update(servo1_raw=left, servo2_raw=right, servo3_raw=thr)
+        f.update(servo4_raw=fold_r, servo5_raw=fold_l)
         return Out("SERVO_OUTPUT_RAW", f, priority=False)
     if msgid == AUTOPILOT_VERSION:
         f = {"capabilities": CAPABILITIES, "flight_sw_version": FLIGHT_SW_VERSION}

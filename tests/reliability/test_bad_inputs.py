@@ -127,8 +127,8 @@ def _rig(tmp_path: Path) -> InProcessFc:
 def _bad_values(name: str) -> list[int]:
     lo, hi, _d, allowed = DOC_PARAMS[name]
     out = [lo - 1, hi + 1, -(2**31), 2**31 - 1, *NAN_BITS]
-    if allowed:
-        out.append(0)
+    if allowed:  # inside the range, not allowed (none for LAT_ENABLE: 0 and 1 both are)
+        out += [v for v in range(lo, hi + 1) if v not in allowed][:1]
     return [v & 0xFFFFFFFF for v in out]
 
 
