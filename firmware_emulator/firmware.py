@@ -32,24 +32,17 @@ from firmware_emulator.core import (
     core_step,
 )
 from firmware_emulator.dispatch import Guard
+from firmware_emulator.downlink import Downlink, ftp_out
 from firmware_emulator.hil_io import HilInput, HilSample, actuator_fields
-from firmware_emulator.mainloop import BoardLoop
 from firmware_emulator.mavlink import Frame, Serializer
 from firmware_emulator.services import Out, statustext, statustexts
 from firmware_emulator.services.commands import CommandService, command_ack
-from firmware_emulator.services.ftp_server import FtpServer
+from firmware_emulator.services.ftp import FtpServer
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
-from firmware_emulator.services.telemetry import B2_CONTROL, B2_LATERAL, TelemetryScheduler
-from firmware_emulator.services.telemetry_msgs import (
-    TelemetrySnapshot,
-    boot_ms,
-    build_stream,
-    control_fields,
-    lateral_fields,
-    status_fields,
-)
+from firmware_emulator.services.telemetry import TelemetryScheduler
+from firmware_emulator.services.telemetry_msgs import control_fields, status_fields
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
 from protocols.wire import FC_COMPID, FC_SYSID, Fault, FcState, MavResult, MavSeverity
 
@@ -66,7 +59,7 @@ class FirmwareConfig:
     lockstep: bool = False
 
 
-class Firmware(BoardLoop):
+class Firmware(Downlink):
     """The emulated flight computer (see module docstring)."""
 
     def __init__(
@@ -197,6 +190,7 @@ class Firmware(BoardLoop):
         """Telemetry streams due, board faults, signing timestamp, a requested reboot."""
         self._abandon_on_idle()
         now = self.clock.now_us
+        self._pump_ftp()
         for mid in self.sched.due(now):
             self._send_stream(mid)
         self.faults |= self.board_faults()
@@ -244,7 +238,7 @@ class Firmware(BoardLoop):
         if self.commands.pending:
             texts = [PREARM_TEXT[PrearmFailure(p)] for p in out.prearm_failures]
             self._send_all(self.commands.tick_done(out.state, texts))
-        if self.sched.control_due(self.ticks):
+        if self.sched.control_due(self.ticks) and not self._telemetry_yields():
             self._send(Out("B2_CONTROL", control_fields(self._boot_ms(), out), priority=False))
 
     def _realtime_tick(self) -> None:
@@ -309,10 +303,9 @@ class Firmware(BoardLoop):
             self.guard.frame(frame, handler)
 
     def _on_ftp(self, frame: Frame) -> list[Out]:
-        reply = self.ftp.handle(bytes(frame.fields["payload"]))
-        to = {"target_network": 0, "target_system": frame.sysid,
-              "target_component": frame.compid}  # fmt: skip
-        return [Out("FILE_TRANSFER_PROTOCOL", {**to, "payload": reply})]
+        sender = (frame.sysid, frame.compid)
+        reply = self.ftp.handle(bytes(frame.fields["payload"]), sender, self.clock.now_us)
+        return [] if reply is None else [ftp_out(sender, reply)]
 
     def _on_command(self, frame: Frame) -> list[Out]:
         return self.commands.handle(frame)
@@ -339,53 +332,6 @@ class Firmware(BoardLoop):
         self._apply_signing()
         self.sched.set_signed(self.signing.config is not None)
         return outs
-
-    # --- output -------------------------------------------------------------------------
-    def _send(self, out: Out) -> None:
-        self._send_all([out])
-
-    def _send_all(self, outs: list[Out]) -> None:
-        """Pack every message, then queue them: a message that cannot be packed raises
-        before any of them is sent (the guard then answers instead)."""
-        packed = [(self.telem_ser.pack(o.name, **o.fields), o.priority) for o in outs]
-        for frame, priority in packed:
-            self.telem_uart.send(frame, priority=priority)
-
-    def _boot_ms(self) -> int:
-        return boot_ms(self.clock.now_us, self.boot_us)
-
-    def snapshot(self) -> TelemetrySnapshot:
-        """What the telemetry messages report, now."""
-        tp, hp = self.telem_parser.counters, self.hil_parser.counters
-        st = self.core_state
-        return TelemetrySnapshot(
-            now_us=self.clock.now_us,
-            time_boot_ms=self._boot_ms(),
-            fc_state=st.fc_state,
-            held_pitch=st.pitch,
-            trigger_time_us=st.trigger_time_us,
-            faults=st.faults | self.faults,
-            ref_id=self.refstore.identity if self.refstore.active is not None else 0,
-            signing=self.signing.config is not None,
-            tx_dropped=self.tx_drops(),
-            uart_overruns=self.telem_uart.overruns + self.hil_uart.overruns,
-            rx_bad_crc=tp.bad_crc + hp.bad_crc,
-            rx_bad_signature=tp.bad_signature + tp.unsigned_refused + tp.replayed,
-            rx_dropped_bytes=tp.dropped_bytes + hp.dropped_bytes,
-            pulses=self.pwm.pulses(),
-            sample=self.latest,
-        )
-
-    def _send_stream(self, msgid: int) -> None:
-        if msgid not in (B2_CONTROL, B2_LATERAL):
-            self._send(build_stream(self.snapshot(), msgid))
-        elif (out := self.last_out) is not None:  # both from the last tick
-            t = self._boot_ms()
-            if msgid == B2_CONTROL:
-                self._send(Out("B2_CONTROL", control_fields(t, out), priority=False))
-            else:
-                fields = lateral_fields(t, self.core_state.roll_rate, out)
-                self._send(Out("B2_LATERAL", fields, priority=False))
 
     def shutdown(self) -> None:
         """Stop cleanly: close the FTP session, persist the signing timestamp (both tried;

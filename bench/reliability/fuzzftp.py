@@ -56,6 +56,7 @@ class FtpTraffic:
         self.rng = rng
         self.seq = 0
         self._last: bytes | None = None
+        self.retried = False  # the last random() was a retry (send it from the same sender)
 
     def _message(self, body: bytes, target: tuple[int, int] = wire.FC) -> bytes:
         return struct.pack("<BBB", 0, *target) + body
@@ -80,8 +81,9 @@ class FtpTraffic:
     def random(self) -> bytes:
         """Random opcodes, sessions, sizes, offsets, paths; sometimes a repeat (a retry)."""
         rng = self.rng
-        if self._last is not None and rng.random() < 0.1:
-            return self._last  # a retry: answered from the cache
+        self.retried = self._last is not None and rng.random() < 0.1
+        if self._last is not None and self.retried:
+            return self._last  # a retry: answered from the sender's cache
         op = rng.choice(ALL_OPS) if rng.random() < 0.85 else rng.randrange(256)
         self.seq = (self.seq + rng.choice((1, 2, 2, 2, 0, 7))) & 0xFFFF
         session = 0 if rng.random() < 0.8 else rng.randrange(256)

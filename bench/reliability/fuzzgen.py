@@ -121,6 +121,7 @@ class FuzzStream:
         self.faults = FlashFaults(self.rng) if flash_faults else None
         self.reference = reference  # restaged every RESTAGE_EVERY items (None: never)
         self._accepted: list[bytes] = []  # signed frames accepted before (replay material)
+        self._ftp_src = wire.GCS
         self.mutated_intact = False
         self._shares = dict(SHARES)
         if key is not None:
@@ -206,7 +207,10 @@ class FuzzStream:
         return self.ftp_traffic.random()
 
     def ftp(self) -> bytes:
-        return self._frame(110, self._ftp_body())
+        body = self._ftp_body()
+        if not self.ftp_traffic.retried:  # a retry comes from the sender of the original
+            self._ftp_src = self._src()
+        return wire.frame_v2(110, body, seq=self._seq(), src=self._ftp_src)
 
     def ftp_scenario(self, kind: str) -> tuple[bytes, int]:
         """(bytes, frames) of one counted FTP scenario, from the ground station's system."""

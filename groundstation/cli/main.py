@@ -22,12 +22,23 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from groundstation.cli import dialect, flight, hil, params, plan, signing, telemetry, tui, upload
+from groundstation.cli import (
+    dialect,
+    flight,
+    hil,
+    params,
+    plan,
+    ref,
+    signing,
+    telemetry,
+    tui,
+    upload,
+)
 from groundstation.errors import B2Error
 from protocols.errors import DialectError, ProtocolError
 
 #: Command groups, in the order ``b2gs --help`` lists them.
-COMMAND_GROUPS = (dialect, plan, upload, params, flight, signing, telemetry, hil, tui)
+COMMAND_GROUPS = (dialect, plan, upload, ref, params, flight, signing, telemetry, hil, tui)
 
 #: What the top-level handler turns into one line: the project's errors, nothing broader.
 EXPECTED_ERRORS = (B2Error, ProtocolError, DialectError)

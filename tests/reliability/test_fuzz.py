@@ -84,10 +84,12 @@ def test_inprocess_fuzz_changes_only_what_valid_requests_change() -> None:
     assert p["bad_incompat"] > 1000
     assert r["wrong_target_ignored"] > 300
     sv = r["services"]
-    # each scenario refused (a few lost to the garbage or mutation just before them)
+    # each scenario refused (a few traversals lost to the garbage or mutation just before
+    # them; a write past the budget needs a session, which another sender's open one may
+    # hold: one session at a time, per sender)
     assert kinds["ftp_traversal"] == 500 and kinds["ftp_budget"] == 250  # 2 and 1 in 100
     assert sv["ftp_traversal_refused"] >= 0.9 * kinds["ftp_traversal"]
-    assert sv["ftp_budget_refused"] >= 0.9 * kinds["ftp_budget"]
+    assert sv["ftp_budget_refused"] >= 0.75 * kinds["ftp_budget"]
     assert sv["ftp_resends"] > 100  # repeated requests answered from the cache
     assert sv["param_refused"] > 1000 and sv["reference_refusals"] > 50
     assert sv["reference_activations"] >= 1  # a restage went through: the same table
@@ -130,7 +132,8 @@ def test_inprocess_fuzz_of_both_links_with_flash_faults_keeps_reference_and_para
     kinds = r["kinds"]
     # every jump ahead that arrived whole refused (garbage before one may swallow it)
     assert r["hil_pairs_refused"] >= 0.9 * kinds["time_jump"] > 250
-    assert r["flash_faults_armed"] >= 100 and r["flash_faults_fired"] >= 3
+    # signed, the unsigned FTP never reaches the flash: faults fire on restages and saves
+    assert r["flash_faults_armed"] >= 100 and r["flash_faults_fired"] >= (1 if signing else 5)
     fired = " ".join(r["flash_faults_fired_on"])
     assert "/ref/active.b2r" in fired  # the activation's write refused: the table stayed
     if signing:
