@@ -8,12 +8,17 @@ per line and flushed::
 
 then serves them until SIGINT or SIGTERM (exit 0; flash is always consistent because every
 flash write is atomic). ``--port PATH`` / ``--hil-port PATH`` use existing devices instead.
+``--stdin-watchdog`` also ends it (exit 0) when its stdin reaches end of file: a parent that
+started it with a pipe on stdin is gone, however it ended (SIGKILL included), since the kernel
+closes the parent's end of the pipe with the parent.
 Bad arguments: one line on stderr, exit 2. Runtime failures (a port that cannot be opened, a
 flash directory that cannot be made, the signing timestamp not saved at exit): one line,
-exit 1. Nothing received and nothing the flash does while serving ends the process: the
-dispatch guard answers it, and logs here, on stderr, one line per refusal (``b2fc: WARNING:
-PARAM_SET from 255/190 refused: flash: No space left on device (/params.bin)``) and the
-traceback of anything unexpected (a bug).
+exit 1. A first-run step that takes seconds (building the ARM core for ``--core arm``,
+generating the dialect's bindings) says so on stderr when it starts. Nothing received and
+nothing the flash does while serving ends the process: the dispatch guard answers it, and
+logs here, on stderr, one line per refusal (``b2fc: FILE_TRANSFER_PROTOCOL from 255/190
+refused: flash: No space left on device (/ref/staged.b2r)``) and the traceback of anything
+unexpected (a bug).
 """
 
 from __future__ import annotations
@@ -33,10 +38,10 @@ from typing import NoReturn
 
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.board.hostport import FdPort, HostPort, NullPort
+from firmware_emulator.board.pty import PtyPair, open_pty_pair
 from firmware_emulator.firmware import Firmware, FirmwareConfig
 from protocols.errors import DialectError, ProtocolError
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD
-from protocols.vlink import PtyPair, open_pty_pair
 
 _BAUD_CONSTANTS = {
     b: getattr(termios, f"B{b}")
@@ -78,6 +83,11 @@ def build_parser() -> argparse.ArgumentParser:
         "arm-checked also runs the Python core and stops on the first difference",
     )  # fmt: skip
     p.add_argument(
+        "--stdin-watchdog",
+        action="store_true",
+        help="exit when stdin reaches end of file (the parent holding the pipe is gone)",
+    )
+    p.add_argument(
         "--profile", type=Path, default=None, metavar="FILE",
         help="profile the main loop with cProfile and write the stats to FILE at exit",
     )  # fmt: skip
@@ -96,16 +106,6 @@ def _open_device(path: str, baud: int) -> int:
     return fd
 
 
-def _log_to_stderr() -> None:
-    log = logging.getLogger("firmware_emulator")
-    if not any(h.get_name() == "b2fc" for h in log.handlers):
-        handler = logging.StreamHandler(sys.stderr)
-        handler.set_name("b2fc")
-        handler.setFormatter(logging.Formatter("b2fc: %(levelname)s: %(message)s"))
-        log.addHandler(handler)
-    log.setLevel(logging.INFO)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -118,12 +118,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--sysid must be 1..254, got {args.sysid}")
     if args.lockstep and not (args.hil_pty or args.hil_port):
         parser.error("--lockstep needs the HIL link (--hil-pty or --hil-port): its clock")
-    _log_to_stderr()
+    progress = logging.StreamHandler(sys.stderr)  # first-run steps, the guard's refusals
+    progress.setFormatter(logging.Formatter("b2fc: %(message)s"))
+    loggers = [logging.getLogger(name) for name in ("firmware_emulator", "protocols")]
+    for lg in loggers:
+        lg.addHandler(progress)
+        lg.setLevel(logging.INFO)
     try:
         return _run(args)
     except (OSError, ProtocolError, DialectError) as exc:
         print(f"b2fc: error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        for lg in loggers:
+            lg.removeHandler(progress)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -163,10 +171,11 @@ def _run(args: argparse.Namespace) -> int:
         for line in ready:
             print(line)
         sys.stdout.flush()
+        watchdog = sys.stdin.fileno() if args.stdin_watchdog else None
         if args.profile is not None:
-            _serve_profiled(fw, fds, args.profile)
+            _serve_profiled(fw, fds, watchdog, args.profile)
         else:
-            _serve(fw, fds)
+            _serve(fw, fds, watchdog)
         fw.shutdown()
         if arm is not None:
             print(arm.summary(), flush=True)
@@ -178,8 +187,9 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _serve(fw: Firmware, fds: list[int]) -> None:
-    """Select on the links (and a self-pipe woken by SIGINT/SIGTERM) and step the firmware."""
+def _serve(fw: Firmware, fds: list[int], watchdog: int | None) -> None:
+    """Select on the links (and a self-pipe woken by SIGINT/SIGTERM) and step the firmware;
+    return when ``watchdog`` (stdin) reaches end of file."""
     wake_r, wake_w = os.pipe()
     os.set_blocking(wake_w, False)
     stop = [False]
@@ -190,9 +200,11 @@ def _serve(fw: Firmware, fds: list[int]) -> None:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        watch = [*fds, wake_r]
+        watch = [*fds, wake_r] + ([] if watchdog is None else [watchdog])
         while not stop[0]:
-            select.select(watch, [], [], fw.wait_hint_s())
+            ready, _, _ = select.select(watch, [], [], fw.wait_hint_s())
+            if watchdog in ready and not os.read(watchdog, 4096):
+                return  # the parent's end of the pipe closed: it is gone
             fw.step()
     finally:
         for s, h in old.items():
@@ -201,14 +213,14 @@ def _serve(fw: Firmware, fds: list[int]) -> None:
         os.close(wake_w)
 
 
-def _serve_profiled(fw: Firmware, fds: list[int], path: Path) -> None:
+def _serve_profiled(fw: Firmware, fds: list[int], watchdog: int | None, path: Path) -> None:
     """:func:`_serve` under cProfile; the stats go to ``path`` (``python -m pstats PATH``)."""
     import cProfile  # noqa: PLC0415 (only for --profile)
 
     prof = cProfile.Profile()
     prof.enable()
     try:
-        _serve(fw, fds)
+        _serve(fw, fds, watchdog)
     finally:
         prof.disable()
         prof.dump_stats(path)

@@ -38,6 +38,7 @@ from firmware_emulator.mavlink import Frame, Serializer
 from firmware_emulator.services import Out, statustext, statustexts
 from firmware_emulator.services.commands import CommandService, command_ack
 from firmware_emulator.services.ftp import FtpServer
+from firmware_emulator.services.param_metadata import ROM_FILES
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
@@ -120,7 +121,7 @@ class Firmware(Downlink):
         old_ftp = getattr(self, "ftp", None)
         if old_ftp is not None:  # a reboot closes the open session's file
             self.guard.task("closing the FTP session", old_ftp.close)
-        self.ftp = FtpServer(self.flash)
+        self.ftp = FtpServer(self.flash, rom=ROM_FILES)  # component metadata, read-only
         self.commands = CommandService(self)
         self.sched = TelemetryScheduler(
             self.dialect, self.cfg.telem_baud, TICK_US, self.signing.config is not None

@@ -30,12 +30,13 @@ from bench.reliability.proc import FcChild, open_raw
 from bench.reliability.rig import rss_kib
 from bench.reliability.vrig import VirtualBench
 from firmware_emulator.mavlink import Dialect, Parser
-from groundstation.hil.ground import GroundSession, SeqCounter, SyncLink, WaitHeartbeat
+from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
 from groundstation.hil.port import FdPort
 from groundstation.link import commands
 from groundstation.link.client import STAGED_PATH
 from groundstation.link.commands import CommandService
 from groundstation.link.ftp import FtpUpload
+from groundstation.link.monitor import SequenceLoss
 from groundstation.link.params import ParamReadAll
 from groundstation.telemetry.tlog import ReadReport, TlogWriter, read_frames
 from protocols import b2r, dialect
@@ -56,7 +57,7 @@ class ProcBench:
     """The real ``b2fc --lockstep``: a still plant on its HIL pty, the ground on telemetry."""
 
     def __init__(self, flash: Path, recorder: TlogWriter) -> None:
-        self.fc = FcChild(flash, "--pty", "--hil-pty", "--lockstep", wait_paths=2)
+        self.fc = FcChild(flash, "--pty", "--hil-pty", "--lockstep")
         self.hil = open_raw(self.fc.paths["hil"])
         self.port = FdPort(self.fc.paths["telemetry"])
         self.ground = SyncLink(self.port, recorder=recorder)
@@ -148,7 +149,7 @@ def fly_cycles(b: Bench, minutes: float, rss: Any) -> dict[str, Any]:
 
 def _log_figures(log: Path) -> dict[str, Any]:
     report = ReadReport()
-    seq = SeqCounter()
+    seq = SequenceLoss()
     ctl = 0
     for rec, f in read_frames(log, report):
         if rec.link == 0 and (f.sysid, f.compid) == (1, 1):

@@ -164,7 +164,7 @@ def test_services_failing_mid_flight_never_stop_the_flight(
         if k == 6:
             bench.send(MAV.MAVLink_setup_signing_message(1, 1, KEY, 1 << 48))
         if k == 9:
-            bench.send(MAV.MAVLink_param_set_message(1, 1, b"TRIG_COUNT", 4.2e-45, 6))
+            bench.send(MAV.MAVLink_param_set_message(1, 1, b"TRIG_COUNT", 3.0, 9))
         bench.pair(pitch=0.2)
         bench.step(0)
     assert bench.fw.ticks == before + 30  # every pair got its tick
@@ -230,19 +230,19 @@ def test_a_full_flash_at_the_periodic_signing_save_is_reported_and_retried(
     assert (tmp_path / "signing.bin").read_bytes() != stored  # the next period saved it
 
 
-def test_parameters_stay_consistent_when_their_flash_write_fails(tmp_path: Path) -> None:
-    """The control core follows the parameter table whatever the flash did, and the sender
-    is told the cause."""
+def test_a_parameter_whose_flash_write_fails_keeps_its_old_value(tmp_path: Path) -> None:
+    """The parameter service refuses it (its own answer, not the guard's); the control core
+    and the table agree with what flash holds."""
     bench = Bench(tmp_path)
     bench.step()
     bench.faults.add(errno.ENOSPC, ops=[FlashOp.WRITE], path="/params.bin")
-    bench.send(MAV.MAVLink_param_set_message(1, 1, b"TRIG_COUNT", 5.6e-45, 6))  # int32 4
-    bench.run(50_000)
-    assert "No space left on device" in bench.texts()
+    bench.send(MAV.MAVLink_param_set_message(1, 1, b"TRIG_COUNT", 4.0, 9))
+    msgs = bench.run(50_000)
+    assert "TRIG_COUNT not set: flash write ENOSPC" in bench.texts()
+    assert [m.param_value for m in bench.of("PARAM_VALUE", msgs)] == [3.0]  # the old value
     fw = bench.fw
-    assert fw.core_cfg == fw.params.config()  # never a core on other values than the table
-    assert not (tmp_path / "params.bin").exists()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref"]
+    assert fw.params.values["TRIG_COUNT"] == 3 and fw.core_cfg == fw.params.config()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref"]  # nothing half-written
     _alive(bench)
 
 

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
+from groundstation.hil.line import FaultConfig
 from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
 from groundstation.link.ftp import FtpRefused
 from protocols import b2r
 from protocols.ftp import ListEntry, file_crc32
-from protocols.vlink import FaultConfig
 from tests.link.peer import mavlink_crc32
 from tests.link.relay import B2fc, Relay
 from tests.link.test_b2fc import reference

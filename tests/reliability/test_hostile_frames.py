@@ -14,7 +14,6 @@ import struct
 import subprocess
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -43,14 +42,9 @@ ARM, REBOOT, ACTIVATE, REQUEST_MESSAGE = 400, 246, 45300, 512
 ACCEPTED, DENIED, UNSUPPORTED = 0, 2, 3
 FLYING, DONE = 4, 5
 ENOSPC = 28
+REAL32 = 9  # MAV_PARAM_TYPE_REAL32: parameters in engineering units
 KEY = bytes(range(7, 39))
 TS0 = 300_000_000_000  # 10 us units since 2015
-
-
-def _int32(value: int) -> float:
-    """A PARAM_SET value in the byte-wise encoding (the int32's bytes as a float)."""
-    f: float = struct.unpack("<f", struct.pack("<i", value))[0]
-    return f
 
 
 def _sign(peer: Peer, ts: int) -> None:
@@ -207,14 +201,14 @@ def test_a_full_flash_is_a_clean_refusal_and_b2fc_goes_on(tmp_path: Path) -> Non
         seq = upload(tel, "/ref/staged.b2r", ref)
         ident = b2r.identity(ref)
         assert tel.command_ack(ACTIVATE, ident & 0xFFFF, ident >> 16).result == ACCEPTED
-        tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", _int32(4), 6))
+        tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", 4.0, REAL32))
         tel.wait_type("PARAM_VALUE", param_id="TRIG_COUNT")
         _setup_signing(tel, TS0)
         written, seq = _fill(tel, seq)
         assert written > 30_000
         before = {p.name: p.read_bytes() for p in flash.rglob("*") if p.is_file()}
-        tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", _int32(5), 6))
-        _until_text(tel, "PARAM_SET refused: flash: No space left on device (/params.bin)")
+        tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", 5.0, REAL32))
+        _until_text(tel, "TRIG_COUNT not set: flash write ENOSPC")
         ack = tel.command_ack(ACTIVATE, ident & 0xFFFF, ident >> 16)  # active.b2r rewritten
         assert ack.result == DENIED
         assert "flash write failed (No space left on device)" in tel.texts()
@@ -230,23 +224,11 @@ def test_a_full_flash_is_a_clean_refusal_and_b2fc_goes_on(tmp_path: Path) -> Non
 
         # space back: the same requests go through
         assert ftp_fields(tel.ftp(seq, REMOVE, data=b"/ref/fill.bin"))[2] == ACK
-        tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", _int32(6), 6))
-        value = _last_value(tel, 6)
-        assert value.param_value == pytest.approx(_int32(6), abs=0, rel=0)
+        tel.send(tel.mav.param_set_encode(1, 1, b"TRIG_COUNT", 6.0, REAL32))
+        tel.wait_type("PARAM_VALUE", param_id="TRIG_COUNT", param_value=6.0)
         assert (flash / "params.bin").read_bytes() != before["params.bin"]
         assert _no_temporaries(flash)
         assert fc.stop() == 0
-
-
-def _last_value(tel: Peer, value: int) -> Any:
-    want = struct.pack("<i", value)
-    return tel.wait(
-        lambda m: (
-            m.get_type() == "PARAM_VALUE"
-            and m.param_id == "TRIG_COUNT"
-            and struct.pack("<f", m.param_value) == want
-        )
-    )
 
 
 def test_b2fc_logs_a_refusal_as_one_line_on_stderr(tmp_path: Path) -> None:
@@ -257,11 +239,9 @@ def test_b2fc_logs_a_refusal_as_one_line_on_stderr(tmp_path: Path) -> None:
         _until_text(tel, "initial_timestamp")
         tel.close()
         assert fc.stop() == 0
-        assert fc.proc.stderr is not None
-        err = fc.proc.stderr.read().decode()
+        err = fc.stderr_text()
     finally:
         fc.kill()
     assert err.splitlines() == [
-        f"b2fc: WARNING: SETUP_SIGNING from 255/190 refused: initial_timestamp {1 << 50} "
-        "beyond 2^48-1"
+        f"b2fc: SETUP_SIGNING from 255/190 refused: initial_timestamp {1 << 50} beyond 2^48-1"
     ]
