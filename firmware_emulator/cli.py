@@ -11,9 +11,14 @@ flash write is atomic). ``--port PATH`` / ``--hil-port PATH`` use existing devic
 ``--stdin-watchdog`` also ends it (exit 0) when its stdin reaches end of file: a parent that
 started it with a pipe on stdin is gone, however it ended (SIGKILL included), since the kernel
 closes the parent's end of the pipe with the parent.
-Bad arguments: one line on stderr, exit 2. Runtime failures: one line, exit 1. A first-run
-step that takes seconds (building the ARM core for ``--core arm``, generating the dialect's
-bindings) says so on stderr when it starts.
+Bad arguments: one line on stderr, exit 2. Runtime failures (a port that cannot be opened, a
+flash directory that cannot be made, the signing timestamp not saved at exit): one line,
+exit 1. A first-run step that takes seconds (building the ARM core for ``--core arm``,
+generating the dialect's bindings) says so on stderr when it starts. Nothing received and
+nothing the flash does while serving ends the process: the dispatch guard answers it, and
+logs here, on stderr, one line per refusal (``b2fc: FILE_TRANSFER_PROTOCOL from 255/190
+refused: flash: No space left on device (/ref/staged.b2r)``) and the traceback of anything
+unexpected (a bug).
 """
 
 from __future__ import annotations
@@ -113,7 +118,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--sysid must be 1..254, got {args.sysid}")
     if args.lockstep and not (args.hil_pty or args.hil_port):
         parser.error("--lockstep needs the HIL link (--hil-pty or --hil-port): its clock")
-    progress = logging.StreamHandler(sys.stderr)  # first-run steps, one line each
+    progress = logging.StreamHandler(sys.stderr)  # first-run steps, the guard's refusals
+    progress.setFormatter(logging.Formatter("b2fc: %(message)s"))
     loggers = [logging.getLogger(name) for name in ("firmware_emulator", "protocols")]
     for lg in loggers:
         lg.addHandler(progress)

@@ -6,10 +6,11 @@ a build that compiles says so on stderr (through this module's logger) before it
 
 The ELF goes to ``<cache>/<hash>/core.elf`` where ``<cache>`` is ``$B2GS_ARM_CACHE`` or
 ``~/.cache/b2gs/arm`` (``$XDG_CACHE_HOME`` respected) and ``<hash>`` is the SHA-256 of the C
-sources, the generated barometer table header, the flags and the compiler binary (path, size,
-mtime). Nothing built is ever committed. The barometer table header is generated here from
+sources, the generated headers, the flags and the compiler binary (path, size, mtime).
+Nothing built is ever committed. The barometer table header is generated here from
 ``firmware_emulator.core.baro_table.make_table`` (the Python core's own table), so the two
-cannot drift; a test also reads the table back out of the ELF.
+cannot drift; a test also reads the table back out of the ELF. ``b2_wire.h`` (states, fault
+bits) is generated the same way from ``protocols.wire`` (``protocols/wire_header.py``).
 
 Also writes ``core.dis`` (the disassembly, :mod:`firmware_emulator.arm.disasm`), ``core.map``
 (the linker's map) and ``toolchain.txt`` (the compiler's version line) beside the ELF, and
@@ -36,6 +37,7 @@ from firmware_emulator.arm.toolchain import (
     find_toolchain,
 )
 from firmware_emulator.core.baro_table import P_MAX_HPA, P_MIN_HPA, make_table
+from protocols.wire_header import wire_header
 
 SRC_DIR = Path(__file__).resolve().parent.parent / "c"
 CACHE_ENV = "B2GS_ARM_CACHE"
@@ -88,6 +90,7 @@ def cache_key(tc: Toolchain, header: str) -> str:
     h.update(tc.identity().encode() + b"\n")
     h.update(" ".join(tc.cflags + tc.link).encode() + b"\n")
     h.update(header.encode())
+    h.update(wire_header().encode())
     for p in sources():
         h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
@@ -126,6 +129,7 @@ def _compile(tc: Toolchain, tmp: Path, header: str) -> None:
     """Compile and link into ``tmp`` (core.elf, core.map, core.dis); ArmBuildError if the
     compiler fails or the image holds a VFP instruction."""
     (tmp / "baro_table.h").write_text(header)
+    (tmp / "b2_wire.h").write_text(wire_header())
     c_files = [str(p) for p in sources() if p.suffix == ".c"]
     cmd = [
         *tc.driver, *tc.cflags, f"-I{tmp}", f"-I{SRC_DIR}", *c_files,

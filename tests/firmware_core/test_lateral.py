@@ -11,7 +11,6 @@ from dataclasses import replace
 import pytest
 
 from firmware_emulator.core import (
-    B2_FAULT_ROLL_LIMIT,
     CoreConfig,
     FcState,
     PrearmFailure,
@@ -269,7 +268,7 @@ def test_roll_beyond_its_limit_aborts_and_latches_the_fault() -> None:
     outs = _fly(CoreConfig(), turn_ticks(150, ev, seed=5, roll_spike_at=70), turn_table())
     k = next(i for i, o in enumerate(outs) if o.state == FcState.ABORT)
     assert k == 70 and outs[k].reason == Reason.ROLL_LIMIT
-    assert outs[k].faults == B2_FAULT_ROLL_LIMIT == 64
+    assert outs[k].faults == 64  # B2_FAULT_ROLL_LIMIT (b2.xml)
     assert outs[k].throttle_us == 1000 and outs[k].servo_fold_r_us == 2000  # cut, wings open
     assert outs[120].reason == Reason.CLEARED and outs[120].faults == 0
 
