@@ -38,3 +38,7 @@ class OutputError(B2Error, FileExistsError):
 
 class InputError(B2Error, ValueError):
     """A file or value the user gave cannot be used (unreadable, wrong format, too large)."""
+
+
+class FitError(B2Error, RuntimeError):
+    """A model fit that cannot give an answer (did not converge, nothing to identify)."""

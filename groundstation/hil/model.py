@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
+
+from groundstation.hil.servo import MotorParams, ServoParams
 
 #: ``(q[6], qd[6], qdd_a[3]) -> qdd_u[3]`` as SX expressions.
 AccelFn = Callable[[ca.SX, ca.SX, ca.SX], ca.SX]
@@ -55,6 +57,9 @@ class PlantModel:
     pronation: Sinusoid
     omega_nominal: float  # flapping angular frequency at full throttle, rad/s
     gravity: float = G0
+    #: the actuators of this parameter set (``[servo]``, ``[motor]``), a plant's defaults
+    servo: ServoParams = field(default_factory=ServoParams)
+    motor: MotorParams = field(default_factory=MotorParams)
 
     def accel_function(self) -> ca.Function:
         """The accelerations as a Function ``(q, qd, qdd_a) -> qdd_u`` (for tests, probes)."""
@@ -123,4 +128,6 @@ def planning_model(params: Any | None = None, *, aero: bool = True) -> PlantMode
         pronation=Sinusoid(rad(ps.amplitude_deg), rad(ps.phase_deg), rad(ps.offset_deg)),
         omega_nominal=p.omega,
         gravity=p.environment.gravity_ms2,
+        servo=ServoParams.from_b2(p),
+        motor=MotorParams.from_b2(p),
     )

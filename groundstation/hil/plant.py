@@ -130,7 +130,7 @@ def coordinates_function(
 ) -> ca.Function:
     """``(x[13], u[3]) -> (q[6], qd[6], qdd_a[3])``: the model's generalized coordinates."""
     xs, us = ca.SX.sym("x", NX), ca.SX.sym("u", 3)
-    q, qd, qdd_a, _ = _actuated(model, servo or ServoParams(), motor or MotorParams(), xs, us)
+    q, qd, qdd_a, _ = _actuated(model, servo or model.servo, motor or model.motor, xs, us)
     return ca.Function(
         "plant_coordinates", [xs, us], [q, qd, qdd_a], ["x", "u"], ["q", "qd", "qdd_a"]
     )
@@ -143,8 +143,8 @@ def build_substep_function(
 
     ``sat`` flags which servo is rate limited at the start of the step.
     """
-    servo = servo or ServoParams()
-    motor = motor or MotorParams()
+    servo = servo or model.servo
+    motor = motor or model.motor
     xs, us = ca.SX.sym("x", NX), ca.SX.sym("u", 3)
     held, h = ca.SX.sym("held"), ca.SX.sym("h")
     xdot, sat = derivative_expr(model, servo, motor, xs, us, held)

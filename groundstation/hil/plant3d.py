@@ -50,7 +50,7 @@ import numpy as np
 
 from groundstation.hil.plant import BodyLayout, compile_tick
 from groundstation.planning.model3d import ACTUATED, UNACTUATED, Model3D, build_model3d
-from groundstation.planning.params import B2Params
+from groundstation.planning.params import B2Params, Motor, Servo
 
 NX = 23
 NU = 5
@@ -62,6 +62,7 @@ IDX_PHI, IDX_OMEGA, IDX_OMEGAD = range(20, 23)
 #: servo rate-saturation flags per tick: left, right hindlimb, right, left fold
 NSAT = 4
 DEG = math.pi / 180.0
+_SERVO, _MOTOR = Servo(), Motor()
 
 
 @dataclass(frozen=True)
@@ -74,13 +75,13 @@ class PlantParameters:
     omega_nominal_rads: float = 2 * math.pi * 10.0
     wing_aero_scale: float = 1.0
     tail_aero_scale: float = 1.0
-    servo_rate_max_rads: float = math.radians(60.0) / 0.10
-    servo_tau_pos_s: float = 0.020
-    servo_tau_vel_s: float = 0.002
+    servo_rate_max_rads: float = _SERVO.rate_max_rads  # [servo]: one place for both plants
+    servo_tau_pos_s: float = _SERVO.tau_pos_s
+    servo_tau_vel_s: float = _SERVO.tau_vel_s
     fold_rate_max_ms: float = 0.5
     fold_tau_pos_s: float = 0.020
     fold_tau_vel_s: float = 0.002
-    motor_tau_s: float = 0.030
+    motor_tau_s: float = _MOTOR.tau_s
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -95,7 +96,11 @@ class PlantParameters:
             flap_amplitude_rad=params.flapping.amplitude_deg * DEG,
             pronation_amplitude_rad=params.pronation.amplitude_deg * DEG,
             omega_nominal_rads=params.omega,
+            servo_rate_max_rads=params.servo.rate_max_rads,
+            servo_tau_pos_s=params.servo.tau_pos_s,
+            servo_tau_vel_s=params.servo.tau_vel_s,
             fold_rate_max_ms=params.fold.rate_max_ms,
+            motor_tau_s=params.motor.tau_s,
         )
 
     def vector(self) -> np.ndarray:
@@ -104,8 +109,8 @@ class PlantParameters:
 
 PARAMETERS: tuple[str, ...] = tuple(f.name for f in fields(PlantParameters))
 NP = len(PARAMETERS)
-#: ESC dead band: below this throttle the motor is off (as the longitudinal plant)
-MOTOR_DEADBAND = 0.02
+#: ESC dead band: below this throttle the motor is off (``[motor]``, as the longitudinal plant)
+MOTOR_DEADBAND = _MOTOR.deadband
 
 
 def _par(p: ca.SX, name: str) -> ca.SX:
@@ -208,18 +213,6 @@ def actuated(m: Plant3DModel, x: ca.SX, u: ca.SX, p: ca.SX) -> tuple[ca.SX, ...]
     return q, qd, qdd_a, act_dot, ca.vertcat(sat_l, sat_r, sat_fr, sat_fl)
 
 
-def aero_parts(mod: Model3D) -> ca.Function:
-    """``(q, qd) -> (Gamma of both wings, Gamma of the tail)``: eq. 4 per plate, so each
-    group can be scaled (their sum is the model's own ``gamma``; zero without aerodynamics)."""
-    q, qd = ca.SX.sym("q", 12), ca.SX.sym("qd", 12)
-    pts = mod.points(q)
-    forces = mod.plate_forces(q, qd)
-    parts = [ca.jacobian(pts[:, i], q).T @ forces[:, i] for i in range(3)]
-    if not mod.aerodynamics:
-        parts = [ca.SX.zeros(12)] * 3
-    return ca.Function("aero_parts", [q, qd], [parts[0] + parts[1], parts[2]])
-
-
 def body_accelerations(m: Plant3DModel, q: ca.SX, qd: ca.SX, qdd_a: ca.SX, p: ca.SX) -> ca.SX:
     """``qdd_u`` (6) from the model's ``D``, ``h`` and per-plate forces, with the payload and
     the aerodynamic scale factors of ``p`` applied."""
@@ -231,7 +224,7 @@ def body_accelerations(m: Plant3DModel, q: ca.SX, qd: ca.SX, qdd_a: ca.SX, p: ca
     D[3:6, 3:6] += m_p * ca.SX.eye(3)
     h[5] += m_p * m.gravity
     k_w, k_t = _par(p, "wing_aero_scale"), _par(p, "tail_aero_scale")
-    g_wings, g_tail = aero_parts(mod)(q, qd)
+    g_wings, g_tail = mod.gamma_parts(q, qd)
     gamma = k_w * g_wings + k_t * g_tail
     iu, ia = list(UNACTUATED), list(ACTUATED)
     return ca.solve(D[iu, iu], gamma[iu] - h[iu] - D[iu, ia] @ qdd_a)

@@ -7,7 +7,9 @@ whose speed saturates, driving a fast velocity lag::
     w_cmd  = clip((theta_cmd - theta) / tau_pos, -rate_max, rate_max)
     thetadd = (w_cmd - thetad) / tau_vel
 
-Values (assumptions, as the paper does not name its servos):
+Values (assumptions, as the paper does not name its servos), kept in one place: the
+``[servo]`` and ``[motor]`` sections of the B2 parameters (``groundstation.planning.params``),
+which the plants and the flight-log fit (``groundstation.fit``) both read:
 
 * ``rate_max`` 10.47 rad/s: the usual micro-servo datasheet figure of 0.10 s per 60 degrees
   (at 4.8-6 V); the planner bounds the tail rate at 10 rad/s for the same reason.
@@ -39,28 +41,45 @@ from typing import Any
 
 import casadi as ca
 
+from groundstation.planning.params import B2Params, Motor, Servo
+
+_SERVO, _MOTOR = Servo(), Motor()
+
 
 @dataclass(frozen=True)
 class ServoParams:
-    rate_max_rads: float = math.radians(60.0) / 0.10
-    tau_pos_s: float = 0.020
-    tau_vel_s: float = 0.002
+    """The hindlimb servo; defaults are ``[servo]``'s (:meth:`from_b2` for a parameter set)."""
+
+    rate_max_rads: float = _SERVO.rate_max_rads
+    tau_pos_s: float = _SERVO.tau_pos_s
+    tau_vel_s: float = _SERVO.tau_vel_s
 
     def __post_init__(self) -> None:
         for name in ("rate_max_rads", "tau_pos_s", "tau_vel_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"servo {name} must be > 0, got {getattr(self, name)}")
 
+    @classmethod
+    def from_b2(cls, params: B2Params) -> ServoParams:
+        s = params.servo
+        return cls(s.rate_max_rads, s.tau_pos_s, s.tau_vel_s)
+
 
 @dataclass(frozen=True)
 class MotorParams:
-    tau_s: float = 0.030
+    """The flapping motor; defaults are ``[motor]``'s (:meth:`from_b2` for a parameter set)."""
+
+    tau_s: float = _MOTOR.tau_s
     #: below this throttle the motor is treated as off (ESC dead band), 0..1
-    deadband: float = 0.02
+    deadband: float = _MOTOR.deadband
 
     def __post_init__(self) -> None:
         if not self.tau_s > 0:
             raise ValueError(f"motor tau_s must be > 0, got {self.tau_s}")
+
+    @classmethod
+    def from_b2(cls, params: B2Params) -> MotorParams:
+        return cls(params.motor.tau_s, params.motor.deadband)
 
 
 def servo_rate_command(theta_cmd: Any, theta: Any, p: ServoParams) -> Any:

@@ -85,11 +85,15 @@ def plate_force(
     factor: float,
     speed_eps: float,
     sign_eps: float,
+    lift_scale: Any = 1.0,
+    drag_scale: Any = 1.0,
 ) -> ca.SX:
     """World-frame aerodynamic force on a plate whose quarter-chord point moves at ``v``.
 
     ``x_p``, ``z_p`` are the plate's chord (towards the leading edge) and normal unit vectors in
     the world frame; ``factor`` is 4/3 for a flapping wing (paper eq. 3) and 1 for the tail.
+    ``lift_scale`` and ``drag_scale`` multiply the two coefficients (``[aero]``, 1 = the fits;
+    floats or CasADi symbols, what ``b2gs fit-model`` estimates).
     """
     v_c = ca.dot(v, x_p)
     v_n = ca.dot(v, z_p)
@@ -98,4 +102,16 @@ def plate_force(
     q_s = 0.5 * rho * factor * area * speed  # times speed * unit vector below = |v|^2 e
     lift_dir = -v_n * x_p + v_c * z_p  # |v| * unit lift direction
     drag_dir = -(v_c * x_p + v_n * z_p)  # |v| * unit drag direction
-    return q_s * (cl * lift_dir + cd * drag_dir)
+    return q_s * (lift_scale * cl * lift_dir + drag_scale * cd * drag_dir)
+
+
+def thrust_blend(pronated: Any, flat: Any, thrust_scale: Any) -> Any:
+    """The thrust amplitude (``[aero] thrust_scale``) applied to a wing's aerodynamic force
+    (or its generalized force): ``flat + k (pronated - flat)``, where ``flat`` is the same
+    wing's force with no pronation. The pronation is what makes the thrust (the paper, II.C;
+    a symmetric stroke makes none), so ``k`` scales the load cell's mean thrust exactly: 0 is
+    a wing flapping without pronating, 1 the model as fitted. A float 1 returns ``pronated``
+    itself (the model's expressions as they were)."""
+    if isinstance(thrust_scale, int | float) and thrust_scale == 1.0:
+        return pronated
+    return flat + thrust_scale * (pronated - flat)

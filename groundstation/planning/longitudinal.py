@@ -21,18 +21,27 @@ enough to call at 1 kHz from Python, and reusable symbolically by the planner.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 
 from groundstation.planning import aero
-from groundstation.planning.kinematics import b2_geometry
+from groundstation.planning.kinematics import Plate, b2_geometry
 from groundstation.planning.lagrangian import derive, rot_y
 from groundstation.planning.params import B2Params
 
 COORDINATES: tuple[str, ...] = ("q_y", "p_x", "p_z", "q_FL", "q_PS", "q_DV")
 UNACTUATED: tuple[int, ...] = (0, 1, 2)
 ACTUATED: tuple[int, ...] = (3, 4, 5)
+#: The aerodynamic scale factors (``[aero]`` keys), in the order of ``full_accel_scaled``'s k.
+SCALES: tuple[str, ...] = ("thrust_scale", "lift_scale", "drag_scale")
+
+
+def scale_values(params: B2Params) -> list[float]:
+    """``params``' aerodynamic scale factors in :data:`SCALES` order."""
+    return [float(getattr(params.aero, name)) for name in SCALES]
 
 
 @dataclass(frozen=True)
@@ -47,7 +56,11 @@ class LongitudinalModel:
     * ``inverse(q, qd, qdd) -> u``: joint torques that produce ``qdd`` (actuated rows; the
       unactuated rows are the residual and vanish on consistent accelerations);
     * ``energy(q, qd) -> [T, V]``; ``points(q) -> [p_qc right, left, tail, CoM of the robot]``
-      (3x4 world positions); ``plate_forces(q, qd) -> [F right, left, tail]`` (3x3 world).
+      (3x4 world positions); ``plate_forces(q, qd) -> [F right, left, tail]`` (3x3 world);
+    * ``full_accel_scaled(q, qd, qdd_a, k) -> qdd_u``: ``full_accel`` with the aerodynamic
+      scale factors ``k = [thrust, lift, drag]`` (:data:`SCALES`, ``[aero]``) as an input, what
+      the flight-log fit (``groundstation.fit``) estimates; every other function has them at
+      the values of ``params``.
     """
 
     params: B2Params
@@ -61,6 +74,7 @@ class LongitudinalModel:
     energy: ca.Function
     points: ca.Function
     plate_forces: ca.Function
+    full_accel_scaled: ca.Function
 
 
 def build_model(params: B2Params, *, aerodynamics: bool = True) -> LongitudinalModel:
@@ -72,32 +86,58 @@ def build_model(params: B2Params, *, aerodynamics: bool = True) -> LongitudinalM
     geo = b2_geometry(params, R_b, p_b, flap=q[3], pronation=q[4], tail=q[5])
     el = derive(geo.bodies, q, qd, params.environment.gravity_ms2)
 
-    forces = []
-    gamma = ca.SX.zeros(6)
-    for plate in geo.plates:
-        J = ca.jacobian(plate.quarter_chord, q)
-        v = J @ qd
-        F = aero.plate_force(
-            v,
-            plate.chord_axis,
-            plate.normal,
-            area=float(plate.area),
-            rho=params.environment.rho_kgm3,
-            factor=plate.factor,
-            speed_eps=params.aero.speed_epsilon_ms,
-            sign_eps=params.aero.sign_epsilon,
-        )
-        forces.append(F)
-        if aerodynamics:
-            gamma += J.T @ F
+    # flat (unpronated) wings: what the thrust amplitude blends from (aero.thrust_blend)
+    flat = b2_geometry(params, R_b, p_b, flap=q[3], pronation=ca.SX(0.0), tail=q[5]).plates
 
+    def aerodynamic(scales: Sequence[Any]) -> tuple[ca.SX, list[ca.SX]]:
+        """``(Gamma, [F right, left, tail])`` with the scale factors ``[thrust, lift, drag]``
+        (floats: the model's own; symbols: the fit's)."""
+        thrust, lift, drag = scales
+
+        def force(plate: Plate) -> tuple[ca.SX, ca.SX]:
+            J = ca.jacobian(plate.quarter_chord, q)
+            F = aero.plate_force(
+                J @ qd,
+                plate.chord_axis,
+                plate.normal,
+                area=float(plate.area),
+                rho=params.environment.rho_kgm3,
+                factor=plate.factor,
+                speed_eps=params.aero.speed_epsilon_ms,
+                sign_eps=params.aero.sign_epsilon,
+                lift_scale=lift,
+                drag_scale=drag,
+            )
+            return J, F
+
+        gamma = ca.SX.zeros(6)
+        forces = []
+        for plate, plate_flat in zip(geo.plates, flat, strict=True):
+            J, F = force(plate)
+            g = J.T @ F
+            if plate.name != "tail":
+                J0, F0 = force(plate_flat)
+                g = aero.thrust_blend(g, J0.T @ F0, thrust)
+                F = aero.thrust_blend(F, F0, thrust)
+            forces.append(F)
+            if aerodynamics:
+                gamma += g
+        return gamma, forces
+
+    gamma, forces = aerodynamic(scale_values(params))
     D, h = el.D, el.h
+    ia, iu = list(ACTUATED), list(UNACTUATED)
+    qdd_a = ca.SX.sym("qdd_a", 3)
+    k = ca.SX.sym("k", len(SCALES))
+    gamma_k, _ = aerodynamic([k[i] for i in range(len(SCALES))])
+    qdd_u_k = ca.solve(D[iu, iu], gamma_k[iu] - h[iu] - D[iu, ia] @ qdd_a)
+    full_accel_scaled = ca.Function(
+        "full_accel_scaled", [q, qd, qdd_a, k], [qdd_u_k], ["q", "qd", "qdd_a", "k"], ["qdd_u"]
+    )
+
     u = ca.SX.sym("u", 3)
     B = ca.vertcat(ca.DM.zeros(3, 3), ca.DM.eye(3))
     qdd = ca.solve(D, B @ u + gamma - h)
-
-    ia, iu = list(ACTUATED), list(UNACTUATED)
-    qdd_a = ca.SX.sym("qdd_a", 3)
     rhs = gamma[iu] - h[iu] - D[iu, ia] @ qdd_a
     qdd_u = ca.solve(D[iu, iu], rhs)
     qdd_full = ca.SX.sym("qdd", 6)
@@ -124,4 +164,5 @@ def build_model(params: B2Params, *, aerodynamics: bool = True) -> LongitudinalM
         energy=fn("energy", [q, qd], [ca.vertcat(el.kinetic, el.potential)], ["q", "qd"], ["TV"]),
         points=fn("points", [q], [points], ["q"], ["points"]),
         plate_forces=fn("plate_forces", [q, qd], [ca.horzcat(*forces)], ["q", "qd"], ["F"]),
+        full_accel_scaled=full_accel_scaled,
     )

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from groundstation.planning import aero
+from groundstation.planning.kinematics import Plate
 from groundstation.planning.kinematics3d import FoldingWing, b2_geometry_3d
 from groundstation.planning.lagrangian import (
     RigidBody,
@@ -73,7 +74,12 @@ class Model3D:
       contain no joint torque; zero on consistent accelerations (the implicit dynamics);
     * ``inverse(q, qd, qdd) -> tau`` (12): ``D qdd + h - Gamma`` (actuated rows: joint torques);
     * ``energy(q, qd) -> [T, V]``; ``points(q) -> [p_qc right, left, tail, robot CoM]`` (3x4);
-      ``plate_forces(q, qd) -> [F right, left, tail]`` (3x3, world frame).
+      ``plate_forces(q, qd) -> [F right, left, tail]`` (3x3, world frame);
+    * ``gamma_parts(q, qd) -> (Gamma of both wings, Gamma of the tail)``: eq. 4 per group,
+      whose sum is ``gamma`` (zero without aerodynamics), so a plant can scale each group.
+
+    The ``[aero]`` scale factors (thrust amplitude, lift and drag) are those of ``params``,
+    applied as in the longitudinal model (``aero.thrust_blend``, ``aero.plate_force``).
     """
 
     params: B2Params
@@ -86,6 +92,7 @@ class Model3D:
     energy: ca.Function
     points: ca.Function
     plate_forces: ca.Function
+    gamma_parts: ca.Function
 
 
 def _add_folding_wing(
@@ -128,9 +135,12 @@ def build_model3d(params: B2Params, *, aerodynamics: bool = True) -> Model3D:
         D, h, kinetic = D + dD, h + dh, kinetic + dT
     D = 0.5 * (D + D.T)
 
-    forces = []
-    gamma = ca.SX.zeros(N)
-    for plate in geo.plates:
+    flat = b2_geometry_3d(
+        params, R_b, p_b, flap=q[6], pronation=ca.SX(0.0), tail=q[8], tail_rot=q[9],
+        fold_r=q[10], fold_l=q[11],
+    ).plates  # fmt: skip
+
+    def force(plate: Plate) -> tuple[ca.SX, ca.SX]:
         J = ca.jacobian(plate.quarter_chord, q)
         unit = aero.plate_force(
             J @ qd,
@@ -141,11 +151,32 @@ def build_model3d(params: B2Params, *, aerodynamics: bool = True) -> Model3D:
             factor=plate.factor,
             speed_eps=params.aero.speed_epsilon_ms,
             sign_eps=params.aero.sign_epsilon,
+            lift_scale=params.aero.lift_scale,
+            drag_scale=params.aero.drag_scale,
         )
-        F = plate.area * unit  # the force is linear in the (fold-dependent) area
+        return J, plate.area * unit  # the force is linear in the (fold-dependent) area
+
+    forces = []
+    gamma_wings = ca.SX.zeros(N)
+    gamma_tail = ca.SX.zeros(N)
+    thrust = params.aero.thrust_scale
+    for plate, plate_flat in zip(geo.plates, flat, strict=True):
+        J, F = force(plate)
+        if plate.name == "tail":
+            forces.append(F)
+            gamma_tail += J.T @ F
+            continue
+        g = J.T @ F
+        if thrust != 1.0:  # the thrust amplitude (aero.thrust_blend), as the 2D model has it
+            J0, F0 = force(plate_flat)
+            g = aero.thrust_blend(g, J0.T @ F0, thrust)
+            F = aero.thrust_blend(F, F0, thrust)
         forces.append(F)
-        if aerodynamics:
-            gamma += J.T @ F
+        gamma_wings += g
+    if not aerodynamics:
+        gamma_wings = ca.SX.zeros(N)
+        gamma_tail = ca.SX.zeros(N)
+    gamma = gamma_wings + gamma_tail
 
     qdd = ca.SX.sym("qdd", N)
     tau = D @ qdd + h - gamma
@@ -173,4 +204,7 @@ def build_model3d(params: B2Params, *, aerodynamics: bool = True) -> Model3D:
         energy=fn("energy3d", [q, qd], [ca.vertcat(kinetic, el.potential)], ["q", "qd"], ["TV"]),
         points=fn("points3d", [q], [points], ["q"], ["points"]),
         plate_forces=fn("plate_forces3d", [q, qd], [ca.horzcat(*forces)], ["q", "qd"], ["F"]),
+        gamma_parts=ca.Function(
+            "gamma_parts3d", [q, qd], [gamma_wings, gamma_tail], ["q", "qd"], ["wings", "tail"]
+        ),
     )

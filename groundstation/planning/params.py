@@ -29,6 +29,8 @@ from typing import Any
 from groundstation.errors import ParameterError
 
 DEFAULT_FILE = Path(__file__).with_name("b2_params.toml")
+#: The model parameters ``b2gs fit-model`` can estimate (``[aero]`` keys, bounds in ``[fit]``).
+FIT_PARAMETERS: tuple[str, ...] = ("thrust_scale", "lift_scale", "drag_scale")
 
 Check = Callable[[float], bool]
 POSITIVE: tuple[str, Check] = ("must be > 0", lambda v: v > 0)
@@ -160,6 +162,65 @@ class Aero:
         "numerical: width d of the smooth sign tanh(x/d) folding the angle of attack at 0 "
         "and +-90 deg (the lift jump C_L(0) = 0.027 is spread over about +-2 deg)",
     )
+    thrust_scale: float = _p(
+        1.0,
+        "the thrust amplitude: scale on the wings' aerodynamic force along the body x axis "
+        "(the load cell's axis; 1 = the model as the load-cell fit left it); b2gs fit-model",
+    )
+    lift_scale: float = _p(
+        1.0, "scale on the lift coefficient C_L of every plate (1 = Dickinson's fit); fit-model"
+    )
+    drag_scale: float = _p(
+        1.0, "scale on the drag coefficient C_D of every plate (1 = Dickinson's fit); fit-model"
+    )
+
+
+@dataclass(frozen=True)
+class Servo:
+    """The hindlimb servos (one per hindlimb): a position loop whose speed saturates, driving
+    a fast speed lag (``groundstation.hil.servo``). The plant flies it and the fit replays the
+    logged commands through it; the paper does not name its servos."""
+
+    rate_max_rads: float = _p(
+        math.radians(60.0) / 0.10,
+        "assumed: the usual micro-servo datasheet figure, 0.10 s per 60 deg (at 4.8-6 V)",
+    )
+    tau_pos_s: float = _p(
+        0.020, "assumed: small-signal lag of an analog micro servo (one 20 ms PWM frame)"
+    )
+    tau_vel_s: float = _p(
+        0.002, "assumed: motor and gear speed lag (keeps the tail rate continuous)"
+    )
+
+
+@dataclass(frozen=True)
+class Motor:
+    """The flapping motor (BLDC, gearbox, crank): the flapping frequency follows the throttle
+    as a critically damped second-order lag (``groundstation.hil.servo``)."""
+
+    tau_s: float = _p(
+        0.030, "assumed: about 90 % of full flapping speed within 0.12 s of a throttle step"
+    )
+    deadband: float = field(
+        default=0.02,
+        metadata={
+            "doc": "assumed: ESC dead band, below this throttle (0..1) the motor is off",
+            "check": ("must be within [0, 1)", lambda v: 0.0 <= v < 1.0),
+        },
+    )
+
+
+@dataclass(frozen=True)
+class Fit:
+    """Bounds of the parameters ``b2gs fit-model`` estimates from flights (a value outside
+    is not physical for B2; a fit that ends on one says so)."""
+
+    thrust_scale_min: float = _p(0.5, "assumed: half the load-cell thrust")
+    thrust_scale_max: float = _p(2.0, "assumed: twice the load-cell thrust")
+    lift_scale_min: float = _p(0.5, "assumed: half Dickinson's lift")
+    lift_scale_max: float = _p(2.0, "assumed: twice Dickinson's lift")
+    drag_scale_min: float = _p(0.5, "assumed: half Dickinson's drag")
+    drag_scale_max: float = _p(2.0, "assumed: twice Dickinson's drag")
 
 
 @dataclass(frozen=True)
@@ -238,6 +299,9 @@ class B2Params:
     fold: Fold = field(default_factory=Fold)
     tail_rotation: TailRotation = field(default_factory=TailRotation)
     turn: Turn = field(default_factory=Turn)
+    servo: Servo = field(default_factory=Servo)
+    motor: Motor = field(default_factory=Motor)
+    fit: Fit = field(default_factory=Fit)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -297,6 +361,13 @@ def validate(params: B2Params) -> None:
         raise ParameterError(f"turn.tf_min_s ({tu.tf_min_s}) must be below turn.tf_max_s")
     if not b.tail_min_deg <= 0.0 <= b.tail_max_deg:
         raise ParameterError("bounds.tail_min_deg..tail_max_deg must contain 0 (launch tail)")
+    for name in FIT_PARAMETERS:
+        lo, hi = getattr(params.fit, f"{name}_min"), getattr(params.fit, f"{name}_max")
+        value = getattr(params.aero, name)
+        if not lo < hi:
+            raise ParameterError(f"fit.{name}_min ({lo}) must be below fit.{name}_max ({hi})")
+        if not lo <= value <= hi:
+            raise ParameterError(f"aero.{name} ({value}) must be within fit.{name}_min..max")
     if b.tf_min_s < params.flap_period_s:
         raise ParameterError(
             f"bounds.tf_min_s ({b.tf_min_s}) must cover one flap cycle ({params.flap_period_s:g} s)"
