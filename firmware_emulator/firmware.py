@@ -42,12 +42,14 @@ from firmware_emulator.hil_io import HilInput, HilSample, actuator_fields
 from firmware_emulator.mavlink import Dialect, Frame, Parser, Serializer
 from firmware_emulator.services import SEV_ERROR, SEV_INFO, SEV_WARNING, Out, statustexts
 from firmware_emulator.services.commands import CommandService
+from firmware_emulator.services.flightlog import FlightLogger
 from firmware_emulator.services.ftp_server import FtpServer
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
 from firmware_emulator.services.telemetry import B2_CONTROL, B2_LATERAL, TelemetryScheduler
 from firmware_emulator.services.telemetry_msgs import (
+    FLIGHT_SW_VERSION,
     build_stream,
     control_fields,
     lateral_fields,
@@ -138,6 +140,13 @@ class Firmware:
         if old_ftp is not None:
             old_ftp.close()  # a reboot closes the open session's file
         self.ftp = FtpServer(self.flash)
+        old_log = getattr(self, "flightlog", None)
+        if old_log is not None:  # a reboot writes out the flight being recorded
+            self._send_all(old_log.close())
+        self.flightlog = FlightLogger(
+            self.flash, self.params, self.refstore, self.cfg.sysid, self.cfg.compid,
+            FLIGHT_SW_VERSION,
+        )  # fmt: skip
         self.commands = CommandService(self)
         self.sched = TelemetryScheduler(
             self.dialect, self.cfg.telem_baud, TICK_US, self.signing.config is not None
@@ -320,6 +329,7 @@ class Firmware:
         for mid in self.sched.due(now):
             self._send_stream(mid)
         self._check_board_faults()
+        self._send_all(self.flightlog.service())  # the flight log's flash writes
         if self.signing.config is not None:
             self.signing.config.advance_from_board_clock(now)
             self.signing.save_periodically(now)
@@ -367,6 +377,7 @@ class Firmware:
             self.core_cfg, self.core_state, inp, self.refstore.active
         )
         self.last_out = out
+        self.flightlog.record(self.clock.now_us, self.core_state, out, s)  # RAM only
         self.pwm.write_ccr(
             out.ccr_left, out.ccr_right, out.ccr_throttle, out.ccr_fold_r, out.ccr_fold_l
         )
@@ -463,4 +474,5 @@ class Firmware:
     def shutdown(self) -> None:
         """Stop cleanly: close the FTP session, persist the signing timestamp."""
         self.ftp.close()
+        self.flightlog.close()
         self.signing.save()

@@ -89,9 +89,11 @@ class HilInput:
         else:
             roll = pitch = yaw = math.nan  # convert_sensors marks the sample not fresh
         p_hpa = s["abs_pressure"]
+        sensor = convert_sensors(pitch, s["ygyro"], s["xacc"], p_hpa, roll, s["xgyro"], yaw,
+                                 s["zgyro"], s["yacc"], s["zacc"])  # fmt: skip
         return HilSample(
             t,
-            convert_sensors(pitch, s["ygyro"], s["xacc"], p_hpa, roll, s["xgyro"], yaw, s["zgyro"]),
+            sensor,
             roll,
             pitch,
             yaw,

@@ -119,6 +119,9 @@ REF_DIR = "/ref"
 STAGED_PATH = "/ref/staged.b2r"
 #: The active reference table; changed only by activation, never by FTP.
 ACTIVE_PATH = "/ref/active.b2r"
+#: The on-board flight logs, one ``.b2l`` file per flight (``protocols.flightlog``); read
+#: by FTP, written only by the flight computer.
+LOG_DIR = "/log"
 #: The signing key: never readable over FTP.
 SIGNING_PATH = "/signing.bin"
 #: The flight computer's reference store (the RAM copy of the active table, and the bound of

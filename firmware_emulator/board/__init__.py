@@ -24,6 +24,11 @@ SRAM_BYTES = 192 * 1024
 #: sum of every file's size there, bytes, and how many files and directories it may hold.
 REF_PARTITION_BYTES = 256 * 1024
 REF_PARTITION_ENTRIES = 32
+#: The flash partition of the flight logs (``/log/``: four 128 KB sectors), bytes.
+LOG_PARTITION_BYTES = 512 * 1024
+#: RAM of the flight logger: 0.5 s of ARMED ticks before the trigger and three 1,000-byte
+#: write blocks (``services/flightlog.py``).
+LOG_RAM_BYTES = 8000
 #: DMA circular RX buffer of each UART, bytes.
 UART_RX_DMA_BYTES = 512
 #: Bounded TX queue of the telemetry UART, bytes.
@@ -45,6 +50,7 @@ RAM_BUDGET: dict[str, int] = {
     "parameter RAM copy (64 x 24 B)": 64 * 24,
     "control core state (PD, filter window <= 64, trigger, SM)": 1024,
     "signing key + link timestamps": 256,
+    "flight log: pre-trigger ring + write blocks": LOG_RAM_BYTES,
     "heap / .bss / .data slack": 0,  # filled below
 }
 RAM_BUDGET["heap / .bss / .data slack"] = SRAM_BYTES - sum(RAM_BUDGET.values())

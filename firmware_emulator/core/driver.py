@@ -17,7 +17,12 @@ roll           HIL_STATE_QUATERNION         rad         Q16.16
 roll_rate      HIL_SENSOR.xgyro             rad/s       Q16.16
 yaw            HIL_STATE_QUATERNION         rad         Q16.16 (+-pi)
 yaw_rate       HIL_SENSOR.zgyro             rad/s       Q16.16
+acc_y, acc_z   HIL_SENSOR.yacc, zacc        m/s^2       Q16.16 (flight log only)
 =============  ===========================  ==========  ===================
+
+``acc_y`` and ``acc_z`` are converted for the flight log (``services/flightlog.py``); the
+control path does not read them, so they take no part in freshness: a non-finite one is
+recorded as 0.
 
 Pitch from the attitude quaternion (w, x, y, z; FRD body to NED) is what the VN-100
 computes internally and reports as a float; :func:`vn100_pitch` does that in float64 and the
@@ -49,6 +54,8 @@ class SensorSample:
     roll_rate: int = 0
     yaw: int = 0
     yaw_rate: int = 0
+    acc_y: int = 0
+    acc_z: int = 0
 
 
 def vn100_pitch(quaternion: Sequence[float]) -> float:
@@ -67,11 +74,14 @@ def convert_sensors(  # noqa: PLR0917
     xgyro: float = 0.0,
     yaw_rad: float = 0.0,
     zgyro: float = 0.0,
+    yacc: float = 0.0,
+    zacc: float = 0.0,
 ) -> SensorSample:
     """Convert one HIL sample at the driver edge (C semantics, see module doc)."""
     vals = (pitch_rad, ygyro, xacc, abs_pressure_hpa, roll_rad, xgyro, yaw_rad, zgyro)
     if not all(math.isfinite(v) for v in vals):
         return SensorSample(False)
+    log_only = [f32_to_q(v, Q16) if math.isfinite(v) else 0 for v in (yacc, zacc)]
     return SensorSample(
         True,
         f32_to_q(pitch_rad, Q16),
@@ -82,4 +92,5 @@ def convert_sensors(  # noqa: PLR0917
         f32_to_q(xgyro, Q16),
         f32_to_q(yaw_rad, Q16),
         f32_to_q(zgyro, Q16),
+        *log_only,
     )

@@ -227,19 +227,26 @@ def fly(
     plant: Plant | Plant3D | None = None,
     on_started: Callable[[FcProcess], None] | None = None,
     on_tick: Callable[[TickRecord], None] | None = None,
+    flash_dir: str | Path | None = None,
 ) -> FlightResult:
     """Fly ``ref`` once in HIL (see the module docstring); raises HilError on failures.
 
     ``on_started(fc)`` is called once ``b2fc`` is ready and ``on_tick(record)`` after every
-    tick (the terminal UI's live view, tests that interfere with a flight).
+    tick (the terminal UI's live view, tests that interfere with a flight). ``flash_dir``
+    keeps the flight computer's flash (its on-board flight log in ``log/``) there instead of
+    in a throwaway directory.
     """
     cfg = cfg or FlightConfig()
     plant = plant or plant_for(ref, cfg.integrator)
     fl = _Flight(ref, cfg, plant)
     total0 = time.perf_counter()
     with ExitStack() as stack:
-        flash = stack.enter_context(
-            tempfile.TemporaryDirectory(prefix="b2fc-flash-", dir=_scratch_dir())
+        flash = (
+            str(flash_dir)
+            if flash_dir is not None
+            else stack.enter_context(
+                tempfile.TemporaryDirectory(prefix="b2fc-flash-", dir=_scratch_dir())
+            )
         )
         fc = stack.enter_context(FcProcess(flash, command=list(cfg.b2fc) if cfg.b2fc else None))
         recorder = None
