@@ -1,5 +1,8 @@
 """Export a ``.tlog`` to per-message tables in SI units: CSV, Parquet or MAT.
 
+An on-board flight log (``.b2l``, recognized by its magic; :mod:`.flightlog`) exports the
+same way, as the tables ``FLIGHT_LOG``, ``FLIGHT_LOG_HEADER`` and ``FLIGHT_LOG_PARAMS``.
+
 Layout (documented in docs/link.md): one table per message type, rows in log order, with
 
 * ``time_s``: log time of the record (seconds since the Unix epoch, or since the virtual
@@ -49,6 +52,7 @@ from groundstation.fileio import (
     atomic_path,
     check_output,
     check_output_directory,
+    read_input,
     shown,
 )
 from groundstation.link.messages import (
@@ -59,6 +63,11 @@ from groundstation.link.messages import (
     ParamValue,
     ServoOutputRaw,
     SetupSigning,
+)
+from groundstation.telemetry.flightlog import (
+    decode_flight_log,
+    flight_log_tables,
+    is_flight_log,
 )
 from groundstation.telemetry.tlog import ReadReport, read_frames
 from protocols.ftp import FtpPayload
@@ -217,7 +226,7 @@ def _plan_target(log: str | Path, fmt: str, out: str | Path, *, force: bool = Fa
         if fmt == "mat" and suffix != ".mat":
             raise OutputError(f"a MAT export is one file: name it FILE.mat, not {shown(path)}")
         return _Target(fmt, check_output(path, force=force, inputs=[log]), directory=False)
-    if suffix in (".parquet", ".csv", ".mat", ".zip", ".tlog"):
+    if suffix in (".parquet", ".csv", ".mat", ".zip", ".tlog", ".b2l"):
         raise OutputError(
             f"a {fmt} export is a directory with one {_DIRECTORY_WRITERS[fmt][1]} file per "
             f"message type (docs/link.md); name a directory, not {shown(path)}"
@@ -247,6 +256,18 @@ def export(
     empty or nothing in it decodes (InputError)."""
     target = _plan_target(log, fmt, out, force=force)
     report = ReadReport()
+    head = read_input(log, what="log")
+    if is_flight_log(head):  # an on-board log (.b2l) downloaded from the flight computer
+        flight = decode_flight_log(head, f"flight log {shown(log)}")
+        report.records, report.truncated_bytes = len(flight), flight.trailing_bytes
+        report.undecodable = flight.bad_records
+        tables = {}
+        for name, columns in flight_log_tables(flight).items():
+            tables[name] = Table(name, columns, len(next(iter(columns.values()))))
+        if not len(flight):
+            raise InputError(f"flight log {shown(log)}: no whole record; nothing exported")
+        _write_tables(tables, target)
+        return tables, report
     tables = load_tables(log, report)
     if not tables:
         raise InputError(f"log {shown(log)}: {_nothing_decoded(report)}; nothing exported")
