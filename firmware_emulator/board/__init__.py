@@ -29,6 +29,9 @@ LOG_PARTITION_BYTES = 512 * 1024
 #: RAM of the flight logger: 0.5 s of ARMED ticks before the trigger and three 1,000-byte
 #: write blocks (``services/flightlog.py``).
 LOG_RAM_BYTES = 8000
+#: The FTP server: its request and reply buffers, the open session, a burst, the resend
+#: cache (``services/ftp``, ``RAM_BYTES`` there itemises it).
+FTP_RAM_BYTES = 2 * 1024
 #: DMA circular RX buffer of each UART, bytes.
 UART_RX_DMA_BYTES = 512
 #: Bounded TX queue of the telemetry UART, bytes.
@@ -41,7 +44,7 @@ RAM_BUDGET: dict[str, int] = {
     "main stack (MSP)": 8 * 1024,
     "interrupt stack headroom": 4 * 1024,
     "reference store (active table)": REF_STORE_BYTES,
-    "FTP session: write window + last reply": 2 * 1024,
+    "FTP: session, burst, request/reply buffers, 4 senders' last replies": FTP_RAM_BYTES,
     "telemetry UART RX DMA ring": UART_RX_DMA_BYTES,
     "HIL UART RX DMA ring": UART_RX_DMA_BYTES,
     "telemetry UART TX queue": TELEM_TX_QUEUE_BYTES,
