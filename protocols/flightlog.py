@@ -88,6 +88,10 @@ import numpy as np
 
 from protocols.errors import ProtocolError
 
+#: What a log holds: the ARMED ticks of this long before the launch trigger, then every tick
+#: to this long after the flight computer reached DONE or ABORT, when the file is complete.
+PRETRIGGER_S = 0.5
+POST_S = 1.0
 MAGIC = b"B2LG"
 VERSION = 1
 SUFFIX = ".b2l"

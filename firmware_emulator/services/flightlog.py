@@ -50,6 +50,8 @@ from protocols.flightlog import (
     FLAG_LATERAL,
     FLAG_SATURATED,
     PARAM_INT32,
+    POST_S,
+    PRETRIGGER_S,
     RECORD,
     FlightLogError,
     Param,
@@ -59,12 +61,13 @@ from protocols.flightlog import (
     flight_of,
     log_name,
 )
+from protocols.hil import TICK_US
 from protocols.wire import LOG_DIR, FcState, MavSeverity
 
-#: ARMED ticks kept before the trigger (0.5 s: the hold and the throw).
-PRETRIGGER_TICKS = 50
-#: Ticks recorded after DONE / ABORT (1 s).
-POST_TICKS = 100
+#: ARMED ticks kept before the trigger (the hold and the throw), and ticks recorded after
+#: DONE / ABORT: the log's contract (``protocols.flightlog``) at the 100 Hz control rate.
+PRETRIGGER_TICKS = round(PRETRIGGER_S * 1e6 / TICK_US)
+POST_TICKS = round(POST_S * 1e6 / TICK_US)
 #: Records per flash write (100 ms of flight, 1,000 bytes).
 BLOCK_RECORDS = 10
 #: Whole blocks that may wait in RAM for the flash.
@@ -127,7 +130,11 @@ class FlightLogger:
         """``(next flight number, flights dropped so far)`` from the logs in flash."""
         try:
             entries = self.flash.listdir(LOG_DIR)
-        except FileNotFoundError:
+        except FileNotFoundError:  # a new flash: the directory exists from now on, so a
+            try:  # ground station listing it before the first flight sees it empty
+                self.flash.mkdir(LOG_DIR)
+            except OSError as exc:
+                self._fail(f"making {LOG_DIR}", exc)
             return 0, 0
         except OSError as exc:
             self._fail("listing the logs", exc)

@@ -26,6 +26,7 @@ from groundstation.cli import (
     dialect,
     flight,
     hil,
+    logs,
     params,
     plan,
     ref,
@@ -38,7 +39,9 @@ from groundstation.errors import B2Error
 from protocols.errors import DialectError, ProtocolError
 
 #: Command groups, in the order ``b2gs --help`` lists them.
-COMMAND_GROUPS = (dialect, plan, upload, ref, params, flight, signing, telemetry, hil, tui)
+COMMAND_GROUPS = (
+    dialect, plan, upload, ref, params, flight, signing, telemetry, logs, hil, tui,
+)  # fmt: skip
 
 #: What the top-level handler turns into one line: the project's errors, nothing broader.
 EXPECTED_ERRORS = (B2Error, ProtocolError, DialectError)

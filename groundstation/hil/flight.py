@@ -32,6 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.errors import HilError
+from groundstation.fileio import write_atomic
+from groundstation.hil import onboard_log
 from groundstation.hil.analysis import LateralTracking, Tracking, lateral_tracking, tracking
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.ground import GroundSession, SyncLink, WaitHeartbeat
@@ -189,6 +191,7 @@ class _Flight:
         self.vehicle = Vehicle(plant, self.launch, hand_height_m=cfg.hand_height_m)
         self.armed_at: float | None = None
         self.trigger_s: float | None = None
+        self.flown = 0  # ticks of the flight itself
 
     def on_step_done(self, name: str, _result: object) -> None:
         if name == "arm":
@@ -228,13 +231,15 @@ def fly(
     on_started: Callable[[FcProcess], None] | None = None,
     on_tick: Callable[[TickRecord], None] | None = None,
     flash_dir: str | Path | None = None,
+    flight_log: str | Path | None = None,
 ) -> FlightResult:
     """Fly ``ref`` once in HIL (see the module docstring); raises HilError on failures.
 
     ``on_started(fc)`` is called once ``b2fc`` is ready and ``on_tick(record)`` after every
     tick (the terminal UI's live view, tests that interfere with a flight). ``flash_dir``
     keeps the flight computer's flash (its on-board flight log in ``log/``) there instead of
-    in a throwaway directory.
+    in a throwaway directory; ``flight_log`` downloads the flight computer's log of the
+    flight by FTP after it (:mod:`onboard_log`) and writes it there.
     """
     cfg = cfg or FlightConfig()
     plant = plant or plant_for(ref, cfg.integrator)
@@ -273,12 +278,15 @@ def fly(
                 if fl.trigger_s is None and rec.act.throttle > 0.0:
                     fl.trigger_s = rec.time_usec / 1e6 - driver.start_us / 1e6
                 outcome = fl.finished()
+            wall = time.perf_counter() - wall0
+            fl.flown = len(driver.records)
+            if flight_log is not None:  # ticks on, the vehicle on the floor or falling
+                write_atomic(flight_log, onboard_log.fetch(driver, session))
         except HilError as exc:
             code = fc.proc.poll() if fc.proc is not None else None
             tail = fc.stderr_tail(4)
             detail = f" (b2fc exit code {code})" if code is not None else ""
             raise HilError(f"{exc}{detail}{': ' + tail if tail else ''}") from exc
-        wall = time.perf_counter() - wall0
     times = (wall, time.perf_counter() - total0)
     return _result(fl, driver, session, outcome, times, plant, log_path)
 
@@ -292,7 +300,7 @@ def _result(  # noqa: PLR0917
     plant: Plant | Plant3D,
     log_path: str | Path | None,
 ) -> FlightResult:
-    recs = driver.records
+    recs = driver.records[: fl.flown]  # not the ticks of a download after the flight
     t = np.array([(r.time_usec - driver.start_us) / 1e6 for r in recs])
     tr = [r.sample.truth for r in recs]
     pitch = np.array([x.pitch for x in tr])

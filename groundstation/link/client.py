@@ -21,9 +21,17 @@ from groundstation.link.messages import B2FcStatus
 from groundstation.link.params import Param, ParamRead, ParamReadAll, ParamWrite
 from groundstation.link.service import run_service
 from groundstation.link.signing import setup_signing_message
-from protocols import b2r, dialect
+from protocols import b2r, dialect, flightlog
 from protocols.ftp import MAX_DATA, ListEntry
-from protocols.wire import REF_DIR, REF_STORE_BYTES, STAGED_PATH, B2Command, FcState, MavCmd
+from protocols.wire import (
+    LOG_DIR,
+    REF_DIR,
+    REF_STORE_BYTES,
+    STAGED_PATH,
+    B2Command,
+    FcState,
+    MavCmd,
+)
 
 #: How long B2_FC_STATUS (2 Hz) may take to show a table active after its activation.
 ACTIVATION_STATUS_TIMEOUT_S = 2.0
@@ -54,6 +62,15 @@ def validate_reference(data: bytes, source: str = "reference") -> b2r.ReferenceT
 
 
 _ARMED = frozenset(s for s in FcState if s.armed)
+
+
+@dataclass(frozen=True, slots=True)
+class FlightLogInfo:
+    """One on-board flight log as ``/log`` lists it."""
+
+    flight: int
+    path: str
+    size: int  # bytes
 
 
 class FlightComputer:
@@ -189,6 +206,22 @@ class FlightComputer:
         """The entries of a directory of the flight computer (skips left out)."""
         entries = run_service(self.conn, FtpList(path, **self._ftp_kw()))
         return [e for e in entries if e.kind != "S"]
+
+    def list_flight_logs(self) -> list[FlightLogInfo]:
+        """The on-board flight logs in ``/log`` (``protocols.flightlog``), oldest first."""
+        logs = []
+        for e in self.list_directory(LOG_DIR):
+            n = flightlog.flight_of(e.name)
+            if n is not None and not e.is_dir:
+                logs.append(FlightLogInfo(n, f"{LOG_DIR}/{e.name}", e.size))
+        return sorted(logs, key=lambda i: i.flight)
+
+    def download_flight_log(
+        self, flight: int, *, on_progress: Callable[[int, int], None] | None = None
+    ) -> DownloadResult:
+        """Flight ``flight``'s log by BurstReadFile, checked by CalcFileCRC32 (its content
+        is checked by whoever decodes it: ``protocols.flightlog.decode``)."""
+        return self.download(f"{LOG_DIR}/{flightlog.log_name(flight)}", on_progress=on_progress)
 
     def remove_file(self, path: str) -> None:
         run_service(self.conn, ftp.remove_file(path, **self._ftp_kw()))

@@ -10,7 +10,8 @@ Rules (``docs/firmware.md``, "MAVLink FTP"):
 * a path is UTF-8 without NUL inside (one trailing NUL is allowed, as ArduPilot's
   ``check_name_len``); ``..`` or a symlink leading out of the flash root is
   ``FailErrno``/``EACCES``, counted in ``traversal_refused``;
-* only ``/ref/`` and the ROM mount are readable (and listed, with the root): the parameters,
+* only ``/ref/``, ``/log/`` (the flight logs, ``services/flightlog.py``) and the ROM mount
+  are readable (and listed, with the root): the parameters,
   the signing key and anything else the firmware keeps at the root are ``FileProtected``, so
   no file added there later can leak;
 * only ``/ref/`` is writable (create, write, truncate, remove, rename, directories), and not
@@ -32,7 +33,7 @@ from dataclasses import dataclass
 from firmware_emulator.board import REF_PARTITION_BYTES, REF_PARTITION_ENTRIES, REF_STORE_BYTES
 from firmware_emulator.board.flash import FlashFile, FlashPathError, FlashStore
 from protocols.ftp import MAX_DATA, FtpError, ListEntry
-from protocols.wire import ACTIVE_PATH, REF_DIR, STAGED_PATH
+from protocols.wire import ACTIVE_PATH, LOG_DIR, REF_DIR, STAGED_PATH
 
 
 class Nak(Exception):
@@ -157,8 +158,15 @@ class FtpFiles:
             return []
         return parts
 
+    def _in_logs(self, path: str) -> bool:
+        """Under ``/log/`` (read-only: only the flight computer writes its logs)."""
+        parts = _parts(path)
+        return parts[:1] == [LOG_DIR[1:]] and not any(p.startswith(".") for p in parts)
+
     def check_readable(self, path: str) -> None:
-        if path not in self.rom and path not in self._rom_dirs and not self._in_ref(path):
+        if path in self.rom or path in self._rom_dirs or self._in_ref(path):
+            return
+        if not self._in_logs(path):
             raise self._refuse()
 
     def check_writable(self, path: str) -> None:
