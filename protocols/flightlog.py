@@ -256,13 +256,13 @@ def encode_record(values: Iterable[int]) -> bytes:
 
 def decode_header(data: bytes) -> Header:
     """The header of a log (raises :class:`FlightLogError` naming what is wrong)."""
+    if data[: len(MAGIC)] != MAGIC:
+        raise FlightLogError(f"not a B2 flight log (magic {bytes(data[:4])!r}, expected {MAGIC!r})")
     if len(data) < HEADER_FIXED.size + CRC.size:
         raise FlightLogError(f"flight log truncated: {len(data)} bytes, no whole header")
-    (magic, version, size, record_size, tick_us, flight, dropped, start_us, vehicle,
+    (_magic, version, size, record_size, tick_us, flight, dropped, start_us, vehicle,
      firmware, sw_version, sysid, compid, n_params, ref_id, ref_n,
      ref_period) = HEADER_FIXED.unpack_from(data)  # fmt: skip
-    if magic != MAGIC:
-        raise FlightLogError(f"not a B2 flight log (magic {magic!r}, expected {MAGIC!r})")
     if version != VERSION:
         raise FlightLogError(f"flight log version {version} (this reader knows {VERSION})")
     if size != HEADER_FIXED.size + PARAM.size * n_params + CRC.size:

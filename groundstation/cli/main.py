@@ -24,6 +24,7 @@ from typing import NoReturn
 
 from groundstation.cli import (
     dialect,
+    fit,
     flight,
     hil,
     logs,
@@ -40,7 +41,7 @@ from protocols.errors import DialectError, ProtocolError
 
 #: Command groups, in the order ``b2gs --help`` lists them.
 COMMAND_GROUPS = (
-    dialect, plan, upload, ref, params, flight, signing, telemetry, logs, hil, tui,
+    dialect, plan, upload, ref, params, flight, signing, telemetry, logs, fit, hil, tui,
 )  # fmt: skip
 
 #: What the top-level handler turns into one line: the project's errors, nothing broader.
