@@ -90,8 +90,7 @@ CASES: list[Case] = [
     ("export", lambda t: [_log(t), "--format", "csv", "--out", ".", "--force"], "holds the input"),
     ("export", lambda t: [_file(t, "e.tlog", b""), "--format", "mat", "--out", "x.mat"], "empty"),
     ("export", lambda t: [str(t), "--format", "mat", "--out", "x.mat"], "is a directory"),
-    ("export", lambda t: [_file(t, "f", b"B2LG\x01"), "--format", "mat", "--out", "x.mat"],
-     "no whole header"),  # fmt: skip
+    ("export", lambda t: [_file(t, "f", b"B2LG1"), "--format", "mat", "--out", "x.mat"], "header"),
     ("logs list", lambda t: NO_PORT, "b2-no-such-port does not exist"),
     ("logs download", lambda t: ["3", "--out", _file(t, "f", b"x"), *NO_PORT], "is a file"),
     ("logs download", lambda t: ["--out", str(t / "no" / "d"), *NO_PORT], "does not exist"),

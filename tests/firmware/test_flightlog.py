@@ -283,8 +283,9 @@ def test_a_failing_flash_ends_the_recording_not_the_flight(
     plan = FaultPlan()
     plan.add(errno.ENOSPC, ops=[op], path=path, skip=skip, times=None)
     logger, _ = _logger(tmp_path, faults=plan)
-    texts = [logger.service()] + _fly(logger)  # no exception: the control loop went on
-    flat = [o.fields["text"] if hasattr(o, "fields") else o for ts in texts for o in ts]
+    boot = [o.fields["text"] for o in logger.service()]  # the scan's mkdir, at boot
+    texts = [boot, *_fly(logger)]  # no exception: the control loop went on
+    flat = [t for ts in texts for t in ts]
     assert any(b"flight log:" in t and b"No space left" in t for t in flat)
     assert logger.counters.write_errors >= 1 and {op} == {e[0] for e in plan.log}
     assert logger.counters.records < TICKS_ARMED + N_REF + POST_TICKS
