@@ -24,7 +24,14 @@ import numpy as np
 from groundstation.errors import InputError
 from groundstation.fit.model import commands
 from groundstation.hil.sensors import altitude_from_pressure
-from protocols.flightlog import FLAG_FRESH, PARAM_REAL32, VEHICLE, FlightLog, Header
+from protocols.flightlog import (
+    FLAG_FRESH,
+    FLAG_LATERAL,
+    PARAM_REAL32,
+    VEHICLE,
+    FlightLog,
+    Header,
+)
 from protocols.wire import FcState
 
 
@@ -130,6 +137,8 @@ def from_log(log: FlightLog, name: str, *, gravity: float = 9.81) -> FlightData:
             f"before the reference ended ({last - trigger + 1} of {h.ref_samples} ticks)"
         )
     window = slice(trigger, last + 1)
+    if np.any(rec["flags"][window] & FLAG_LATERAL):
+        raise InputError(f"{where}a banked turn (bank loop on); the fit's model is the launch's")
     if not np.all(rec["flags"][window] & FLAG_FRESH):
         stale = int(np.sum((rec["flags"][window] & FLAG_FRESH) == 0))
         raise InputError(f"{where}{stale} ticks of the flight without a fresh sensor sample")
