@@ -7,7 +7,7 @@ framing caps it at 239 / 266 = 0.898.
 
 * ``upload``: the ground station's sans-I/O client (``groundstation.link.ftp.FtpUpload``)
   against the flight computer's FTP server, parser and serializer over
-  ``protocols.vlink.DuplexLink`` on a virtual clock, clean and with byte faults.
+  ``groundstation.hil.line.DuplexLink`` on a virtual clock, clean and with byte faults.
 * ``download``: ``FtpDownload`` (BurstReadFile) against the whole flight computer in this
   process on a virtual clock (``bench/fw_rig.py``: UART pacing, TX queue, telemetry), on
   the ground (telemetry yields to the transfer) and flying (full telemetry: it keeps its
@@ -40,12 +40,12 @@ from bench.reliability.proc import FcChild
 from firmware_emulator.board.flash import FlashStore
 from firmware_emulator.mavlink import Dialect, Parser, Serializer
 from firmware_emulator.services.ftp import FtpServer
+from groundstation.hil.line import DuplexLink, FaultConfig, VirtualClock
 from groundstation.link.codec import MavCodec
 from groundstation.link.events import MessageEvent
 from groundstation.link.ftp import FtpDownload, FtpUpload
 from groundstation.telemetry.tlog import TlogWriter, read_frames
 from protocols import dialect
-from protocols.vlink import DuplexLink, FaultConfig, VirtualClock
 from protocols.wire import GCS_COMPID, GCS_SYSID, STAGED_PATH
 
 BAUD = 115200

@@ -44,6 +44,7 @@ from firmware_emulator.services import SEV_ERROR, SEV_INFO, SEV_WARNING, Out, st
 from firmware_emulator.services.commands import CommandService
 from firmware_emulator.services.flightlog import FlightLogger
 from firmware_emulator.services.ftp import FRAME_MAX_BYTES, FtpServer
+from firmware_emulator.services.param_metadata import ROM_FILES
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
@@ -146,7 +147,7 @@ class Firmware:
         old_ftp = getattr(self, "ftp", None)
         if old_ftp is not None:
             old_ftp.close()  # a reboot closes the open session's file
-        self.ftp = FtpServer(self.flash)
+        self.ftp = FtpServer(self.flash, rom=ROM_FILES)  # component metadata, read-only
         old_log = getattr(self, "flightlog", None)
         if old_log is not None:  # a reboot writes out the flight being recorded
             self._send_all(old_log.close())

@@ -49,7 +49,7 @@ from protocols.flightlog import (
     FLAG_FRESH,
     FLAG_LATERAL,
     FLAG_SATURATED,
-    PARAM_INT32,
+    PARAM_REAL32,
     POST_S,
     PRETRIGGER_S,
     RECORD,
@@ -249,7 +249,8 @@ class FlightLogger:
 
     def _header(self, flight: int, start_us: int) -> bytes:
         ref = self.refstore.active
-        params = [Param(name, PARAM_INT32, v) for name, v in self.params.values.items()]
+        # as the parameter protocol shows them: REAL32 in engineering units (param_table.py)
+        params = [Param(name, PARAM_REAL32, self.params.si(name)) for name in self.params.values]
         return encode_header(
             flight=flight,
             flights_dropped=self.counters.flights_dropped,

@@ -13,13 +13,20 @@ Bad input ends every command with one line on stderr naming the cause and a non-
 * Ctrl-C is ``interrupted``, exit 130.
 
 Nothing else is caught: any other exception is a bug and shows its traceback.
+
+The packages' log records of level INFO and up go to stderr while a command runs, one line
+each: among them the first-run steps that take seconds (generating the dialect's bindings,
+deriving and compiling the planner's functions, compiling the plant), each said when it
+starts.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import NoReturn
 
 from groundstation.cli import (
@@ -32,6 +39,7 @@ from groundstation.cli import (
     plan,
     ref,
     signing,
+    sweep,
     telemetry,
     tui,
     upload,
@@ -41,7 +49,7 @@ from protocols.errors import DialectError, ProtocolError
 
 #: Command groups, in the order ``b2gs --help`` lists them.
 COMMAND_GROUPS = (
-    dialect, plan, upload, ref, params, flight, signing, telemetry, logs, fit, hil, tui,
+    dialect, plan, upload, ref, params, flight, signing, telemetry, logs, fit, hil, sweep, tui,
 )  # fmt: skip
 
 #: What the top-level handler turns into one line: the project's errors, nothing broader.
@@ -66,6 +74,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class StderrHandler(logging.Handler):
+    """One line per record on the current ``sys.stderr``, looked up at each record (so a
+    Textual app that captures stderr while it runs also captures these, and a test's
+    captured stderr gets them)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(self.format(record) + "\n")
+            sys.stderr.flush()
+        except Exception:  # logging's own policy: report on stderr, do not raise
+            self.handleError(record)
+
+
+@contextlib.contextmanager
+def log_to_stderr(
+    packages: Sequence[str] = ("groundstation", "protocols", "firmware_emulator"),
+) -> Iterator[None]:
+    """While a command runs, the packages' INFO and higher records go to stderr."""
+    handler = StderrHandler()
+    loggers = [logging.getLogger(name) for name in packages]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.addHandler(handler)
+        lg.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.removeHandler(handler)
+            lg.setLevel(level)
+
+
 def one_line(exc: BaseException) -> str:
     """The error's message on one line (its lines joined by ``; ``)."""
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
@@ -76,7 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        code = args.func(args)
+        with log_to_stderr():
+            code = args.func(args)
     except EXPECTED_ERRORS as exc:
         print(f"b2gs {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 1

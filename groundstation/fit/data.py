@@ -94,11 +94,12 @@ def release_window(  # noqa: PLR0917
 
 
 def _trigger_threshold(header: Header) -> float:
-    """The flight computer's launch-trigger threshold (m/s^2) from the log's parameters."""
+    """The flight computer's launch-trigger threshold (m/s^2) from the log's parameters
+    (REAL32 in engineering units, as the parameter protocol has them)."""
     p = header.param("TRIG_ACC")
-    if p is None:
-        raise InputError("the log's header has no TRIG_ACC parameter (not a B2 flight log?)")
-    return p.value if p.type == PARAM_REAL32 else p.value / 65536.0  # INT32: Q16.16
+    if p is None or p.type != PARAM_REAL32:
+        raise InputError("the log's header has no REAL32 TRIG_ACC parameter (not B2's?)")
+    return p.value
 
 
 def from_log(log: FlightLog, name: str, *, gravity: float = 9.81) -> FlightData:

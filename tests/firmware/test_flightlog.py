@@ -30,6 +30,7 @@ from firmware_emulator.services.refstore import ReferenceStore
 from groundstation.errors import HilError
 from groundstation.hil.flight import FlightConfig, fly
 from groundstation.hil.plan_source import default_reference
+from groundstation.hil.session import HilSession
 from protocols import flightlog as fl
 from protocols.wire import FcState
 from tests.firmware_core.scenarios import N_REF, Event, launch_table, sensor_ticks
@@ -196,8 +197,9 @@ def test_a_flight_is_logged_from_the_hold_to_a_second_after_the_end(tmp_path: Pa
     h = log.header
     assert (h.ref_identity, h.ref_samples, h.sysid, h.sw_version) == (0x1234ABCD, N_REF, 1,
                                                                       0x000100FF)  # fmt: skip
-    p = h.param("TRIG_ACC")
-    assert p is not None and p.value == CoreConfig().trigger.threshold
+    p = h.param("TRIG_ACC")  # REAL32 in engineering units, as PARAM_VALUE has it
+    assert p is not None and p.type == fl.PARAM_REAL32
+    assert p.value == CoreConfig().trigger.threshold / 65536 == 15.0
     # what was logged is what the core computed: the FLYING ticks' servo pulses and errors
     flying = log.records[st == FcState.FLYING]
     assert flying["throttle"].min() == 2000 and log.records["throttle"][0] == 1000
@@ -291,27 +293,27 @@ def test_a_failing_flash_ends_the_recording_not_the_flight(
     assert logger.counters.records < TICKS_ARMED + N_REF + POST_TICKS
 
 
-def test_a_flight_computer_killed_mid_flight_leaves_its_log_readable(tmp_path: Path) -> None:
+def test_a_flight_computer_killed_mid_flight_leaves_its_log_readable() -> None:
     """A real b2fc, SIGKILLed 0.4 s after the trigger: the log in its flash has a valid
     header and every record that reached flash, contiguous from the hold, up to at most one
-    write block (0.1 s) and the RAM ring before the kill."""
-    pid: list[int] = []
+    write block (0.1 s) before the kill (the block in RAM is what a crash loses)."""
     killed_at: list[float] = []
     trigger: list[int] = []
+    with HilSession() as session:
+        assert session.fc is not None and session.fc.proc is not None
+        pid, flash = session.fc.proc.pid, session.fc.flash_dir
 
-    def on_tick(rec) -> None:
-        if not trigger and rec.act.throttle > 0:
-            trigger.append(rec.time_usec)
-        if trigger and not killed_at and rec.time_usec >= trigger[0] + 400_000:
-            os.kill(pid[0], signal.SIGKILL)
-            killed_at.append(rec.time_usec / 1e6)
+        def on_tick(rec) -> None:
+            if not trigger and rec.act.throttle > 0:
+                trigger.append(rec.time_usec)
+            if trigger and not killed_at and rec.time_usec >= trigger[0] + 400_000:
+                os.kill(pid, signal.SIGKILL)
+                killed_at.append(rec.time_usec / 1e6)
 
-    flash = tmp_path / "flash"
-    flash.mkdir()
-    with pytest.raises(HilError, match=r"exited|stalled"):
-        fly(default_reference(log=lambda _m: None), FlightConfig(seed=2), flash_dir=flash,
-            on_started=lambda fc: pid.append(fc.proc.pid), on_tick=on_tick)  # fmt: skip
-    data = (flash / "log" / fl.log_name(0)).read_bytes()
+        with pytest.raises(HilError, match=r"exited|stalled"):
+            fly(default_reference(log=lambda _m: None), FlightConfig(seed=2), session=session,
+                on_tick=on_tick)  # fmt: skip
+        data = (flash / "log" / fl.log_name(0)).read_bytes()
     log = fl.decode(data)
     assert log.bad_records == 0 and len(log) > 0
     t = log.si("t_us")

@@ -10,8 +10,8 @@ from groundstation.hil.plant import Truth
 
 #: The plant flown: the model's aerodynamics changed by known amounts.
 TRUE = {"thrust_scale": 0.85, "lift_scale": 1.10, "drag_scale": 1.0}
-#: PITCH_ABORT 25 deg (Q16.16 rad): the nominal launch (21 deg) aborts just after release
-SHORT_ABORT = round(0.4363323 * 65536)
+#: PITCH_ABORT 25 deg (rad): the nominal launch (21 deg) aborts just after the release
+SHORT_ABORT = 0.4363323
 
 
 @dataclass(frozen=True)

@@ -75,8 +75,8 @@ def test_the_turns_telemetry_reaches_a_stock_parser(seeded: FlightResult) -> Non
     active = [m for m in lateral if m.active == 1]
     assert len(active) > 15  # ~2 s of flight at 10 Hz
     for m in active:
-        # board time is the plant's time_usec; FlightResult.t counts from the first sample
-        truth = np.interp(m.time_boot_ms / 1000, seeded.t + 0.01, seeded.roll)
+        # board time is the plant's time_usec; FlightResult.t counts from the flight epoch
+        truth = np.interp(m.time_boot_ms / 1000, seeded.t + seeded.epoch_s, seeded.roll)
         assert math.degrees(m.roll_meas / 65536 - truth) == pytest.approx(0, abs=3.0)
         assert 1000 <= m.servo_fold_r <= 2000 and 1000 <= m.servo_fold_l <= 2000
     assert max(m.yaw_rel / 65536 for m in active) > math.radians(60)

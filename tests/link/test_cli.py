@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 
+from firmware_emulator.board.pty import PtyPair, open_pty_pair
 from groundstation.cli import main
 from groundstation.link.client import FlightComputer, validate_reference
 from groundstation.link.signing import key_from_passphrase, read_key_file
 from groundstation.telemetry.tlog import read_frames
 from protocols import b2r
-from protocols.vlink import PtyPair, open_pty_pair
 from protocols.wire import REF_STORE_BYTES
 from tests.link.relay import B2fc, Relay
 from tests.link.test_b2fc import reference
@@ -163,9 +163,13 @@ def test_commands_against_b2fc(tmp_path: Path, capsys: pytest.CaptureFixture[str
         assert run(capsys, "params", "set", "TRIG_COUNT", "4", *port)[:2] == (0, "TRIG_COUNT = 4\n")
         assert run(capsys, "params", "get", "TRIG_COUNT", *port)[:2] == (0, "TRIG_COUNT = 4\n")
         code, out, _ = run(capsys, "params", "list", *port)
-        assert code == 0 and "TRIG_COUNT = 4\n" in out and out.count(" = ") > 10
+        assert code == 0 and "\nTRIG_COUNT = 4  " in out and out.count(" = ") > 10  # + metadata
         code, _, err = run(capsys, "params", "set", "TRIG_COUNT", "-5", *port)
-        assert code == 1 and "refused TRIG_COUNT = -5: it kept 4" in err
+        assert code == 1 and err.count("\n") == 1, err
+        assert (
+            "refused TRIG_COUNT = -5 (VALUE_OUT_OF_RANGE): TRIG_COUNT=-5 refused: range 1..50"
+            in err
+        )
         # no sensors (no HIL plant): arming is refused with the flight computer's reasons
         log = tmp_path / "f.tlog"
         code, _, err = run(capsys, "fly", "--log", str(log), *port)
