@@ -28,6 +28,7 @@ import argparse
 import json
 import os
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -50,6 +51,8 @@ from groundstation.planning.longitudinal import SCALES
 from groundstation.planning.params import B2Params
 from groundstation.planning.reference_export import reference_bytes
 from groundstation.telemetry.flightlog import read_flight_log
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the core tests' launch scenario
 
 TRUE = {"thrust_scale": 0.85, "lift_scale": 1.10, "drag_scale": 1.0}
 GOAL_S = 30.0
@@ -96,7 +99,12 @@ def _log_cost(tmp: Path) -> dict[str, float]:
     from firmware_emulator.services.flightlog import FlightLogger  # noqa: PLC0415
     from firmware_emulator.services.params import ParamTable  # noqa: PLC0415
     from firmware_emulator.services.refstore import ReferenceStore  # noqa: PLC0415
-    from tests.firmware_core.scenarios import N_REF, Event, launch_table, sensor_ticks  # noqa: PLC0415
+    from tests.firmware_core.scenarios import (  # noqa: PLC0415 (needs the repo on the path)
+        N_REF,
+        Event,
+        launch_table,
+        sensor_ticks,
+    )
 
     shm = Path("/dev/shm")
     base = Path(tempfile.mkdtemp(dir=shm if shm.is_dir() else tmp))
@@ -133,6 +141,8 @@ def main() -> None:
     args = ap.parse_args()
     ref = default_reference(log=lambda _m: None)
     plant = Plant(planning_model(B2Params().with_values(aero=TRUE)))
+    with tempfile.TemporaryDirectory() as d:
+        log_cost = _log_cost(Path(d))
     t = time.perf_counter()
     model = build_fit_model(B2Params())
     build_s = time.perf_counter() - t
@@ -154,7 +164,6 @@ def main() -> None:
             "default": _tracking(ref, plant, seeds),
             "fitted": _tracking(fitted_ref, plant, seeds),
         }
-        log_cost = _log_cost(tmp)
     for g in groups:
         g.pop("estimate")
     worst_se = max(abs(p["error_se"]) for g in groups for p in g["parameters"].values())
