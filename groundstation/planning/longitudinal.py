@@ -30,13 +30,13 @@ import casadi as ca
 from groundstation.planning import aero
 from groundstation.planning.kinematics import Plate, b2_geometry
 from groundstation.planning.lagrangian import derive, rot_y
-from groundstation.planning.params import B2Params
+from groundstation.planning.params import AERO_SCALES, B2Params
 
 COORDINATES: tuple[str, ...] = ("q_y", "p_x", "p_z", "q_FL", "q_PS", "q_DV")
 UNACTUATED: tuple[int, ...] = (0, 1, 2)
 ACTUATED: tuple[int, ...] = (3, 4, 5)
-#: The aerodynamic scale factors (``[aero]`` keys), in the order of ``full_accel_scaled``'s k.
-SCALES: tuple[str, ...] = ("thrust_scale", "lift_scale", "drag_scale")
+#: The aerodynamic scale factors (``[aero]``), in the order of ``full_accel_scaled``'s k.
+SCALES = AERO_SCALES
 
 
 def scale_values(params: B2Params) -> list[float]:

@@ -29,8 +29,9 @@ from typing import Any
 from groundstation.errors import ParameterError
 
 DEFAULT_FILE = Path(__file__).with_name("b2_params.toml")
-#: The model parameters ``b2gs fit-model`` can estimate (``[aero]`` keys, bounds in ``[fit]``).
-FIT_PARAMETERS: tuple[str, ...] = ("thrust_scale", "lift_scale", "drag_scale")
+#: The aerodynamic scale factors (``[aero]`` keys, bounds in ``[fit]``): what ``b2gs
+#: fit-model`` estimates, in the order of the longitudinal model's ``full_accel_scaled`` k.
+AERO_SCALES: tuple[str, ...] = ("thrust_scale", "lift_scale", "drag_scale")
 
 Check = Callable[[float], bool]
 POSITIVE: tuple[str, Check] = ("must be > 0", lambda v: v > 0)
@@ -361,7 +362,7 @@ def validate(params: B2Params) -> None:
         raise ParameterError(f"turn.tf_min_s ({tu.tf_min_s}) must be below turn.tf_max_s")
     if not b.tail_min_deg <= 0.0 <= b.tail_max_deg:
         raise ParameterError("bounds.tail_min_deg..tail_max_deg must contain 0 (launch tail)")
-    for name in FIT_PARAMETERS:
+    for name in AERO_SCALES:
         lo, hi = getattr(params.fit, f"{name}_min"), getattr(params.fit, f"{name}_max")
         value = getattr(params.aero, name)
         if not lo < hi:
