@@ -37,13 +37,18 @@ from firmware_emulator.hil_io import HilInput, HilSample, actuator_fields
 from firmware_emulator.mavlink import Frame, Serializer
 from firmware_emulator.services import Out, statustext, statustexts
 from firmware_emulator.services.commands import CommandService, command_ack
+from firmware_emulator.services.flightlog import FlightLogger
 from firmware_emulator.services.ftp import FtpServer
 from firmware_emulator.services.param_metadata import ROM_FILES
 from firmware_emulator.services.params import ParamService, ParamTable
 from firmware_emulator.services.refstore import ReferenceStore
 from firmware_emulator.services.signing_store import SigningStore
 from firmware_emulator.services.telemetry import TelemetryScheduler
-from firmware_emulator.services.telemetry_msgs import control_fields, status_fields
+from firmware_emulator.services.telemetry_msgs import (
+    FLIGHT_SW_VERSION,
+    control_fields,
+    status_fields,
+)
 from protocols.hil import HIL_BAUD, TELEMETRY_BAUD, TICK_US
 from protocols.wire import FC_COMPID, FC_SYSID, Fault, FcState, MavResult, MavSeverity
 
@@ -122,6 +127,13 @@ class Firmware(Downlink):
         if old_ftp is not None:  # a reboot closes the open session's file
             self.guard.task("closing the FTP session", old_ftp.close)
         self.ftp = FtpServer(self.flash, rom=ROM_FILES)  # component metadata, read-only
+        old_log = getattr(self, "flightlog", None)
+        if old_log is not None:  # a reboot writes out the flight being recorded
+            self._send_all(old_log.close())
+        self.flightlog = FlightLogger(
+            self.flash, self.params, self.refstore, self.cfg.sysid, self.cfg.compid,
+            FLIGHT_SW_VERSION,
+        )  # fmt: skip
         self.commands = CommandService(self)
         self.sched = TelemetryScheduler(
             self.dialect, self.cfg.telem_baud, TICK_US, self.signing.config is not None
@@ -196,6 +208,7 @@ class Firmware(Downlink):
             self._send_stream(mid)
         self.faults |= self.board_faults()
         signing_now = self.timebase.elapsed_us(now)  # the first HIL pair's jump left out
+        self._send_all(self.flightlog.service())  # the flight log's flash writes
         if self.signing.config is not None:
             self.signing.config.advance_from_board_clock(signing_now)
         if self.signing.save_due(signing_now):
@@ -228,6 +241,7 @@ class Firmware(Downlink):
             self.core_cfg, self.core_state, inp, self.refstore.active
         )
         self.last_out = out
+        self.flightlog.record(self.clock.now_us, self.core_state, out, s)  # RAM only
         self.pwm.write_ccr(
             out.ccr_left, out.ccr_right, out.ccr_throttle, out.ccr_fold_r, out.ccr_fold_l
         )
@@ -335,10 +349,10 @@ class Firmware(Downlink):
         return outs
 
     def shutdown(self) -> None:
-        """Stop cleanly: close the FTP session, persist the signing timestamp (both tried;
-        the first flash error is raised)."""
+        """Stop cleanly: close the FTP session and the flight log, persist the signing
+        timestamp (each tried; the first flash error is raised)."""
         errors: list[OSError] = []
-        for step in (self.ftp.close, self.signing.save):
+        for step in (self.ftp.close, self.flightlog.close, self.signing.save):
             try:
                 step()
             except OSError as exc:

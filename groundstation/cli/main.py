@@ -31,8 +31,10 @@ from typing import NoReturn
 
 from groundstation.cli import (
     dialect,
+    fit,
     flight,
     hil,
+    logs,
     params,
     plan,
     ref,
@@ -46,7 +48,9 @@ from groundstation.errors import B2Error
 from protocols.errors import DialectError, ProtocolError
 
 #: Command groups, in the order ``b2gs --help`` lists them.
-COMMAND_GROUPS = (dialect, plan, upload, ref, params, flight, signing, telemetry, hil, sweep, tui)
+COMMAND_GROUPS = (
+    dialect, plan, upload, ref, params, flight, signing, telemetry, logs, fit, hil, sweep, tui,
+)  # fmt: skip
 
 #: What the top-level handler turns into one line: the project's errors, nothing broader.
 EXPECTED_ERRORS = (B2Error, ProtocolError, DialectError)

@@ -44,6 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
+from groundstation.fileio import write_atomic
+from groundstation.hil import onboard_log
 from groundstation.hil.analysis import LateralTracking, Tracking, lateral_tracking, tracking
 from groundstation.hil.fcproc import FcProcess
 from groundstation.hil.launch_profile import HandLaunch, LaunchSpread, perturbed, perturbed_roll
@@ -244,13 +246,15 @@ def fly(
     session: HilSession | None = None,
     on_started: Callable[[FcProcess], None] | None = None,
     on_tick: Callable[[TickRecord], None] | None = None,
+    flight_log: str | Path | None = None,
 ) -> FlightResult:
     """Fly ``ref`` once in HIL (see the module docstring); raises HilError on failures.
 
     ``session``: fly on this flight computer (kept across flights); without one, a ``b2fc``
     is started for this flight and stopped after it. ``on_started(fc)`` is called once that
     ``b2fc`` is ready and ``on_tick(record)`` after every tick, setup included (the terminal
-    UI's live view, tests that interfere with a flight).
+    UI's live view, tests that interfere with a flight). ``flight_log``: after the flight,
+    download the flight computer's own log of it by FTP (:mod:`onboard_log`) to this file.
     """
     cfg = cfg or FlightConfig()
     plant = plant or plant_for(ref, cfg.integrator)
@@ -262,7 +266,8 @@ def fly(
             if on_started is not None:
                 assert own.fc is not None
                 on_started(own.fc)
-            res = fly(ref, cfg, log_path=log_path, plant=plant, session=own, on_tick=on_tick)
+            res = fly(ref, cfg, log_path=log_path, plant=plant, session=own, on_tick=on_tick,
+                      flight_log=flight_log)  # fmt: skip
         return replace(res, total_wall_s=time.perf_counter() - total0)
     total0 = time.perf_counter()
     fl = _Flight(ref, cfg, plant)
@@ -299,6 +304,8 @@ def fly(
         st = ground.observer.status
         health = (link.codec.stats.frames - health0[0], link.lost_frames() - health0[1],
                   (st.tx_dropped if st else 0) - health0[2])  # fmt: skip
+        if flight_log is not None:  # ticks on, the vehicle on the floor or still falling
+            write_atomic(flight_log, onboard_log.fetch(session, on_tick=on_tick))
     times = (wall, time.perf_counter() - total0)
     return _result(fl, session, outcome, times, health, log_path)
 

@@ -164,8 +164,8 @@ class B2App(App[int]):
         if notice:
             line = f"{source}: {text}" if source else text
             self.notices.append(line)
-            notice = self.board.post(line, severity, time.monotonic(), body=text)
-            self.notice_line.show(notice)
+            posted = self.board.post(line, severity, time.monotonic(), body=text)
+            self.notice_line.show(posted)
         self.log_pane.redraw()
 
     def notify(
@@ -182,7 +182,7 @@ class B2App(App[int]):
         paths, whose brackets are not markup."""
         self.report(message, severity=_SEVERITY.get(severity, MavSeverity.INFO), source=title)
 
-    def confirm(self, question: str, then: Callable[[], None], yes: str = "Yes") -> None:
+    def confirm(self, question: str, then: Callable[[], object], yes: str = "Yes") -> None:
         """Ask ``question``; run ``then`` only on yes."""
 
         def answered(ok: bool | None) -> None:

@@ -18,6 +18,7 @@ from typing import Any
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.coordinate import Coordinate
 from textual.widgets import DataTable, Select, Static
 
 from groundstation.tui.model import Backend, FlightTrace, LogEntry
@@ -172,7 +173,9 @@ class LogsPane(Pane):
             return
         index = self.flights[table.cursor_row].info.index
         self.marked ^= {index}
-        table.update_cell_at((table.cursor_row, 0), f"{index}{'+' if index in self.marked else ''}")
+        table.update_cell_at(
+            Coordinate(table.cursor_row, 0), f"{index}{'+' if index in self.marked else ''}"
+        )
         self.plot_flights()
 
     def plot_flights(self) -> None:
