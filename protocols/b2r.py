@@ -107,10 +107,6 @@ class ReferenceTable:
         except KeyError:
             raise KeyError(f"reference has no channel {name!r}") from None
 
-    def column_raw(self, name: str) -> list[int]:
-        i = self.channel_index(name)
-        return [row[i] for row in self.raw]
-
     def column(self, name: str) -> list[float]:
         """A channel converted to SI floats."""
         i = self.channel_index(name)

@@ -19,14 +19,11 @@ from firmware_emulator.core.pd import PdConfig, PdState
 from firmware_emulator.core.prearm import PrearmFailure
 from firmware_emulator.core.trigger import TriggerState
 
-PD_CFG = struct.Struct("<15i")
 CORE_CFG = struct.Struct("<33i")
-LATERAL_CFG = struct.Struct("<8i")
 REF = struct.Struct("<4I11I")
 _BARO = "qq7i???x64i"
 BARO_STATE = struct.Struct("<" + _BARO)
 TRIGGER_STATE = struct.Struct("<Qi?3x")
-PD_STATE = struct.Struct("<i?3x")
 CORE_STATE = struct.Struct("<QQQi?3x" + _BARO + "iIiiiiii?3x5i?3x4x")
 TICK_INPUTS = struct.Struct("<Q8i5?3x")
 TICK_OUTPUTS = struct.Struct("<QQ4iI6iI8iiIi14i???x")

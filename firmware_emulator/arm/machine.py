@@ -149,11 +149,6 @@ class ArmMachine:
             raise ArmFaultError(f"{func!r}: stopped at pc=0x{pc:08x} ({why}) without returning")
         return int(uc.reg_read(_arm.UC_ARM_REG_R0))
 
-    def call64(self, func: str | int, *args: int) -> int:
-        """As :meth:`call`, returning r1:r0 as an unsigned 64-bit value."""
-        lo = self.call(func, *args)
-        return lo | int(self.uc.reg_read(_arm.UC_ARM_REG_R1)) << 32
-
     # --- memory -------------------------------------------------------------------------
     def read(self, addr: int, n: int) -> bytes:
         return bytes(self.uc.mem_read(addr, n))

@@ -80,14 +80,6 @@ class HandLaunch:
         cx, cz = self.direction
         return s * cx, s * cz, v * cx, v * cz
 
-    def mean_accel(self, tau0: float, tau1: float) -> float:
-        """Mean acceleration along the launch direction over ``[tau0, tau1]`` (throw only)."""
-        if tau1 <= tau0:
-            return 0.0
-        _, v0, _ = self.kinematics(tau0)
-        _, v1, _ = self.kinematics(tau1)
-        return (v1 - v0) / (tau1 - tau0)
-
 
 @dataclass(frozen=True)
 class LaunchSpread:

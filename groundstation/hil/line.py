@@ -154,10 +154,6 @@ class LinkModel:
     def counters(self) -> LinkCounters:
         return LinkCounters(*self._c)
 
-    @property
-    def byte_time_us(self) -> float:
-        return BITS_PER_BYTE * _US / self.baud
-
     def _ceil_us(self, t: int) -> int:
         return -(-t // self.baud)
 

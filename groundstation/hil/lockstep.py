@@ -22,8 +22,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
 
 from groundstation.errors import HilError
 from groundstation.hil.hilframes import ActuatorReader, FrameWriter
@@ -97,13 +96,6 @@ class TickRecord:
     servo_rate_sat: float  # fraction of the following 10 ms a servo was rate limited
 
 
-def astuple_shallow(msg: Any) -> tuple[Any, ...]:
-    """A dataclass's field values in order, not recursing into them (``dataclasses.astuple``
-    deep-copies); for the wire messages of :mod:`groundstation.link.messages`, whose field
-    order is pymavlink's constructor order."""
-    return tuple(getattr(msg, f.name) for f in fields(msg))
-
-
 class LockstepDriver:
     def __init__(
         self,
@@ -142,19 +134,17 @@ class LockstepDriver:
         self.records: list[TickRecord] = []
         self.ticks = 0  # answered, over the driver's life (records: since begin())
         self.stale_replies = 0
-        self.last_act: Actuators | None = None
-        #: host seconds spent waiting for the flight computer's answers, and in ``step``
+        #: host seconds spent waiting for the flight computer's answers
         self.wait_s = 0.0
-        self.step_s = 0.0
         self._throw_requested = threading.Event()
 
     def begin(self, vehicle: Vehicle, sensors: SensorModel) -> int:
         """Fly a new vehicle with new sensors from the next tick on, on the same link and
-        clock (a flight computer kept across flights): records and the wait and step times
+        clock (a flight computer kept across flights): records and the wait time
         start afresh. Returns the ``time_usec`` of the new flight's first sample."""
         self.vehicle, self.sensors = vehicle, sensors
         self.records = []
-        self.wait_s = self.step_s = 0.0
+        self.wait_s = 0.0
         self._throw_requested.clear()
         return self.time_us
 
@@ -228,7 +218,6 @@ class LockstepDriver:
     def step(self) -> TickRecord:
         """One lockstep tick (see the module docstring)."""
         t_us = self.time_us
-        t_start = time.perf_counter()
         if self._throw_requested.is_set() and self.vehicle.throw_at is None:
             self.vehicle.schedule_throw(self.vehicle.t)
         sample = self.sensors.sample(t_us, self.vehicle.truth)
@@ -238,7 +227,6 @@ class LockstepDriver:
         except PortClosedError as exc:
             raise HilError(f"HIL link closed: the flight computer exited ({exc})") from exc
         act = self._await_reply(t_us)
-        self.last_act = act
         sat = self.vehicle.advance(
             act.left_rad, act.right_rad, act.throttle, self.tick_us / 1e6, act.folds_m
         )
@@ -248,7 +236,6 @@ class LockstepDriver:
         self.time_us = t_us + self.tick_us
         if self.after_tick is not None:
             self.after_tick(self.time_us)
-        self.step_s += time.perf_counter() - t_start
         return rec
 
     def run(self, until: Callable[[], bool], *, max_ticks: int) -> int:

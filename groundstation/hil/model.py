@@ -61,34 +61,6 @@ class PlantModel:
     servo: ServoParams = field(default_factory=ServoParams)
     motor: MotorParams = field(default_factory=MotorParams)
 
-    def accel_function(self) -> ca.Function:
-        """The accelerations as a Function ``(q, qd, qdd_a) -> qdd_u`` (for tests, probes)."""
-        q, qd, qdd_a = ca.SX.sym("q", 6), ca.SX.sym("qd", 6), ca.SX.sym("qdd_a", 3)
-        return ca.Function(
-            f"{self.name}_accel",
-            [q, qd, qdd_a],
-            [self.accel(q, qd, qdd_a)],
-            ["q", "qd", "qdd_a"],
-            ["qdd_u"],
-        )
-
-
-def reduce_lagrangian(D: ca.SX, h: ca.SX, gamma: ca.SX, q: ca.SX, qd: ca.SX) -> AccelFn:
-    """The unactuated accelerations of ``D qdd + h = B u + Gamma`` (q ordered u then a).
-
-    ``D``, ``h`` and ``gamma`` are SX expressions of the symbols ``q`` and ``qd``; the
-    returned callable substitutes its arguments for them.
-    """
-    d_uu, d_ua = D[:3, :3], D[:3, 3:]
-    rhs_sym = ca.SX.sym("qdd_a", 3)
-    qdd_u = ca.solve(d_uu, gamma[:3] - h[:3] - d_ua @ rhs_sym)
-    fn = ca.Function("reduced_accel", [q, qd, rhs_sym], [qdd_u])
-
-    def accel(q_: ca.SX, qd_: ca.SX, qdd_a: ca.SX) -> ca.SX:
-        return fn(q_, qd_, qdd_a)
-
-    return accel
-
 
 def ballistic_model(
     *, omega_nominal: float = 2 * math.pi * 10.0, gravity: float = G0

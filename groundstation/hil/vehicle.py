@@ -23,8 +23,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from groundstation.hil.launch_profile import HandLaunch
 from groundstation.hil.plant import Plant, Truth
 from groundstation.hil.plant3d import Plant3D
@@ -205,10 +203,3 @@ def specific_force_body(truth: Truth, gravity: float) -> tuple[float, float, flo
     a2 = c * a1 - s * d  # R_y^T
     d2 = s * a1 + c * d
     return a2, cr * b1 + sr * d2, -sr * b1 + cr * d2
-
-
-def as_array(truths: list[Truth]) -> np.ndarray:
-    """Rows ``(t, pitch, pitch_rate, px, pz, vx, vz, tail)`` for analysis and plots."""
-    return np.array(
-        [(r.t_s, r.pitch, r.pitch_rate, r.px, r.pz, r.vx, r.vz, r.tail) for r in truths]
-    )

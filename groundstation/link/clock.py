@@ -48,11 +48,5 @@ class ManualClock:
         with self._lock:
             self._us += round(seconds * 1e6)
 
-    def set_us(self, us: int) -> None:
-        with self._lock:
-            if us < self._us:
-                raise ValueError(f"clock cannot go back from {self._us} us to {us} us")
-            self._us = us
-
 
 SYSTEM_CLOCK = SystemClock()
