@@ -66,6 +66,8 @@ KNOWN_CHANNELS: dict[str, str] = {
     "fold_r": "m, right wing span q_FO,r (banked turn)",
     "fold_l": "m, left wing span q_FO,l (banked turn)",
     "tail_rot": "rad, tail rotation q_RO (banked turn)",
+    "px": "m, planned CoM position p_x (banked turn; for the figures, ignored on board)",
+    "py": "m, planned CoM position p_y (banked turn; for the figures, ignored on board)",
 }
 REQUIRED_CHANNELS = ("pitch", "alt", "tail", "throttle")
 
@@ -106,10 +108,6 @@ class ReferenceTable:
             return self._index[name]
         except KeyError:
             raise KeyError(f"reference has no channel {name!r}") from None
-
-    def column_raw(self, name: str) -> list[int]:
-        i = self.channel_index(name)
-        return [row[i] for row in self.raw]
 
     def column(self, name: str) -> list[float]:
         """A channel converted to SI floats."""

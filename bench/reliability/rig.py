@@ -20,8 +20,9 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bench.reliability.oracle import from_wire
 from firmware_emulator.board.clock import HostClock
-from firmware_emulator.board.flash import FlashStore
+from firmware_emulator.board.flash import FaultPlan, FlashStore
 from firmware_emulator.board.hostport import MemoryPort, memory_pair
 from firmware_emulator.firmware import Firmware, FirmwareConfig
 from firmware_emulator.mavlink import Dialect, Parser
@@ -50,7 +51,7 @@ class OutputTally:
     max_hb_gap_us: int = 0
     signed_frames: int = 0
     status: dict[str, int] = field(default_factory=dict)  # the last B2_FC_STATUS
-    params: dict[str, int] = field(default_factory=dict)  # PARAM_VALUE, byte-wise int32
+    params: dict[str, int] = field(default_factory=dict)  # PARAM_VALUE as the stored int
 
     def __post_init__(self) -> None:
         self.parser = Parser(Dialect.load())
@@ -76,9 +77,9 @@ class OutputTally:
                 self.texts[bytes(f.fields["text"]).decode("utf-8", "replace")[:24]] += 1
             elif name == "B2_FC_STATUS":
                 self.status = dict(f.fields)
-            elif name == "PARAM_VALUE":  # the float field's four bytes are the int32
+            elif name == "PARAM_VALUE":  # REAL32 in engineering units
                 pid = bytes(f.fields["param_id"]).decode("ascii", "replace")
-                self.params[pid] = struct.unpack_from("<i", f.raw, 10)[0]
+                self.params[pid] = from_wire(pid, f.fields["param_value"])
 
 
 class CountingFirmware(Firmware):
@@ -96,6 +97,7 @@ class CountingFirmware(Firmware):
         return {
             **{f"ftp_{k}": v for k, v in c.items()},
             "param_refused": self.param_service.refused,
+            "param_flash_failures": self.params.flash_failures,
             "reference_activations": self.refstore.activations,
             "reference_refusals": self.refstore.refusals,
             "commands_unsupported": self.commands.counters.unsupported,
@@ -117,7 +119,9 @@ class InProcessFc:
         self.g_tel, f_tel = memory_pair()
         self.g_hil, f_hil = memory_pair()
         cfg = FirmwareConfig(telem_baud=baud, lockstep=lockstep)
-        self.fw = CountingFirmware(cfg, FlashStore(flash_dir), f_tel, f_hil, HostClock(self.host))
+        self.faults = FaultPlan()  # the flash's fault-injection seam (empty: no faults)
+        flash = FlashStore(flash_dir, faults=self.faults)
+        self.fw = CountingFirmware(cfg, flash, f_tel, f_hil, HostClock(self.host))
         self.out = OutputTally()
         self.hil_out: MemoryPort = self.g_hil
 
@@ -133,6 +137,9 @@ class InProcessFc:
 
     def send(self, data: bytes) -> None:
         self.g_tel.write(data)
+
+    def send_hil(self, data: bytes) -> None:
+        self.g_hil.write(data)
 
     def run_until_idle(self, probe: int | None = None, max_extra_us: int = 3_000_000) -> bool:
         """Step until the RX wire is empty and (with ``probe``) its answer came back; False

@@ -50,7 +50,10 @@ SYSCLK_HZ = 180_000_000
 TICK_BUDGET_CYCLES = SYSCLK_HZ // 100  # 10 ms at 180 MHz
 TICK_INSTRUCTION_LIMIT = TICK_BUDGET_CYCLES
 
-_REF_COLUMNS = ("pitch", "alt", "tail", "throttle", "pitch_rate", "climb", "tail_rot")
+_REF_COLUMNS = (
+    "pitch", "alt", "tail", "throttle", "pitch_rate", "climb", "tail_rot",
+    "roll", "yaw", "retract_r", "retract_l",
+)  # fmt: skip
 
 
 class CoreMismatchError(AssertionError):
@@ -61,9 +64,10 @@ class AbiMismatchError(RuntimeError):
     """The ELF's mailbox layout differs from firmware_emulator/arm/abi.py (stale build?)."""
 
 
-def load_image() -> ElfImage:
-    """Build (or take from the cache) the core's ELF and read it."""
-    return read_elf(build().elf)
+def load_image() -> tuple[ElfImage, str]:
+    """Build (or take from the cache) the core's ELF and read it: (image, compiler)."""
+    built = build()
+    return read_elf(built.elf), built.compiler
 
 
 def check_layout(m: ArmMachine) -> dict[str, int]:
@@ -86,6 +90,9 @@ def pack_ref_columns(ref: RefView, base: int, capacity: int) -> tuple[bytes, byt
     ptrs = []
     for name in _REF_COLUMNS:
         col: Sequence[int] = getattr(ref, name)
+        if not col:  # a lateral channel the table lacks
+            ptrs.append(0)
+            continue
         if len(col) != n:
             raise AbiRangeError(f"reference column {name} has {len(col)} samples, not {n}")
         if not any(col):
@@ -101,7 +108,7 @@ def pack_ref_columns(ref: RefView, base: int, capacity: int) -> tuple[bytes, byt
             f"reference columns need {len(blob)} B; the emulated reference store holds {capacity} B"
         )
     try:
-        desc = REF.pack(ref.ref_id, ref.sample_period_us, n, *ptrs)
+        desc = REF.pack(ref.ref_id, ref.sample_period_us, n, int(ref.lateral), *ptrs)
     except struct.error as exc:
         raise AbiRangeError(f"reference header: {exc}") from None
     return desc, bytes(blob)
@@ -119,8 +126,12 @@ class ArmCore:
         image: ElfImage | None = None,
         cycle_model: CycleModel | None = None,
     ) -> None:
+        #: the compiler that built the image (None for an image passed in)
+        self.compiler: str | None = None
+        if image is None:
+            image, self.compiler = load_image()
         self.machine = ArmMachine(
-            image or load_image(),
+            image,
             count_instructions=count_instructions or cycle_model is not None,
             block_cycles=cycle_model.block_bound if cycle_model else None,
         )
@@ -225,7 +236,10 @@ class ArmCore:
 
     def summary(self) -> str:
         """One line: ticks run, instructions per tick against the 10 ms budget, checks."""
-        text = f"core: arm (Cortex-M4 under Unicorn), {self.ticks} ticks"
+        text = "core: arm (Cortex-M4 under Unicorn)"
+        if self.compiler is not None:
+            text += f", built with {self.compiler}"
+        text += f", {self.ticks} ticks"
         if self.histogram:
             pct = 100.0 * self.max_instructions / TICK_BUDGET_CYCLES
             text += (

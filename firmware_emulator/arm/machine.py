@@ -51,11 +51,7 @@ class ArmMachine:
     ) -> None:
         self.image = image
         uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
-        self.cpu_model = "default"
-        model = getattr(_arm, "UC_CPU_ARM_CORTEX_M4", None)
-        if model is not None and hasattr(uc, "ctl_set_cpu_model"):
-            uc.ctl_set_cpu_model(model)
-            self.cpu_model = "cortex-m4"
+        uc.ctl_set_cpu_model(_arm.UC_CPU_ARM_CORTEX_M4)  # unicorn >= 2.1 (pyproject.toml)
         uc.mem_map(FLASH_BASE, FLASH_SIZE)
         uc.mem_map(SRAM_BASE, SRAM_SIZE)
         if sdram:
@@ -152,11 +148,6 @@ class ArmMachine:
             why = "instruction limit" if self._limit and self.instructions > limit else "timeout"
             raise ArmFaultError(f"{func!r}: stopped at pc=0x{pc:08x} ({why}) without returning")
         return int(uc.reg_read(_arm.UC_ARM_REG_R0))
-
-    def call64(self, func: str | int, *args: int) -> int:
-        """As :meth:`call`, returning r1:r0 as an unsigned 64-bit value."""
-        lo = self.call(func, *args)
-        return lo | int(self.uc.reg_read(_arm.UC_ARM_REG_R1)) << 32
 
     # --- memory -------------------------------------------------------------------------
     def read(self, addr: int, n: int) -> bytes:

@@ -11,17 +11,27 @@ Numbers of the part (STM32F429II, as on B2):
 
 from __future__ import annotations
 
+# The reference store's size is a wire fact (the largest table the ground may send): it is
+# defined in protocols/ and reserved here, in the RAM budget.
+from protocols.wire import REF_STORE_BYTES
+
 SYSCLK_HZ = 180_000_000
 APB1_TIMER_HZ = 90_000_000
 APB2_TIMER_HZ = 180_000_000
 SRAM_BYTES = 192 * 1024
 
-#: Reference store (RAM copy of the active table plus the staging buffer's bound), bytes.
-REF_STORE_BYTES = 64 * 1024
 #: The flash partition that holds ``/ref/`` (two 128 KB sectors of the F429's 2 MB): the
 #: sum of every file's size there, bytes, and how many files and directories it may hold.
 REF_PARTITION_BYTES = 256 * 1024
 REF_PARTITION_ENTRIES = 32
+#: The flash partition of the flight logs (``/log/``: four 128 KB sectors), bytes.
+LOG_PARTITION_BYTES = 512 * 1024
+#: RAM of the flight logger: 0.5 s of ARMED ticks before the trigger and three 1,000-byte
+#: write blocks (``services/flightlog.py``).
+LOG_RAM_BYTES = 8000
+#: The FTP server: its request and reply buffers, the open session, a burst, the resend
+#: cache (``services/ftp``, ``RAM_BYTES`` there itemises it).
+FTP_RAM_BYTES = 2 * 1024
 #: DMA circular RX buffer of each UART, bytes.
 UART_RX_DMA_BYTES = 512
 #: Bounded TX queue of the telemetry UART, bytes.
@@ -34,7 +44,7 @@ RAM_BUDGET: dict[str, int] = {
     "main stack (MSP)": 8 * 1024,
     "interrupt stack headroom": 4 * 1024,
     "reference store (active table)": REF_STORE_BYTES,
-    "FTP session: write window + last reply": 2 * 1024,
+    "FTP: session, burst, request/reply buffers, 4 senders' last replies": FTP_RAM_BYTES,
     "telemetry UART RX DMA ring": UART_RX_DMA_BYTES,
     "HIL UART RX DMA ring": UART_RX_DMA_BYTES,
     "telemetry UART TX queue": TELEM_TX_QUEUE_BYTES,
@@ -43,6 +53,7 @@ RAM_BUDGET: dict[str, int] = {
     "parameter RAM copy (64 x 24 B)": 64 * 24,
     "control core state (PD, filter window <= 64, trigger, SM)": 1024,
     "signing key + link timestamps": 256,
+    "flight log: pre-trigger ring + write blocks": LOG_RAM_BYTES,
     "heap / .bss / .data slack": 0,  # filled below
 }
 RAM_BUDGET["heap / .bss / .data slack"] = SRAM_BYTES - sum(RAM_BUDGET.values())

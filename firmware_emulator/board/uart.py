@@ -119,12 +119,6 @@ class Uart:
             return None
         return self._done_at(self._rx_t0, self._rx_started + len(self._rx_wire))
 
-    def rx_next_done_us(self) -> int | None:
-        """Board time at which the next byte on the wire completes (None: wire idle)."""
-        if not self._rx_wire:
-            return None
-        return self._done_at(self._rx_t0, self._rx_started + 1)
-
     def rx_next_service_us(self, period_us: int) -> int | None:
         """The first multiple of ``period_us`` at or after the completion of the oldest byte
         not yet read (in the ring, else on the wire); None when there is nothing to read.
@@ -255,6 +249,10 @@ class Uart:
 
     def tx_idle(self) -> bool:
         return not self._cur
+
+    def tx_pending_frames(self) -> list[bytes]:
+        """Frames not wholly on the line yet: the one being shifted out, then the queue."""
+        return ([self._cur] if self._cur else []) + list(self._hi) + list(self._lo)
 
     def tx_queued_bytes(self) -> int:
         """Bytes waiting in the queue (excluding the frame on the shift register)."""

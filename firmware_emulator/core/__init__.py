@@ -13,9 +13,6 @@ Public API, re-exported from the block modules:
 
 from firmware_emulator.core.baro import BaroConfig, BaroState, altitude_from_pressure
 from firmware_emulator.core.controller import (
-    B2_FAULT_DISARMED_IN_FLIGHT,
-    B2_FAULT_PITCH_LIMIT,
-    B2_FAULT_SENSOR_TIMEOUT,
     CoreConfig,
     CoreState,
     TickInputs,
@@ -26,6 +23,7 @@ from firmware_emulator.core.controller import (
     core_step,
 )
 from firmware_emulator.core.driver import SensorSample, convert_sensors, vn100_pitch
+from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig
 from firmware_emulator.core.prearm import PREARM_TEXT, PrearmFailure
 from firmware_emulator.core.reference import RefView, ref_view
@@ -45,9 +43,6 @@ from firmware_emulator.core.state_machine import (
 from firmware_emulator.core.trigger import TriggerConfig
 
 __all__ = [
-    "B2_FAULT_DISARMED_IN_FLIGHT",
-    "B2_FAULT_PITCH_LIMIT",
-    "B2_FAULT_SENSOR_TIMEOUT",
     "PREARM_TEXT",
     "REASON_TEXT",
     "SERVO_NEUTRAL_US",
@@ -60,6 +55,7 @@ __all__ = [
     "CoreConfig",
     "CoreState",
     "FcState",
+    "LateralConfig",
     "PdConfig",
     "PrearmFailure",
     "Reason",

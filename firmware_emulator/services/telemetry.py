@@ -8,6 +8,8 @@ B2_FC_STATUS       500 ms              also on every state change
 ATTITUDE           100 ms
 SCALED_PRESSURE    100 ms
 SERVO_OUTPUT_RAW   100 ms
+B2_LATERAL         100 ms              the bank loop (roll, heading, folds); 10 Hz because
+                                       B2_CONTROL cannot carry it at 100 Hz within the budget
 B2_CONTROL         every control tick  decimated to fit the baud budget
 =================  ==================  =========================================
 
@@ -34,13 +36,11 @@ TELEMETRY_SHARE_PERCENT = 75
 FRAME_OVERHEAD = 12
 SIGNATURE_OVERHEAD = 13
 
-HEARTBEAT = 0
-SCALED_PRESSURE = 29
-ATTITUDE = 30
-SERVO_OUTPUT_RAW = 36
-AUTOPILOT_VERSION = 148
-B2_FC_STATUS = 52500
-B2_CONTROL = 52501
+#: Message ids of what the firmware sends on its own, from the dialect (not written here).
+_ID = {s.name: s.id for s in Dialect.load().by_name.values()}
+HEARTBEAT, SCALED_PRESSURE, ATTITUDE = _ID["HEARTBEAT"], _ID["SCALED_PRESSURE"], _ID["ATTITUDE"]
+SERVO_OUTPUT_RAW, AUTOPILOT_VERSION = _ID["SERVO_OUTPUT_RAW"], _ID["AUTOPILOT_VERSION"]
+B2_FC_STATUS, B2_CONTROL, B2_LATERAL = _ID["B2_FC_STATUS"], _ID["B2_CONTROL"], _ID["B2_LATERAL"]
 
 #: Periodic streams: message id -> default interval (us).
 DEFAULT_INTERVALS: dict[int, int] = {
@@ -49,6 +49,7 @@ DEFAULT_INTERVALS: dict[int, int] = {
     ATTITUDE: 100_000,
     SCALED_PRESSURE: 100_000,
     SERVO_OUTPUT_RAW: 100_000,
+    B2_LATERAL: 100_000,
 }
 #: Messages REQUEST_MESSAGE can ask for once.
 REQUESTABLE = frozenset({*DEFAULT_INTERVALS, B2_CONTROL, AUTOPILOT_VERSION})

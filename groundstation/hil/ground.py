@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from groundstation.errors import HilError, LinkError, LinkTimeout
 from groundstation.hil.port import FdPort
@@ -29,6 +29,7 @@ from groundstation.link.codec import FC_COMPID, FC_SYSID, MavCodec
 from groundstation.link.connection import GCS_HEARTBEAT
 from groundstation.link.events import MessageEvent
 from groundstation.link.messages import B2Control, B2FcStatus, Heartbeat, Message, StatusText
+from groundstation.link.monitor import SequenceLoss
 from groundstation.link.service import Outgoing, Service
 from groundstation.telemetry.tlog import LINK_RX, LINK_TX
 
@@ -55,7 +56,7 @@ class SyncLink:
         self.port = port
         self.recorder = recorder
         self.codec = MavCodec()
-        self.seq = SeqCounter()
+        self.seq = SequenceLoss()  # the flight computer's frames
         self.epoch_us = epoch_us
         self.now_us = 0
         self._hb_period_us = None if heartbeat_period_s is None else round(heartbeat_period_s * 1e6)
@@ -88,89 +89,81 @@ class SyncLink:
         return events
 
     def lost_frames(self) -> int:
-        """Frames of the flight computer missing from the sequence numbers (dropped)."""
-        return self.seq.lost
+        """Frames of the flight computer lost for good: missing from the sequence numbers
+        with ``REORDER_WINDOW`` later frames received (one overtaken by a reply just before
+        the count is read is not loss yet)."""
+        return self.seq.confirmed
 
 
-class SeqCounter:
-    """Frames missing from one sender's 8-bit MAVLink sequence, tolerating reordering.
-
-    The flight computer numbers frames when it queues them and sends priority frames (ACKs,
-    FTP, parameters) ahead of queued telemetry, so sequence numbers can arrive out of order
-    without loss. Each number is unwrapped to the nearest value of a running counter; lost =
-    numbers in the covered span never seen. Numbers more than ``WINDOW`` below the top are
-    only counted (no frame is overtaken by that many), so memory stays bounded however long
-    the session.
-    """
-
-    WINDOW = 1024
-
-    def __init__(self) -> None:
-        self.top: int | None = None
-        self.first = 0
-        self.seen: set[int] = set()
-        self.folded = 0  # distinct numbers >= first seen and dropped from ``seen``
-
-    def add(self, seq: int) -> None:
-        if self.top is None:
-            self.top = self.first = seq
-            self.seen.add(seq)
-            return
-        delta = (seq - self.top) % 256
-        value = self.top + delta if delta < 128 else self.top + delta - 256
-        self.top = max(self.top, value)
-        self.seen.add(value)
-        if len(self.seen) > 4 * self.WINDOW:
-            floor = self.top - self.WINDOW
-            old = {v for v in self.seen if v < floor}
-            self.folded += sum(1 for v in old if v >= self.first)
-            self.seen -= old
-
-    @property
-    def lost(self) -> int:
-        if self.top is None:
-            return 0
-        seen = self.folded + sum(1 for v in self.seen if v >= self.first)
-        return self.top - self.first + 1 - seen
+M = TypeVar("M", bound=Message)
 
 
-class WaitHeartbeat(Service[Heartbeat]):
-    """Done at the flight computer's first heartbeat; LinkTimeout after ``timeout_s``."""
+class WaitFor(Service[M]):
+    """Done at the flight computer's first ``kind`` message that ``accept`` takes;
+    LinkTimeout after ``timeout_s`` of virtual time, naming ``what`` was awaited and (with
+    ``describe``) the last such message heard."""
 
-    def __init__(self, timeout_s: float = 5.0) -> None:
-        self.timeout = timeout_s
+    def __init__(
+        self,
+        kind: type[M],
+        what: str,
+        timeout_s: float,
+        accept: Callable[[M], bool] | None = None,
+        describe: Callable[[M], str] | None = None,
+    ) -> None:
+        self.kind, self.what, self.timeout = kind, what, timeout_s
+        self.accept, self.describe = accept, describe
         self.done = False
         self.deadline = None
-        self._hb: Heartbeat | None = None
-        self._error: Exception | None = None
+        self._got: M | None = None
+        self._last: M | None = None
 
     def start(self, now: float) -> Outgoing:
         self.deadline = now + self.timeout
         return []
 
     def handle(self, event: MessageEvent, now: float) -> Outgoing:
-        if isinstance(event.message, Heartbeat) and (event.sysid, event.compid) == (
-            FC_SYSID,
-            FC_COMPID,
+        m = event.message
+        if (
+            self.done
+            or not isinstance(m, self.kind)
+            or (event.sysid, event.compid)
+            != (
+                FC_SYSID,
+                FC_COMPID,
+            )
         ):
-            self._hb = event.message
+            return []
+        self._last = m
+        if self.accept is None or self.accept(m):
+            self._got = m
             self.done = True
+            self.deadline = None
         return []
 
     def poll(self, now: float) -> Outgoing:
         if not self.done and self.deadline is not None and now >= self.deadline:
-            self._error = LinkTimeout(
-                f"no heartbeat from the flight computer within {self.timeout:g} s of virtual "
-                "time on the telemetry link"
-            )
             self.done = True
         return []
 
-    def result(self) -> Heartbeat:
-        if self._error is not None:
-            raise self._error
-        assert self._hb is not None
-        return self._hb
+    def result(self) -> M:
+        if self._got is None:
+            heard = ""
+            if self.describe is not None:
+                last = self._last
+                heard = f" ({'none heard' if last is None else 'last: ' + self.describe(last)})"
+            raise LinkTimeout(
+                f"no {self.what} within {self.timeout:g} s of virtual time on the telemetry "
+                f"link{heard}"
+            )
+        return self._got
+
+
+class WaitHeartbeat(WaitFor[Heartbeat]):
+    """Done at the flight computer's first heartbeat; LinkTimeout after ``timeout_s``."""
+
+    def __init__(self, timeout_s: float = 5.0) -> None:
+        super().__init__(Heartbeat, "heartbeat from the flight computer", timeout_s)
 
 
 @dataclass

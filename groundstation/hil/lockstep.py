@@ -22,8 +22,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
 
 from groundstation.errors import HilError
 from groundstation.hil.hilframes import ActuatorReader, FrameWriter
@@ -32,7 +31,7 @@ from groundstation.hil.sensors import SensorModel, SensorSample
 from groundstation.hil.vehicle import Vehicle
 from groundstation.link.codec import MavCodec
 from groundstation.link.messages import HilActuatorControls
-from protocols.hil import SERVO_US_PER_RAD, TICK_US
+from protocols.hil import SERVO_US_PER_RAD, TICK_US, fold_length_m
 
 PLANT_SYSID = 1
 PLANT_COMPID = 26  # docs/architecture.md: the plant simulator's fixed component id
@@ -49,11 +48,17 @@ class Actuators:
     right: float
     throttle: float  # 0..1
     mode: int
+    fold_right: float = 1.0  # normalized fold servos, -1..1 (1: wing open)
+    fold_left: float = 1.0
 
     @classmethod
     def from_message(cls, m: HilActuatorControls) -> Actuators:
-        c = m.controls
-        return cls(m.time_usec, float(c[0]), float(c[1]), float(c[2]), int(m.mode))
+        return cls.from_controls(m.time_usec, m.controls, int(m.mode))
+
+    @classmethod
+    def from_controls(cls, time_usec: int, c: tuple[float, ...], mode: int) -> Actuators:
+        return cls(time_usec, float(c[0]), float(c[1]), float(c[2]), mode, float(c[3]),
+                   float(c[4]))  # fmt: skip
 
     @property
     def armed(self) -> bool:
@@ -66,6 +71,14 @@ class Actuators:
     @property
     def right_rad(self) -> float:
         return max(-1.0, min(1.0, self.right)) * _RAD_PER_NORM
+
+    @property
+    def folds_m(self) -> tuple[float, float]:
+        """(right, left) wing-length commands in m (``protocols.hil`` fold geometry)."""
+        return (
+            fold_length_m(max(-1.0, min(1.0, self.fold_right))),
+            fold_length_m(max(-1.0, min(1.0, self.fold_left))),
+        )
 
     @property
     def saturated(self) -> bool:
@@ -81,13 +94,6 @@ class TickRecord:
     sample: SensorSample
     act: Actuators
     servo_rate_sat: float  # fraction of the following 10 ms a servo was rate limited
-
-
-def astuple_shallow(msg: Any) -> tuple[Any, ...]:
-    """A dataclass's field values in order, not recursing into them (``dataclasses.astuple``
-    deep-copies); for the wire messages of :mod:`groundstation.link.messages`, whose field
-    order is pymavlink's constructor order."""
-    return tuple(getattr(msg, f.name) for f in fields(msg))
 
 
 class LockstepDriver:
@@ -126,12 +132,21 @@ class LockstepDriver:
         self._partial = b""  # an incomplete answer frame, for the fast path
         self._via_codec = False
         self.records: list[TickRecord] = []
+        self.ticks = 0  # answered, over the driver's life (records: since begin())
         self.stale_replies = 0
-        self.last_act: Actuators | None = None
-        #: host seconds spent waiting for the flight computer's answers, and in ``step``
+        #: host seconds spent waiting for the flight computer's answers
         self.wait_s = 0.0
-        self.step_s = 0.0
         self._throw_requested = threading.Event()
+
+    def begin(self, vehicle: Vehicle, sensors: SensorModel) -> int:
+        """Fly a new vehicle with new sensors from the next tick on, on the same link and
+        clock (a flight computer kept across flights): records and the wait time
+        start afresh. Returns the ``time_usec`` of the new flight's first sample."""
+        self.vehicle, self.sensors = vehicle, sensors
+        self.records = []
+        self.wait_s = 0.0
+        self._throw_requested.clear()
+        return self.time_us
 
     @property
     def t_s(self) -> float:
@@ -143,11 +158,9 @@ class LockstepDriver:
     def _encode_pair(self, sample: SensorSample) -> bytes:
         """HIL_SENSOR + HIL_STATE_QUATERNION bytes, packed straight from the sample's values
         (:mod:`hilframes`; the generic ``MavCodec.encode`` path costs ~40 us for the pair)."""
-        mav = self.codec.mav
-        seq = mav.seq
+        seq = self.codec.reserve_seq(2)
         out = self._sensor_writer.frame(seq, sample.hil_sensor_values(self.temperature_c))
         out += self._state_writer.frame((seq + 1) % 256, sample.hil_state_values(self.sensors.p))
-        mav.seq = (seq + 2) % 256
         return out
 
     def _answers(self, data: bytes) -> list[Actuators]:
@@ -160,9 +173,7 @@ class LockstepDriver:
             if split is not None:
                 answers, used = split
                 self._partial = buf[used:]
-                return [
-                    Actuators(t, float(c[0]), float(c[1]), float(c[2]), m) for t, c, m, _ in answers
-                ]
+                return [Actuators.from_controls(t, c, m) for t, c, m, _ in answers]
             self._via_codec = True
             data, self._partial = buf, b""
         return [
@@ -172,7 +183,7 @@ class LockstepDriver:
         ]
 
     def _await_reply(self, t_us: int) -> Actuators:
-        timeout = self.first_reply_timeout_s if not self.records else self.reply_timeout_s
+        timeout = self.first_reply_timeout_s if not self.ticks else self.reply_timeout_s
         deadline = time.monotonic() + timeout
         port = self.port
         while True:
@@ -207,7 +218,6 @@ class LockstepDriver:
     def step(self) -> TickRecord:
         """One lockstep tick (see the module docstring)."""
         t_us = self.time_us
-        t_start = time.perf_counter()
         if self._throw_requested.is_set() and self.vehicle.throw_at is None:
             self.vehicle.schedule_throw(self.vehicle.t)
         sample = self.sensors.sample(t_us, self.vehicle.truth)
@@ -217,14 +227,15 @@ class LockstepDriver:
         except PortClosedError as exc:
             raise HilError(f"HIL link closed: the flight computer exited ({exc})") from exc
         act = self._await_reply(t_us)
-        self.last_act = act
-        sat = self.vehicle.advance(act.left_rad, act.right_rad, act.throttle, self.tick_us / 1e6)
+        sat = self.vehicle.advance(
+            act.left_rad, act.right_rad, act.throttle, self.tick_us / 1e6, act.folds_m
+        )
         rec = TickRecord(t_us, sample, act, sat.servo_rate_sat)
         self.records.append(rec)
+        self.ticks += 1
         self.time_us = t_us + self.tick_us
         if self.after_tick is not None:
             self.after_tick(self.time_us)
-        self.step_s += time.perf_counter() - t_start
         return rec
 
     def run(self, until: Callable[[], bool], *, max_ticks: int) -> int:

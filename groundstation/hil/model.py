@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
+
+from groundstation.hil.servo import MotorParams, ServoParams
 
 #: ``(q[6], qd[6], qdd_a[3]) -> qdd_u[3]`` as SX expressions.
 AccelFn = Callable[[ca.SX, ca.SX, ca.SX], ca.SX]
@@ -55,34 +57,9 @@ class PlantModel:
     pronation: Sinusoid
     omega_nominal: float  # flapping angular frequency at full throttle, rad/s
     gravity: float = G0
-
-    def accel_function(self) -> ca.Function:
-        """The accelerations as a Function ``(q, qd, qdd_a) -> qdd_u`` (for tests, probes)."""
-        q, qd, qdd_a = ca.SX.sym("q", 6), ca.SX.sym("qd", 6), ca.SX.sym("qdd_a", 3)
-        return ca.Function(
-            f"{self.name}_accel",
-            [q, qd, qdd_a],
-            [self.accel(q, qd, qdd_a)],
-            ["q", "qd", "qdd_a"],
-            ["qdd_u"],
-        )
-
-
-def reduce_lagrangian(D: ca.SX, h: ca.SX, gamma: ca.SX, q: ca.SX, qd: ca.SX) -> AccelFn:
-    """The unactuated accelerations of ``D qdd + h = B u + Gamma`` (q ordered u then a).
-
-    ``D``, ``h`` and ``gamma`` are SX expressions of the symbols ``q`` and ``qd``; the
-    returned callable substitutes its arguments for them.
-    """
-    d_uu, d_ua = D[:3, :3], D[:3, 3:]
-    rhs_sym = ca.SX.sym("qdd_a", 3)
-    qdd_u = ca.solve(d_uu, gamma[:3] - h[:3] - d_ua @ rhs_sym)
-    fn = ca.Function("reduced_accel", [q, qd, rhs_sym], [qdd_u])
-
-    def accel(q_: ca.SX, qd_: ca.SX, qdd_a: ca.SX) -> ca.SX:
-        return fn(q_, qd_, qdd_a)
-
-    return accel
+    #: the actuators of this parameter set (``[servo]``, ``[motor]``), a plant's defaults
+    servo: ServoParams = field(default_factory=ServoParams)
+    motor: MotorParams = field(default_factory=MotorParams)
 
 
 def ballistic_model(
@@ -123,4 +100,6 @@ def planning_model(params: Any | None = None, *, aero: bool = True) -> PlantMode
         pronation=Sinusoid(rad(ps.amplitude_deg), rad(ps.phase_deg), rad(ps.offset_deg)),
         omega_nominal=p.omega,
         gravity=p.environment.gravity_ms2,
+        servo=ServoParams.from_b2(p),
+        motor=MotorParams.from_b2(p),
     )

@@ -6,22 +6,32 @@ in the calling thread. Never call these from the reader thread (a subscriber cal
 
 from __future__ import annotations
 
+import random
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from groundstation.errors import CommandRefused, LinkError, LinkTimeout
-from groundstation.link import commands
+from groundstation.link import commands, ftp
 from groundstation.link.commands import CommandResult, CommandService
 from groundstation.link.connection import Connection
 from groundstation.link.events import MessageEvent
-from groundstation.link.ftp import FtpUpload, UploadResult
-from groundstation.link.messages import B2FcStatus, Heartbeat
+from groundstation.link.ftp import DownloadResult, FtpDownload, FtpList, FtpUpload, UploadResult
+from groundstation.link.messages import B2FcStatus
 from groundstation.link.params import Param, ParamRead, ParamReadAll, ParamWrite
 from groundstation.link.service import run_service
 from groundstation.link.signing import setup_signing_message
-from protocols import b2r
-from protocols.ftp import MAX_DATA
-from protocols.wire import STAGED_PATH, B2Command, FcState
+from protocols import b2r, dialect, flightlog
+from protocols.ftp import MAX_DATA, ListEntry
+from protocols.wire import (
+    LOG_DIR,
+    REF_DIR,
+    REF_STORE_BYTES,
+    STAGED_PATH,
+    B2Command,
+    FcState,
+    MavCmd,
+)
 
 #: How long B2_FC_STATUS (2 Hz) may take to show a table active after its activation.
 ACTIVATION_STATUS_TIMEOUT_S = 2.0
@@ -36,8 +46,14 @@ class ReferenceUpload:
 
 
 def validate_reference(data: bytes, source: str = "reference") -> b2r.ReferenceTable:
-    """Decode and check a ``.b2r`` locally, before anything is sent (ProtocolError if bad)."""
+    """Decode and check a ``.b2r`` locally, before anything is sent (ProtocolError if bad,
+    or larger than the flight computer's reference store)."""
     try:
+        if len(data) > REF_STORE_BYTES:
+            raise b2r.ReferenceFormatError(
+                f"{len(data)} bytes, larger than the flight computer's reference store "
+                f"({REF_STORE_BYTES} bytes)"
+            )
         table = b2r.decode(data)
         b2r.validate_for_flight(table)
     except b2r.ReferenceFormatError as exc:
@@ -48,11 +64,26 @@ def validate_reference(data: bytes, source: str = "reference") -> b2r.ReferenceT
 _ARMED = frozenset(s for s in FcState if s.armed)
 
 
+@dataclass(frozen=True, slots=True)
+class FlightLogInfo:
+    """One on-board flight log as ``/log`` lists it."""
+
+    flight: int
+    path: str
+    size: int  # bytes
+
+
 class FlightComputer:
     """The flight computer's services over one :class:`Connection`."""
 
     def __init__(self, conn: Connection) -> None:
         self.conn = conn
+        # FTP session ids and sequence numbers start at random, as MAVProxy's do: a reply
+        # cached by the server for an earlier process (or one still on the link) never
+        # answers a request of this one
+        rng = random.SystemRandom()
+        self._ftp_session = rng.randrange(256)
+        self._ftp_seq = rng.randrange(65536)
 
     def _target(self) -> tuple[int, int]:
         return (self.conn.target_system, self.conn.target_component)
@@ -65,13 +96,9 @@ class FlightComputer:
     def read_param(self, name: str) -> Param:
         return run_service(self.conn, ParamRead(name, target=self._target()))
 
-    def set_param(self, name: str, value: int | float, param_type: int | None = None) -> Param:
-        """Set and confirm; reads the parameter first to learn its type when not given."""
-        if param_type is None:
-            param_type = self.read_param(name).type
-        return run_service(
-            self.conn, ParamWrite(name, value, param_type=param_type, target=self._target())
-        )
+    def set_param(self, name: str, value: float) -> Param:
+        """Set (REAL32, engineering units) and confirm; returns the value the FC stored."""
+        return run_service(self.conn, ParamWrite(name, value, target=self._target()))
 
     # ---- commands ------------------------------------------------------------------
 
@@ -123,6 +150,89 @@ class FlightComputer:
     def clear_faults(self) -> CommandResult:
         return self.command(CommandService(B2Command.CLEAR_FAULTS))
 
+    # ---- files (MAVLink FTP) ------------------------------------------------------
+
+    def _ftp_kw(self) -> dict[str, Any]:
+        """The link's facts and fresh ids (next session, seqs far from the last ones) for
+        the next FTP service."""
+        self._ftp_session = (self._ftp_session + 1) & 0xFF
+        self._ftp_seq = (self._ftp_seq + 4096) & 0xFFFF
+        return {
+            "baud": self.conn.baud,
+            "signed": self.conn.codec.signing_enabled,
+            "target": self._target(),
+            "session": self._ftp_session,
+            "seq": self._ftp_seq,
+        }
+
+    def stage_reference(
+        self,
+        data: bytes,
+        *,
+        on_progress: Callable[[int, int], None] | None = None,
+        window: int = 6,
+        chunk_size: int = MAX_DATA,
+    ) -> UploadResult:
+        """Validate locally and upload to ``/ref/staged.b2r``, checked by CalcFileCRC32;
+        the table is not activated (:meth:`upload_reference` does both)."""
+        validate_reference(data)
+        up = FtpUpload(
+            data,
+            STAGED_PATH,
+            window=window,
+            chunk_size=chunk_size,
+            on_progress=on_progress,
+            **self._ftp_kw(),
+        )
+        try:
+            result = run_service(self.conn, up)
+        except (LinkError, CommandRefused) as exc:
+            raise type(exc)(
+                f"upload of the reference failed: {exc}; the previous reference stays active"
+            ) from exc
+        return result
+
+    def download(
+        self, path: str, *, on_progress: Callable[[int, int], None] | None = None
+    ) -> DownloadResult:
+        """A file of the flight computer by BurstReadFile, checked by CalcFileCRC32."""
+        return run_service(self.conn, FtpDownload(path, on_progress=on_progress, **self._ftp_kw()))
+
+    def list_directory(self, path: str = REF_DIR) -> list[ListEntry]:
+        """The entries of a directory of the flight computer (skips left out)."""
+        entries = run_service(self.conn, FtpList(path, **self._ftp_kw()))
+        return [e for e in entries if e.kind != "S"]
+
+    def list_flight_logs(self) -> list[FlightLogInfo]:
+        """The on-board flight logs in ``/log`` (``protocols.flightlog``), oldest first."""
+        logs = []
+        for e in self.list_directory(LOG_DIR):
+            n = flightlog.flight_of(e.name)
+            if n is not None and not e.is_dir:
+                logs.append(FlightLogInfo(n, f"{LOG_DIR}/{e.name}", e.size))
+        return sorted(logs, key=lambda i: i.flight)
+
+    def download_flight_log(
+        self, flight: int, *, on_progress: Callable[[int, int], None] | None = None
+    ) -> DownloadResult:
+        """Flight ``flight``'s log by BurstReadFile, checked by CalcFileCRC32 (its content
+        is checked by whoever decodes it: ``protocols.flightlog.decode``)."""
+        return self.download(f"{LOG_DIR}/{flightlog.log_name(flight)}", on_progress=on_progress)
+
+    def remove_file(self, path: str) -> None:
+        run_service(self.conn, ftp.remove_file(path, **self._ftp_kw()))
+
+    def remove_directory(self, path: str) -> None:
+        run_service(self.conn, ftp.remove_directory(path, **self._ftp_kw()))
+
+    def rename(self, old: str, new: str) -> None:
+        run_service(self.conn, ftp.rename(old, new, **self._ftp_kw()))
+
+    def file_crc32(self, path: str) -> int:
+        """CalcFileCRC32 of a file of the flight computer (``protocols.ftp.file_crc32``)."""
+        reply = run_service(self.conn, ftp.calc_crc32(path, **self._ftp_kw()))
+        return int.from_bytes(reply.data[:4], "little")
+
     # ---- reference upload ----------------------------------------------------------
 
     def upload_reference(
@@ -140,22 +250,9 @@ class FlightComputer:
         (the staged file is only activated when its identity is the one asked for).
         """
         table = validate_reference(data)
-        ftp = FtpUpload(
-            data,
-            STAGED_PATH,
-            baud=self.conn.baud,
-            window=window,
-            signed=self.conn.codec.signing_enabled,
-            target=self._target(),
-            on_progress=on_progress,
-            chunk_size=chunk_size,
+        result = self.stage_reference(
+            data, on_progress=on_progress, window=window, chunk_size=chunk_size
         )
-        try:
-            result = run_service(self.conn, ftp)
-        except (LinkError, CommandRefused) as exc:
-            raise type(exc)(
-                f"upload of the reference failed: {exc}; the previous reference stays active"
-            ) from exc
         try:
             self._activate(table.identity)
         except (LinkError, CommandRefused) as exc:
@@ -209,22 +306,56 @@ class FlightComputer:
                     return ev
         raise LinkTimeout(f"no {kind.__name__} from the flight computer within {timeout:g} s")
 
-    def setup_signing(self, key: bytes, *, attempts: int = 3, timeout: float = 2.0) -> None:
-        """Give the flight computer ``key`` and sign everything from now on.
+    def sign_with(self, key: bytes | None) -> None:
+        """Sign this connection's traffic with ``key`` and accept only frames signed with it
+        (``None``: unsigned both ways)."""
+        if key is None:
+            self.conn.disable_signing()
+        else:
+            self.conn.enable_signing(key)
 
-        SETUP_SIGNING has no ACK: success is a signed heartbeat from the flight computer
-        (which we can only accept once we verify with the same key).
+    def answers_signed(self, timeout: float = 2.0) -> bool:
+        """A signed round trip with the connection's key: does the flight computer answer a
+        command signed with it, with an answer signed with it?
+
+        The command is REQUEST_MESSAGE(HEARTBEAT) (harmless, answered in any state); any
+        COMMAND_ACK counts, a refusal too, since the codec accepts only frames that verify
+        with the key and the flight computer answers only frames that verify with its own."""
+        probe = CommandService(
+            MavCmd.REQUEST_MESSAGE,
+            (dialect.load().MAVLINK_MSG_ID_HEARTBEAT,),
+            target=self._target(),
+            timeout_s=timeout / 4,
+            retries=3,
+        )
+        try:
+            self.command(probe)
+        except CommandRefused:
+            return True
+        except LinkTimeout:
+            return False
+        return True
+
+    def setup_signing(self, key: bytes, *, attempts: int = 3, timeout: float = 2.0) -> None:
+        """Give the flight computer ``key`` and sign everything with it from now on.
+
+        The SETUP_SIGNING goes as the connection signs now: unsigned to a flight computer
+        without a key, signed with its key to change it (one that signs drops anything
+        else). SETUP_SIGNING has no ACK: success is a signed round trip with the new key
+        (:meth:`answers_signed`). After ``attempts`` without one, LinkError, and the
+        connection signs as before (the flight computer may hold either key: a lost answer
+        and a refusal look the same).
         """
+        current = self.conn.codec.signing_key
         for _ in range(attempts):
+            self.sign_with(current)
             msg = setup_signing_message(key, self.conn.clock.time_us(), target=self._target())
             self.conn.send(msg)
             self.conn.enable_signing(key, initial_timestamp=msg.initial_timestamp)
-            try:
-                self.wait_for(Heartbeat, timeout, lambda ev: ev.signed)
+            if self.answers_signed(timeout):
                 return
-            except LinkTimeout:
-                self.conn.disable_signing()
+        self.sign_with(current)
         raise LinkError(
-            "the flight computer did not start signing after SETUP_SIGNING: "
-            "check that it supports signing and that the link is up"
+            f"the flight computer did not answer signed with the new key after {attempts} "
+            "SETUP_SIGNING"
         )

@@ -33,11 +33,14 @@ from groundstation.planning.sections import (
     Body,
     Bounds,
     Environment,
+    Fit,
     Flapping,
     FlightComputer,
     Fold,
     LaunchAccuracy,
+    Motor,
     Pronation,
+    Servo,
     Tail,
     TailRotation,
     Turn,
@@ -46,12 +49,16 @@ from groundstation.planning.sections import (
 )
 
 __all__ = [
-    "DEFAULT_FILE", "Aero", "B2Params", "Body", "Bounds", "Environment", "Flapping",
-    "FlightComputer", "Fold", "LaunchAccuracy", "Pronation", "Tail", "TailRotation", "Turn",
-    "TurnAccuracy", "Wing", "default_toml", "load_params", "to_toml", "validate", "write_params",
+    "AERO_SCALES", "DEFAULT_FILE", "Aero", "B2Params", "Body", "Bounds", "Environment",
+    "Fit", "Flapping", "FlightComputer", "Fold", "LaunchAccuracy", "Motor", "Pronation",
+    "Servo", "Tail", "TailRotation", "Turn", "TurnAccuracy", "Wing", "default_toml",
+    "load_params", "to_toml", "validate", "write_params",
 ]  # fmt: skip
 
 DEFAULT_FILE = Path(__file__).with_name("b2_params.toml")
+#: The aerodynamic scale factors (``[aero]`` keys, bounds in ``[fit]``): what ``b2gs
+#: fit-model`` estimates, in the order of the longitudinal model's ``full_accel_scaled`` k.
+AERO_SCALES: tuple[str, ...] = ("thrust_scale", "lift_scale", "drag_scale")
 
 
 @dataclass(frozen=True)
@@ -70,6 +77,9 @@ class B2Params:
     flight_computer: FlightComputer = field(default_factory=FlightComputer)
     launch_accuracy: LaunchAccuracy = field(default_factory=LaunchAccuracy)
     turn_accuracy: TurnAccuracy = field(default_factory=TurnAccuracy)
+    servo: Servo = field(default_factory=Servo)
+    motor: Motor = field(default_factory=Motor)
+    fit: Fit = field(default_factory=Fit)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -145,6 +155,13 @@ def validate(params: B2Params) -> None:
         )
     if not b.tail_min_deg <= 0.0 <= b.tail_max_deg:
         raise ParameterError("bounds.tail_min_deg..tail_max_deg must contain 0 (launch tail)")
+    for name in AERO_SCALES:
+        lo, hi = getattr(params.fit, f"{name}_min"), getattr(params.fit, f"{name}_max")
+        value = getattr(params.aero, name)
+        if not lo < hi:
+            raise ParameterError(f"fit.{name}_min ({lo}) must be below fit.{name}_max ({hi})")
+        if not lo <= value <= hi:
+            raise ParameterError(f"aero.{name} ({value}) must be within fit.{name}_min..max")
     if b.tf_min_s < params.flap_period_s:
         raise ParameterError(
             f"bounds.tf_min_s ({b.tf_min_s}) must cover one flap cycle ({params.flap_period_s:g} s)"

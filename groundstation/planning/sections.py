@@ -8,6 +8,7 @@ there.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -142,6 +143,65 @@ class Aero:
         "numerical: width d of the smooth sign tanh(x/d) folding the angle of attack at 0 "
         "and +-90 deg (the lift jump C_L(0) = 0.027 is spread over about +-2 deg)",
     )
+    thrust_scale: float = _p(
+        1.0,
+        "the thrust amplitude: scale on the wings' aerodynamic force along the body x axis "
+        "(the load cell's axis; 1 = the model as the load-cell fit left it); b2gs fit-model",
+    )
+    lift_scale: float = _p(
+        1.0, "scale on the lift coefficient C_L of every plate (1 = Dickinson's fit); fit-model"
+    )
+    drag_scale: float = _p(
+        1.0, "scale on the drag coefficient C_D of every plate (1 = Dickinson's fit); fit-model"
+    )
+
+
+@dataclass(frozen=True)
+class Servo:
+    """The hindlimb servos (one per hindlimb): a position loop whose speed saturates, driving
+    a fast speed lag (``groundstation.hil.servo``). The plant flies it and the fit replays the
+    logged commands through it; the paper does not name its servos."""
+
+    rate_max_rads: float = _p(
+        math.radians(60.0) / 0.10,
+        "assumed: the usual micro-servo datasheet figure, 0.10 s per 60 deg (at 4.8-6 V)",
+    )
+    tau_pos_s: float = _p(
+        0.020, "assumed: small-signal lag of an analog micro servo (one 20 ms PWM frame)"
+    )
+    tau_vel_s: float = _p(
+        0.002, "assumed: motor and gear speed lag (keeps the tail rate continuous)"
+    )
+
+
+@dataclass(frozen=True)
+class Motor:
+    """The flapping motor (BLDC, gearbox, crank): the flapping frequency follows the throttle
+    as a critically damped second-order lag (``groundstation.hil.servo``)."""
+
+    tau_s: float = _p(
+        0.030, "assumed: about 90 % of full flapping speed within 0.12 s of a throttle step"
+    )
+    deadband: float = field(
+        default=0.02,
+        metadata={
+            "doc": "assumed: ESC dead band, below this throttle (0..1) the motor is off",
+            "check": ("must be within [0, 1)", lambda v: 0.0 <= v < 1.0),
+        },
+    )
+
+
+@dataclass(frozen=True)
+class Fit:
+    """Bounds of the parameters ``b2gs fit-model`` estimates from flights (a value outside
+    is not physical for B2; a fit that ends on one says so)."""
+
+    thrust_scale_min: float = _p(0.5, "assumed: half the load-cell thrust")
+    thrust_scale_max: float = _p(2.0, "assumed: twice the load-cell thrust")
+    lift_scale_min: float = _p(0.5, "assumed: half Dickinson's lift")
+    lift_scale_max: float = _p(2.0, "assumed: twice Dickinson's lift")
+    drag_scale_min: float = _p(0.5, "assumed: half Dickinson's drag")
+    drag_scale_max: float = _p(2.0, "assumed: twice Dickinson's drag")
 
 
 @dataclass(frozen=True)

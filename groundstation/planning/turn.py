@@ -142,6 +142,7 @@ CHANNELS: tuple[tuple[str, str | float], ...] = (
     ("pitch", "q_y"), ("pitch_rate", "dq_y"), ("alt", "p_z"), ("climb", "dp_z"),
     ("tail", "q_DV"), ("throttle", 1.0), ("roll", "q_x"), ("yaw", "q_z"),
     ("fold_r", "q_FO_r"), ("fold_l", "q_FO_l"), ("tail_rot", "q_RO"),
+    ("px", "p_x"), ("py", "p_y"),  # the planned path, for Fig. 5 (ignored on board)
 )  # fmt: skip
 
 

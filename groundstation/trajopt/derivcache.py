@@ -15,6 +15,7 @@ them in milliseconds. The same key names the compiled library in
 from __future__ import annotations
 
 import hashlib
+import logging
 import time
 import zlib
 from pathlib import Path
@@ -29,6 +30,8 @@ from protocols.dialect import cache_dir
 
 #: bump when the entry layout or what :func:`derive` computes changes
 FORMAT = 2
+
+log = logging.getLogger(__name__)
 
 
 def derivative_dir() -> Path:
@@ -59,8 +62,11 @@ def cached_derive(
     path = entry_path(key)
     if path.exists():
         return _load(path, block.fn), key
+    what = f"the {block.name} block's Jacobian{' and Hessian' if exact_hessian else ''}"
     if progress is not None:
-        progress(Step(f"deriving the {block.name} block's exact derivatives (first build; cached)"))
+        progress(Step(f"deriving {what} (first build; cached)"))
+    else:
+        log.info("deriving %s (first run only; cached in %s)", what, derivative_dir())
     start = time.perf_counter()
     d = derive(block.fn, exact_hessian, block.split)
     _store(path, d)

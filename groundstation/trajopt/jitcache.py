@@ -8,6 +8,7 @@ calling the compiler again.
 from __future__ import annotations
 
 import hashlib
+import logging
 import shutil
 import subprocess
 import tempfile
@@ -24,6 +25,8 @@ from protocols.dialect import cache_dir
 #: -O0 compiles ~8x faster than -O1 and runs ~6x faster than CasADi's SX virtual machine
 #: (-O1: another 2x faster at run time); see bench/collocation_bench.py.
 DEFAULT_OPTIMIZATION = "-O0"
+
+log = logging.getLogger(__name__)
 
 
 def jit_dir() -> Path:
@@ -68,11 +71,11 @@ def compile_functions(
     target = jit_dir() / f"{digest[:24]}.so"
     if not target.exists():
         source = source if source is not None else _source(functions)
+        what = f"{names} ({len(source) // 1024} kB of C, {compiler} {optimization})"
         if on_compile is not None:
-            on_compile(
-                f"compiling {names} ({len(source) // 1024} kB of C, {compiler} {optimization}; "
-                "first build only, cached)"
-            )
+            on_compile(f"compiling {what}; first build only, cached")
+        else:
+            log.info("compiling %s (first run only; cached in %s)", what, jit_dir())
         start = time.perf_counter()
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=target.parent) as tmp, atomic_path(target) as out:

@@ -8,7 +8,11 @@ producer (IPOPT iterations, FTP chunks) never makes the UI fall behind.
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from textual.events import Key
 from textual.message import Message
+from textual.widget import Widget
 
 from groundstation.tui.model import Event, PlanProgress
 
@@ -42,3 +46,23 @@ class UploadProgressed(Message):
 
     def can_replace(self, message: Message) -> bool:
         return isinstance(message, UploadProgressed)
+
+
+class PlanSaved(Message):
+    """The Plan screen saved a ``.b2r`` (the Upload screen lists and chooses it)."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+
+
+class KeyHandled(Message):
+    """Internal to the key gate: the widgets up from ``target`` handled what was queued to
+    them for one more cycle (``cycles`` still to go); then ``deliver`` is delivered, or, when
+    None, the next key."""
+
+    def __init__(self, target: Widget, cycles: int, deliver: Key | None = None) -> None:
+        super().__init__()
+        self.target = target
+        self.cycles = cycles
+        self.deliver = deliver

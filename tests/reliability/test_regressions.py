@@ -17,25 +17,21 @@ from hypothesis import strategies as st
 
 from bench.reliability import wire
 from bench.reliability.fuzz import reference
-from bench.reliability.fuzzgen import FTP_PATHS
+from bench.reliability.fuzzftp import FTP_PATHS
 from bench.reliability.proc import FcChild, PtyReader, open_raw
 from bench.reliability.rig import InProcessFc, rss_kib
 from firmware_emulator.board.flash import FlashStore
-from firmware_emulator.firmware import HOST_RX_BACKLOG
+from firmware_emulator.mainloop import HOST_RX_BACKLOG
 from firmware_emulator.services import STATUSTEXT_MAX, statustext
-from firmware_emulator.services.ftp_server import (
-    ERR_FILE_PROTECTED,
-    OP_ACK,
-    OP_CALC_FILE_CRC32,
-    OP_CREATE_DIRECTORY,
-    OP_CREATE_FILE,
-    OP_NAK,
-    OP_OPEN_FILE_RO,
-    FtpServer,
-    encode_payload,
-)
+from firmware_emulator.services.ftp import FtpServer
 from firmware_emulator.services.refstore import ReferenceStore
 from protocols import b2r
+from protocols.ftp import FtpError, FtpOpcode, FtpPayload
+
+OP_ACK, OP_NAK, ERR_FILE_PROTECTED = FtpOpcode.ACK, FtpOpcode.NAK, FtpError.FILE_PROTECTED
+OP_CREATE_FILE, OP_CREATE_DIRECTORY = FtpOpcode.CREATE_FILE, FtpOpcode.CREATE_DIRECTORY
+OP_OPEN_FILE_RO, OP_CALC_FILE_CRC32 = FtpOpcode.OPEN_FILE_RO, FtpOpcode.CALC_FILE_CRC32
+GCS = (255, 190)
 
 
 def test_statustext_is_cut_in_bytes_not_characters(tmp_path: Path) -> None:
@@ -52,7 +48,8 @@ def test_statustext_is_cut_in_bytes_not_characters(tmp_path: Path) -> None:
 
 
 def _ftp(server: FtpServer, seq: int, op: int, path: bytes) -> tuple[int, bytes]:
-    r = server.handle(encode_payload(seq, 0, op, data=path))
+    r = server.handle(FtpPayload(seq, 0, op, len(path), data=path).encode(), GCS, 0)
+    assert r is not None
     return r[3], r[12 : 12 + r[4]]
 
 
@@ -119,7 +116,12 @@ def test_any_ftp_sequence_then_activation_never_raises(
     ftp = FtpServer(flash)
     for k, (op, session, data, size, offset) in enumerate(requests):
         payload = wire.ftp_payload(k, op, session=session, size=size, offset=offset, data=data)
-        reply = ftp.handle(payload)
+        reply = ftp.handle(payload, GCS, k)
+        if reply is None:  # a burst started: its packets are the answer
+            assert op == FtpOpcode.BURST_READ_FILE and ftp.streaming()
+            while (packet := ftp.next_burst(k)) is not None:
+                assert packet.to == GCS and packet.payload[3] in (OP_ACK, OP_NAK)
+            continue
         assert len(reply) == 251 and reply[3] in (OP_ACK, OP_NAK)
         assert struct.unpack_from("<H", reply)[0] == (k + 1) & 0xFFFF
     ftp.close()
@@ -192,14 +194,14 @@ def test_a_chunked_refusal_is_quoted_whole() -> None:
 
 
 def test_sequence_counter_memory_is_bounded_and_still_exact() -> None:
-    """SeqCounter (the HIL ground's loss count) kept every sequence number ever seen: a
-    30-minute session held ~250,000 of them."""
-    from groundstation.hil.ground import SeqCounter  # noqa: PLC0415
+    """The HIL ground's loss count (now the link's one counter, ``SequenceLoss``) kept every
+    sequence number ever seen: a 30-minute session held ~250,000 of them."""
+    from groundstation.link.monitor import SequenceLoss  # noqa: PLC0415
 
     def skipped(v: int) -> bool:
         return v % 97 == 5 or v % 1013 == 0
 
-    c = SeqCounter()
+    c = SequenceLoss()
     lost = 0
     for v in range(1, 250_000):  # (0 would be skipped: loss before the first is unseen)
         if skipped(v):
@@ -208,5 +210,5 @@ def test_sequence_counter_memory_is_bounded_and_still_exact() -> None:
         c.add(v % 256)
         if v % 50 == 0 and v > 3 and not skipped(v - 3):
             c.add((v - 3) % 256)  # a repeat behind the top: not loss, not counted twice
+        assert c.pending <= 2  # only the last gap or two are still awaited
     assert c.lost == lost
-    assert len(c.seen) <= 4 * SeqCounter.WINDOW + 1

@@ -14,15 +14,17 @@ import sys
 from pathlib import Path
 
 from bench.reliability import wire
+from bench.reliability.oracle import wire_bits
 from bench.reliability.proc import FcChild
 from bench.reliability.vrig import VirtualBench
 from groundstation.hil.ground import WaitHeartbeat
 from groundstation.link.client import FlightComputer
-from groundstation.link.commands import MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, CommandService
+from groundstation.link.commands import CommandService
 from groundstation.link.connection import Connection
 from groundstation.link.messages import SetupSigning
 from groundstation.link.params import ParamWrite
 from groundstation.telemetry.tlog import TlogWriter
+from protocols.wire import MavCmd
 
 KEY = hashlib.sha256(b"bat bot signing test").digest()
 TS0 = 400_000_000_000
@@ -59,14 +61,18 @@ def test_unsigned_forged_and_replayed_frames_change_nothing_and_are_counted(
     before = _bad_signature_count(vb)
     other = hashlib.sha256(b"attacker").digest()
     attacks = [
-        wire.frame_v2(*wire.param_set(b"TRIG_COUNT", 20)),  # unsigned
-        wire.sign(*wire.param_set(b"TRIG_COUNT", 21), other, TS0 + 10**9),  # wrong key
+        wire.frame_v2(*wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 20))),  # unsigned
+        wire.sign(
+            *wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 21)), other, TS0 + 10**9
+        ),  # wrong key
         captured,  # a replay, byte for byte
         wire.frame_v2(*wire.pack("SETUP_SIGNING", TS0, 1, 1, other)),  # unsigned new key
         wire.frame_v2(*wire.command_long(246, 1.0)),  # unsigned reboot
         wire.ftp_frame(wire.ftp_payload(1, 2)),  # unsigned FTP reset
     ]
-    broken = bytearray(wire.sign(*wire.param_set(b"TRIG_COUNT", 22), KEY, TS0 + 10**9))
+    broken = bytearray(
+        wire.sign(*wire.param_set(b"TRIG_COUNT", wire_bits("TRIG_COUNT", 22)), KEY, TS0 + 10**9)
+    )
     broken[-1] ^= 0x40
     attacks.append(bytes(broken))
     for _ in range(5):
@@ -92,7 +98,7 @@ def test_a_frame_captured_before_a_reboot_cannot_be_replayed_after_it(tmp_path: 
     captured = _set(vb, 9)
     _set(vb, 4)
     vb.ticks(70.0)  # more than the one minute a new stream may lag
-    vb.run([("reboot", CommandService(MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, (1.0,)))], 10.0)
+    vb.run([("reboot", CommandService(MavCmd.PREFLIGHT_REBOOT_SHUTDOWN, (1.0,)))], 10.0)
     vb.ticks(0.5)
     assert vb.fw.boots == 2
     replayed = vb.fw.telem_parser.counters.replayed

@@ -1,9 +1,15 @@
 """The link side of the backend: one :class:`Connection` to the flight computer.
 
 Blocking methods run in the app's thread workers. The link's reader thread calls
-:meth:`LinkBackend._on_event`, which only appends to the telemetry ring, updates the status
+:meth:`LinkBackend._on_event`, which only appends to the telemetry rings, updates the status
 under a lock and hands discrete events to the app's sink (``post_message``, thread-safe): it
 never blocks.
+
+Sessions: what the flight computer confirmed (its state, faults, active table, parameters)
+is true of one flight computer since one connection. Every connect, every reconnect after
+LOST (the flight computer may have rebooted, or be another one) and every disconnect starts a
+new :attr:`ConnectionStatus.session`: the confirmed state is dropped here and the app resets
+every screen on the :class:`LinkEvent` that carries the new session.
 """
 
 from __future__ import annotations
@@ -11,35 +17,43 @@ from __future__ import annotations
 import logging
 import tempfile
 import threading
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from serial.tools import list_ports
+
 from groundstation.errors import B2Error, CommandRefused, LinkError
-from groundstation.link.client import STAGED_PATH, FlightComputer, validate_reference
+from groundstation.fileio import read_input
+from groundstation.link import param_metadata
+from groundstation.link.client import FlightComputer, validate_reference
 from groundstation.link.connection import Connection
 from groundstation.link.events import Event as LinkEventT
 from groundstation.link.events import LinkState, LinkStateEvent, MessageEvent, Subscription
-from groundstation.link.ftp import FtpUpload
 from groundstation.link.messages import (
-    MAV_PARAM_TYPE_INT32,
     B2Control,
     B2FcStatus,
+    B2Lateral,
     ParamValue,
     StatusText,
 )
-from groundstation.link.service import run_service
+from groundstation.link.param_metadata import MetadataError, ParamMeta
 from groundstation.telemetry.tlog import TlogWriter, open_flight_log
+from groundstation.tui import paramfile
 from groundstation.tui.backend import planner as planner_adapter
 from groundstation.tui.backend import telemetry as telemetry_adapter
+from groundstation.tui.backend.health import HealthMeter
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.model import (
     FC_STATES,
     Backend,
     BytesProgressFn,
     ConnectionStatus,
+    FaultEvent,
     FcStateEvent,
+    FlightTrace,
+    LateralSample,
     LinkEvent,
     LogEntry,
     ManeuverInfo,
@@ -47,16 +61,21 @@ from groundstation.tui.model import (
     ParamRow,
     PlanOptions,
     PlanSummary,
+    PortInfo,
     ProgressFn,
+    ReferenceInfo,
+    Ring,
     Sink,
     StatusTextEvent,
     TelemetryRing,
     TelemetrySample,
     UploadOutcome,
 )
+from groundstation.tui.model import Event as UiEvent
 from groundstation.tui.model import LinkState as LinkStateName
 from protocols import b2r
 from protocols.ftp import file_crc32
+from protocols.wire import FC_COMPID, FC_SYSID, REF_STORE_BYTES, MavSeverity
 
 if TYPE_CHECKING:
     from groundstation.tui.backend.hil import HilSession
@@ -78,12 +97,34 @@ def sample_from(msg: B2Control) -> TelemetrySample:
         servo_right=si.servo_right,
         throttle=si.throttle,
         state=FC_STATES.get(si.state, str(si.state)),
+        t_ref=si.t_ref_s,
     )
 
 
-def row_from(name: str, value: float, param_type: int) -> ParamRow:
-    is_int = param_type == MAV_PARAM_TYPE_INT32
-    return ParamRow(name, int(value) if is_int else float(value), is_int)
+def lateral_from(msg: B2Lateral) -> LateralSample:
+    si = msg.si
+    return LateralSample(si.time_boot_s, si.roll_meas, si.roll_ref, si.yaw_meas, si.yaw_ref,
+                         si.active)  # fmt: skip
+
+
+def row_from(name: str, value: float, meta: ParamMeta | None = None) -> ParamRow:
+    """A parameter as the flight computer sent it (REAL32, engineering units), with what its
+    component metadata says about it."""
+    if meta is None:
+        return ParamRow(name, float(value))
+    return ParamRow(
+        name,
+        float(value),
+        is_int=meta.is_integer,
+        minimum=meta.minimum,
+        maximum=meta.maximum,
+        description=meta.short_desc or meta.long_desc,
+        units=meta.units,
+        default=meta.default,
+        decimals=meta.decimal_places,
+        read_only=meta.read_only,
+        reboot_required=meta.reboot_required,
+    )
 
 
 class LinkBackend(Backend):
@@ -93,6 +134,7 @@ class LinkBackend(Backend):
     def __init__(self, config: TuiConfig) -> None:
         self.config = config
         self.telemetry = TelemetryRing()
+        self.lateral: Ring[LateralSample] = Ring(600)
         self._lock = threading.Lock()
         self._status = ConnectionStatus(port=config.port, baud=config.baud, hil=config.hil)
         self._sink: Sink | None = None
@@ -102,13 +144,15 @@ class LinkBackend(Backend):
         self._recorder: TlogWriter | None = None
         self._hil: HilSession | None = None
         self._flash_tmp: tempfile.TemporaryDirectory[str] | None = None
-        self._param_types: dict[str, int] = {}
+        self._health = HealthMeter()
+        #: the flight computer's parameter metadata, read once per session (None: not yet)
+        self._metadata: dict[str, ParamMeta] | None = None
 
     # ------------------------------------------------------------------ plumbing
     def attach(self, sink: Sink) -> None:
         self._sink = sink
 
-    def _emit(self, event: LinkEvent | StatusTextEvent | ParamEvent | FcStateEvent) -> None:
+    def _emit(self, event: UiEvent) -> None:
         if self._sink is not None:
             self._sink(event)
 
@@ -117,16 +161,40 @@ class LinkBackend(Backend):
             self._status = replace(self._status, **changes)  # type: ignore[arg-type]
             return self._status
 
+    def _new_session(self, link: LinkStateName, detail: str, **changes: object) -> None:
+        """Drop everything the previous flight computer confirmed; tell the app."""
+        self.telemetry.clear()
+        self.lateral.clear()
+        self._metadata = None
+        with self._lock:
+            self._status = replace(
+                self._status,
+                link=link,
+                fc_state=None,
+                faults=0,
+                ref_id=0,
+                signing=False,
+                session=self._status.session + 1,
+                **changes,  # type: ignore[arg-type]
+            )
+            session = self._status.session
+        self._emit(LinkEvent(link, detail, session))
+
     def status(self) -> ConnectionStatus:
         conn = self._conn
         if conn is None:
             return self._status
         stats = conn.stats()
-        fc = [s for s in stats.sources if (s.sysid, s.compid) == (1, 1)]
-        loss = fc[0].loss_fraction if fc else 0.0
+        now = conn.clock.monotonic()
+        hb = conn.last_heartbeat
+        health = self._health.health(
+            stats,
+            now,
+            heartbeat_s=None if hb is None else hb.time_s,
+            signing_ours=conn.codec.signing_enabled,
+        )
         with self._lock:
-            if loss != self._status.packet_loss:
-                self._status = replace(self._status, packet_loss=loss)
+            self._status = replace(self._status, health=health)
             return self._status
 
     def _require(self) -> FlightComputer:
@@ -140,43 +208,50 @@ class LinkBackend(Backend):
     def _on_event(self, event: LinkEventT) -> None:
         """Reader thread: cheap bookkeeping only."""
         if isinstance(event, MessageEvent):
+            if (event.sysid, event.compid) != (FC_SYSID, FC_COMPID):
+                return
             msg = event.message
             if isinstance(msg, B2Control):
                 self.telemetry.append(sample_from(msg))
+                self._health.telemetry_arrived(event.time_s)
+            elif isinstance(msg, B2Lateral):
+                self.lateral.append(lateral_from(msg))
             elif isinstance(msg, B2FcStatus):
-                new = FC_STATES.get(msg.state, str(msg.state))
-                old = self._status.fc_state
-                self._set(
-                    fc_state=new,
-                    faults=msg.faults,
-                    ref_id=msg.ref_id,
-                    signing=bool(msg.signing),
-                )
-                if new != old:
-                    self._emit(FcStateEvent(old, new))
+                self._on_fc_status(msg)
             elif isinstance(msg, StatusText):
                 self._emit(StatusTextEvent(msg.severity, msg.text))
             elif isinstance(msg, ParamValue):
-                self._param_types[msg.param_id] = msg.param_type
-                self._emit(ParamEvent(row_from(msg.param_id, msg.value, msg.param_type)))
+                meta = (self._metadata or {}).get(msg.param_id)
+                self._emit(ParamEvent(row_from(msg.param_id, msg.param_value, meta)))
         elif isinstance(event, LinkStateEvent):
             self._on_link_state(event)
 
+    def _on_fc_status(self, msg: B2FcStatus) -> None:
+        new = FC_STATES.get(msg.state, str(msg.state))
+        with self._lock:
+            old, old_faults = self._status.fc_state, self._status.faults
+            self._status = replace(
+                self._status,
+                fc_state=new,
+                faults=msg.faults,
+                ref_id=msg.ref_id,
+                signing=bool(msg.signing),
+            )
+        if new != old:
+            self._emit(FcStateEvent(old, new))
+        if msg.faults != old_faults:
+            self._emit(FaultEvent(old_faults, msg.faults))
+
     def _on_link_state(self, event: LinkStateEvent) -> None:
-        state: LinkStateName
-        if event.state is LinkState.CONNECTED:
-            state = "reconnected" if event.reconnected else "connected"
+        if self._fc is None:
+            return  # connect() is still waiting for the heartbeat; it starts the session itself
+        detail = f"{self._status.port}: {event.reason}"
+        if event.state is LinkState.CONNECTED and event.reconnected:
+            # the flight computer may have rebooted or been replaced while we heard nothing
+            self._new_session("reconnected", detail)
         elif event.state is LinkState.LOST:
-            state = "lost"
-        elif event.state is LinkState.CLOSED:
-            state = "disconnected"
-        else:
-            state = "connecting"
-        if self._fc is None and state in ("connected", "reconnected"):
-            return  # connect() is still waiting for the heartbeat; it sets "connected" itself
-        self._set(link=state)
-        if state in ("lost", "reconnected"):
-            self._emit(LinkEvent(state, f"{self._status.port}: {event.reason}"))
+            self._set(link="lost")
+            self._emit(LinkEvent("lost", detail, self._status.session))
 
     # ------------------------------------------------------------------ connect
     def connect(self, port: str | None = None, baud: int | None = None) -> None:
@@ -196,11 +271,12 @@ class LinkBackend(Backend):
             conn.open()
             conn.wait_heartbeat(self.config.heartbeat_timeout_s)
             self._fc = FlightComputer(conn)
-            self._set(link="connected")
         except BaseException:
             self._teardown()
             self._set(link="disconnected")
             raise
+        what = "the HIL flight computer (b2fc)" if self.config.hil else "the flight computer"
+        self._new_session("connected", f"{port} at {baud} baud: {what} answers")
 
     def _start_hil(self) -> str:
         from groundstation.tui.backend.hil import HilSession  # noqa: PLC0415 (HIL only)
@@ -215,11 +291,15 @@ class LinkBackend(Backend):
         return session.telemetry_path
 
     def _hil_failed(self, message: str) -> None:
-        self._emit(StatusTextEvent(2, f"HIL stopped: {message}"))
+        self._emit(StatusTextEvent(MavSeverity.CRITICAL, f"HIL stopped: {message}", "HIL"))
 
     def disconnect(self) -> None:
+        was = self._conn is not None
         self._teardown()
-        self._set(link="disconnected", fc_state=None, packet_loss=0.0, recording=None)
+        if was:
+            self._new_session("disconnected", f"{self._status.port}: closed", recording=None)
+        else:
+            self._set(link="disconnected", recording=None)
 
     def _teardown(self) -> None:
         self.stop_recording()
@@ -243,6 +323,12 @@ class LinkBackend(Backend):
         except (B2Error, OSError) as exc:  # closing on exit: report, never raise
             log.warning("closing the backend: %s", exc)
 
+    def serial_ports(self) -> Sequence[PortInfo]:
+        return tuple(
+            PortInfo(p.device, p.description if p.description != "n/a" else "")
+            for p in sorted(list_ports.comports(), key=lambda p: p.device)
+        )
+
     # ------------------------------------------------------------------ planning
     def maneuvers(self) -> Sequence[ManeuverInfo]:
         return planner_adapter.maneuvers()
@@ -250,28 +336,35 @@ class LinkBackend(Backend):
     def plan(self, options: PlanOptions, progress: ProgressFn) -> PlanSummary:
         return planner_adapter.plan(options, progress)
 
-    def save_plan(self, plan: PlanSummary, path: Path) -> Path:
-        return planner_adapter.save(plan, path)
+    def save_plan(self, plan: PlanSummary, path: Path, *, force: bool = False) -> Path:
+        return planner_adapter.save(plan, path, force=force)
 
     # ------------------------------------------------------------------ upload
+    def reference_info(self, path: Path) -> ReferenceInfo:
+        data = self._read_reference(path)
+        table = validate_reference(data, str(path))
+        return ReferenceInfo(
+            path,
+            len(data),
+            table.identity,
+            tuple(c.name for c in table.channels),
+            table.duration_s,
+        )
+
+    @staticmethod
+    def _read_reference(path: Path) -> bytes:
+        return read_input(path, what="reference", max_bytes=REF_STORE_BYTES,
+                          limit="the flight computer's reference store")  # fmt: skip
+
     def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
-        data = path.read_bytes()
+        data = self._read_reference(path)
         validate_reference(data, str(path))
         fc = self._require()
         local_crc = file_crc32(data)
         if activate:
             crc = fc.upload_reference(data, on_progress=progress).upload.crc32
         else:
-            target = (fc.conn.target_system, fc.conn.target_component)
-            ftp = FtpUpload(
-                data,
-                STAGED_PATH,
-                baud=fc.conn.baud,
-                signed=fc.conn.codec.signing_enabled,
-                target=target,
-                on_progress=progress,
-            )
-            crc = run_service(fc.conn, ftp).crc32
+            crc = fc.stage_reference(data, on_progress=progress).crc32
         if crc != local_crc:  # the FTP service checks this too; never show a wrong "verified"
             raise CommandRefused(f"CRC32 mismatch: file 0x{local_crc:08x}, FC 0x{crc:08x}")
         if activate and self._hil is not None:
@@ -280,20 +373,35 @@ class LinkBackend(Backend):
 
     # ------------------------------------------------------------------ parameters
     def params(self) -> Sequence[ParamRow]:
-        values = self._require().read_params()
-        self._param_types.update({p.name: p.type for p in values.values()})
-        return [row_from(p.name, p.value, p.type) for p in values.values()]
+        fc = self._require()
+        values = fc.read_params()
+        metadata = self._param_metadata(fc)
+        return [row_from(p.name, p.value, metadata.get(p.name)) for p in values.values()]
+
+    def _param_metadata(self, fc: FlightComputer) -> dict[str, ParamMeta]:
+        """The flight computer's component metadata (units, ranges, defaults, descriptions),
+        read by MAVLink FTP once per session. One that has none (another autopilot, an old
+        build) still shows its values; why there is no metadata is said, once."""
+        if self._metadata is None:
+            try:
+                self._metadata = param_metadata.fetch(lambda path: fc.download(path).data)
+            except (MetadataError, CommandRefused) as exc:
+                self._metadata = {}
+                why = f"no parameter metadata: {exc}"
+                self._emit(StatusTextEvent(MavSeverity.WARNING, why, "Parameters"))
+        return self._metadata
 
     def set_param(self, name: str, value: float) -> ParamRow:
-        fc = self._require()
-        ptype = self._param_types.get(name)
-        wire: int | float = value
-        if ptype == MAV_PARAM_TYPE_INT32:
-            if not float(value).is_integer():
-                raise ValueError(f"{name} is an integer parameter; {value!r} is not an integer")
-            wire = int(value)
-        p = fc.set_param(name, wire, ptype)
-        return row_from(p.name, p.value, p.type)
+        p = self._require().set_param(name, value)
+        return row_from(p.name, p.value, (self._metadata or {}).get(p.name))
+
+    def read_param_file(self, path: Path) -> Mapping[str, float]:
+        return paramfile.read(path)
+
+    def write_param_file(
+        self, path: Path, values: Mapping[str, float], *, force: bool = False
+    ) -> Path:
+        return paramfile.write(path, values, force=force)
 
     # ------------------------------------------------------------------ commands
     def arm(self) -> None:
@@ -338,8 +446,17 @@ class LinkBackend(Backend):
     def recordings(self) -> Sequence[LogEntry]:
         return telemetry_adapter.recordings(self.config.log_dir)
 
-    def export(self, log: Path, fmt: str) -> Path:
-        return telemetry_adapter.export(log, fmt, log.parent)
+    def flights(self, log: Path) -> Sequence[FlightTrace]:
+        return telemetry_adapter.flights(log)
 
-    def plot(self, log: Path) -> Path:
-        return telemetry_adapter.plot(log, log.parent)
+    def export_target(self, log: Path, fmt: str) -> Path:
+        return telemetry_adapter.export_target(log, fmt, log.parent)
+
+    def export(self, log: Path, fmt: str, *, force: bool = False) -> Path:
+        return telemetry_adapter.export(log, fmt, log.parent, force=force)
+
+    def plot_target(self, log: Path) -> Path:
+        return telemetry_adapter.plot_target(log, log.parent)
+
+    def plot(self, log: Path, *, force: bool = False) -> Path:
+        return telemetry_adapter.plot(log, log.parent, force=force)

@@ -6,7 +6,8 @@ label; the TUI's :class:`~groundstation.tui.model.PlanOptions` set the maneuver'
 the same names (``altitude``, ``speed``, ``knots``, ``yaw``, ``roll0``: the options' flags),
 so a new maneuver needs nothing here. The plan is saved by the planner's one exporter
 (:func:`groundstation.planning.exports.write_reference`, ``.b2r`` and CSV), as ``b2gs plan``
-writes it; an existing file is refused, as there.
+writes it; an existing file is replaced only when the user
+confirmed it.
 """
 
 from __future__ import annotations
@@ -85,13 +86,15 @@ def _summary(label: str, p: Plan) -> PlanSummary:
         yaw=column("yaw"),
         tail_rot=column("tail_rot"),
         accuracy=tuple(str(p.accuracy).splitlines()),
+        warnings=tuple(f"accuracy: {c}" for c in p.accuracy.failures),
     )
 
 
-def save(summary: PlanSummary, path: Path) -> Path:
-    """Write the plan's ``.b2r`` (and its CSV) to ``path``; returns the path."""
+def save(summary: PlanSummary, path: Path, *, force: bool = False) -> Path:
+    """Write the plan's ``.b2r`` (and its CSV) to ``path`` atomically; returns the path. An
+    existing file is replaced only with ``force`` (OutputError otherwise)."""
     if not isinstance(summary.handle, Plan):
         raise B2Error("nothing to save: plan a maneuver first")
     if path.suffix != ".b2r":
         path = path.with_suffix(".b2r")
-    return write_reference(summary.handle, path).path
+    return write_reference(summary.handle, path, force=force).path
