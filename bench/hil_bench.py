@@ -13,8 +13,8 @@ shared: the factor moves with it).
 
 The launch: the default launch plan when one is cached or can be made, else the plant's own
 open-loop flight (1.5 s), on the longitudinal plant (goal 20x). The turn: the flyable banked
-turn (the planner's default, ``groundstation.hil.plan_source``, planned once and cached) on the 3D plant with the
-bank loop (goal 10x).
+turn (the planner's default, ``groundstation.hil.plan_source``, planned once and cached) on
+the 3D plant with the bank loop (goal 10x).
 
     python bench/hil_bench.py [--runs 3] [--only launch|turn]
 """

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from functools import cache
 
-from groundstation.hil.reference import Reference
 from groundstation.hil.plan_source import default_reference
+from groundstation.hil.reference import Reference
 
 
 @cache

@@ -21,7 +21,7 @@ from tests.tui.conftest import run_async, wait_until
 @pytest.mark.timeout(400)
 @run_async
 async def test_a_turn_flown_in_the_tui_banks(tmp_path: Path) -> None:
-    ref = default_reference("turn", log=lambda _line: None)  # planned once, cached (~15 s the first time)
+    ref = default_reference("turn", log=lambda _line: None)  # planned once, then cached
     plans = tmp_path / "plans"
     plans.mkdir()
     (plans / "turn.b2r").write_bytes(ref.data)
