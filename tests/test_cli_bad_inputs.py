@@ -97,6 +97,7 @@ CASES: list[Case] = [
     ("fit-model", lambda t: [_file(t, "x.b2r", b"B2RF"), "--out", "o.toml"], "not a B2 flight"),
     ("fit-model", lambda t: [_file(t, "f", b"B2LG"), "--out", "o.txt"], "must end in .toml"),
     ("fit-model", lambda t: [_log(t), "--out", _file(t, "x.b2r", b"")], "pass --force"),
+    ("sweep", lambda t: ["--out", str(t / "c"), "--speed", "1:0:1"], "is inverted"),
     ("plot", lambda t: [_log(t), "--out", "fig.jpeg"], "name it with one of .png"),
     ("plot", lambda t: [_log(t), "--out", str(t)], "is a directory; name a file"),
     ("hil", lambda t: ["--ref", str(t / "missing.b2r")], "missing.b2r does not exist"),

@@ -115,11 +115,12 @@ def write(path: Path, values: Mapping[str, float], *, force: bool = False) -> Pa
 def diff(
     ours: Mapping[str, float], theirs: Mapping[str, float]
 ) -> list[tuple[str, float | None, float | None]]:
-    """``(name, ours, theirs)`` for every name whose values differ beyond REAL32 rounding, or
-    that only one side has; sorted by name (``param diff``)."""
+    """``(name, ours, theirs)`` for every name whose values differ beyond REAL32 rounding
+    and the 1e-6 a MAVProxy file's ``%f`` keeps (mavparm's own ``mindelta``), or that only
+    one side has; sorted by name (``param diff``)."""
     out: list[tuple[str, float | None, float | None]] = []
     for name in sorted(set(ours) | set(theirs)):
         a, b = ours.get(name), theirs.get(name)
-        if a is None or b is None or not math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-9):
+        if a is None or b is None or not math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-6):
             out.append((name, a, b))
     return out

@@ -207,7 +207,7 @@ def test_a_new_key_that_cannot_be_saved_is_not_taken(tmp_path: Path) -> None:
     assert bench.fw.signing.config.secret_key == KEY  # type: ignore[union-attr]
     assert (tmp_path / "signing.bin").read_bytes() == stored
     assert "SETUP_SIGNING refused: flash: No space left on device" in bench.texts()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref", "signing.bin"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log", "ref", "signing.bin"]
 
 
 def test_a_full_flash_at_the_periodic_signing_save_is_reported_and_retried(
@@ -242,7 +242,7 @@ def test_a_parameter_whose_flash_write_fails_keeps_its_old_value(tmp_path: Path)
     assert [m.param_value for m in bench.of("PARAM_VALUE", msgs)] == [3.0]  # the old value
     fw = bench.fw
     assert fw.params.values["TRIG_COUNT"] == 3 and fw.core_cfg == fw.params.config()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref"]  # nothing half-written
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log", "ref"]  # nothing half-written
     _alive(bench)
 
 
@@ -254,7 +254,7 @@ def test_boot_survives_a_failing_flash_and_removes_stale_temporaries(tmp_path: P
         (tmp_path / name).write_bytes(bytes(100))  # writes killed before their rename
     bench = Bench(tmp_path)
     bench.run(100_000)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log", "ref"]
     assert [p.name for p in (tmp_path / "ref").iterdir()] == ["active.b2r"]
     assert bench.texts().count("(a write cut short)") == 3
     assert bench.fw.refstore.identity == b2r.identity(good)

@@ -151,13 +151,13 @@ def test_boot_removes_the_temporaries_of_writes_cut_short(tmp_path: Path) -> Non
     _cut_short(flash)  # a power cut during three atomic writes, then power-on
     with running(flash) as (fc, tel, _):
         tel.wait_type("HEARTBEAT", 20.0)
-        assert sorted(p.name for p in flash.rglob("*")) == ["ref"]
+        assert sorted(p.name for p in flash.rglob("*")) == ["log", "ref"]
         _cut_short(flash)  # and the same before a commanded reboot
         tel.seen.clear()
         assert tel.command_ack(REBOOT, 1.0).result == ACCEPTED
         tel.wait(lambda m: m.get_type() == "STATUSTEXT" and "boot done" in m.text)
         assert tel.texts().count("(a write cut short)") == 3, tel.texts()
-        assert sorted(p.name for p in flash.rglob("*")) == ["ref"]
+        assert sorted(p.name for p in flash.rglob("*")) == ["log", "ref"]
         assert fc.stop() == 0
 
 

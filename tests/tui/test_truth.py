@@ -20,7 +20,6 @@ from tests.tui.conftest import (
     FlightComputerProcess,
     notifications,
     run_async,
-    start_b2fc,
     wait_until,
 )
 from tests.tui.test_link_flows import SIZE, app_for, connect_with_dialog, connected, edit_param
@@ -71,8 +70,7 @@ async def test_a_new_flight_computer_resets_every_screen(
         assert app.upload_pane.outcome is None
         assert "active" not in text_of(app, "#upload-result")
         assert "confirmed" not in text_of(app, "#params-status")
-        second = start_b2fc(tmp_path / "flash2")
-        try:
+        with FlightComputerProcess(tmp_path / "flash2") as second:
             await connect_with_dialog(pilot, app, second.telemetry)
             await connected(pilot, app)
             await wait_until(pilot, lambda: "SRV_TRIM_L" in app.params_pane.rows, "re-read")
@@ -92,8 +90,6 @@ async def test_a_new_flight_computer_resets_every_screen(
             records = [r.text for r in app.message_log]
             assert any(t.startswith("disconnected") for t in records)
             assert sum(t.startswith("connected") for t in records) == 2
-        finally:
-            second.kill()
 
 
 @run_async
