@@ -85,8 +85,12 @@ def cache_root() -> Path:
     return Path(base) / "b2gs" / "arm"
 
 
+#: Bumped when :func:`_compile`'s command changes (2: the file prefix maps).
+RECIPE = 2
+
+
 def cache_key(tc: Toolchain, header: str) -> str:
-    h = hashlib.sha256()
+    h = hashlib.sha256(f"recipe {RECIPE}\n".encode())
     h.update(tc.identity().encode() + b"\n")
     h.update(" ".join(tc.cflags + tc.link).encode() + b"\n")
     h.update(header.encode())
@@ -131,11 +135,14 @@ def _compile(tc: Toolchain, tmp: Path, header: str) -> None:
     (tmp / "baro_table.h").write_text(header)
     (tmp / "b2_wire.h").write_text(wire_header())
     c_files = [str(p) for p in sources() if p.suffix == ".c"]
+    # the build directory's random name and the clone's path kept out of the image (debug
+    # info, the compile directory): the same sources make the same bytes anywhere
+    prefix_maps = (f"-ffile-prefix-map={tmp}=build", f"-ffile-prefix-map={SRC_DIR}=c")
     cmd = [
-        *tc.driver, *tc.cflags, f"-I{tmp}", f"-I{SRC_DIR}", *c_files,
+        *tc.driver, *tc.cflags, *prefix_maps, f"-I{tmp}", f"-I{SRC_DIR}", *c_files,
         "-T", str(SRC_DIR / "link.ld"), "-Wl,--print-map", *tc.link, "-o", str(tmp / "core.elf"),
     ]  # fmt: skip
-    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=tmp)
     if res.returncode != 0:
         raise ArmBuildError(f"{tc.version()} failed ({res.returncode}):\n{res.stderr.strip()}")
     (tmp / "core.map").write_text(res.stdout)

@@ -107,9 +107,15 @@ def log_to_stderr(
 
 
 def one_line(exc: BaseException) -> str:
-    """The error's message on one line (its lines joined by ``; ``)."""
+    """The error's message on one line: its lines joined by ``; ``, or by a space after a
+    line that ends in a colon (a heading and its first item: ``violated: final yaw ...``)."""
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    return "; ".join(lines) or type(exc).__name__
+    if not lines:
+        return type(exc).__name__
+    out = lines[0]
+    for line in lines[1:]:
+        out += (" " if out.endswith(":") else "; ") + line
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -114,7 +114,7 @@ def test_interrupted_flight_leaves_no_flight_computer(ref_file: Path) -> None:
 def test_demo_turn_flies_the_turn_and_draws_figure_5(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    turn_reference()  # planned (or read from the cache) outside the timed command
+    ref = turn_reference()  # planned (or read from the cache) outside the timed command
     out_dir = tmp_path / "demo"
     assert main(["demo", "--turn", "--out", str(out_dir)]) == 0
     out = capsys.readouterr().out
@@ -123,7 +123,7 @@ def test_demo_turn_flies_the_turn_and_draws_figure_5(
     assert "yaw: final" in out and "flight computer state DONE" in out
     assert (out_dir / "tlog-csv" / "B2_LATERAL.csv").stat().st_size > 500
     rows = [r for r in csv.DictReader((out_dir / "flight.csv").open()) if r["yaw_ref_deg"]]
-    assert len(rows) > 150
+    assert len(rows) >= 100 * ref.duration_s  # the whole turn at 100 Hz
     # the flown heading follows the planned one through the turn (15 deg at the end, at most)
     assert abs(float(rows[-1]["yaw_deg"]) - float(rows[-1]["yaw_ref_deg"])) < 15.0
     assert (out_dir / "fig5.png").stat().st_size > 30_000

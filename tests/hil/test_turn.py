@@ -50,16 +50,19 @@ def test_a_seeded_turn_reaches_done_on_its_heading(seeded: FlightResult, ref: Re
     lat = res.lateral
     assert lat is not None and res.trigger_s is not None
     assert abs(lat.final_yaw_error_deg) < 15.0, summary(res)
-    assert lat.final_yaw_ref_deg == pytest.approx(89, abs=1)  # the plan's 90 deg turn
-    # the bank never came near its abort limit (the plan banks to ~42 deg)
-    assert lat.max_abs_roll_deg < ROLL_ABORT_DEG - 10
-    assert np.degrees(np.abs(res.roll)).max() < ROLL_ABORT_DEG
-    # it really turned: flown to the right, well off the launch line
+    # the plan's 90 deg turn (1 deg tolerance), its last 10 ms sample at the final yaw rate
+    assert lat.final_yaw_ref_deg == pytest.approx(90, abs=2.5)
+    # the bank stayed off its abort: the plan banks to its 52 deg limit (the abort less the
+    # 8 deg bank margin of [flight_computer]); flown, at most 52.3 deg over seeds 0-3
+    assert lat.max_abs_roll_deg < ROLL_ABORT_DEG - 5
+    flying = (res.t >= res.trigger_s) & (res.t <= res.trigger_s + ref.duration_s)
+    assert np.degrees(np.abs(res.roll[flying])).max() < ROLL_ABORT_DEG  # the plant's truth
+    # it really turned: flown to the right, well off the launch line (the plan: 1.67 m)
     k = np.searchsorted(res.t, res.trigger_s + ref.duration_s) - 1
-    assert res.py[k] < -2.0
+    assert res.py[k] < -1.0
 
 
-def test_the_turns_telemetry_reaches_a_stock_parser(seeded: FlightResult) -> None:
+def test_the_turns_telemetry_reaches_a_stock_parser(seeded: FlightResult, ref: Reference) -> None:
     """B2_LATERAL (10 Hz) decoded by pymavlink's own parser from the .tlog: the bank loop ran
     in flight, and its roll is the plant's (the VN-100's noise and bias apart)."""
     assert seeded.tlog is not None and seeded.trigger_s is not None
@@ -73,7 +76,7 @@ def test_the_turns_telemetry_reaches_a_stock_parser(seeded: FlightResult) -> Non
             if m.get_type() == "B2_LATERAL":
                 lateral.append(m)
     active = [m for m in lateral if m.active == 1]
-    assert len(active) > 15  # ~2 s of flight at 10 Hz
+    assert len(active) >= 10 * ref.duration_s - 1  # the turn's flight at 10 Hz
     for m in active:
         # board time is the plant's time_usec; FlightResult.t counts from the flight epoch
         truth = np.interp(m.time_boot_ms / 1000, seeded.t + seeded.epoch_s, seeded.roll)
@@ -105,13 +108,16 @@ def test_same_seed_same_turn_log(seeded: FlightResult, ref: Reference, tmp_path:
 def test_a_bank_off_by_5_deg_is_flown_back_by_the_loop(ref: Reference) -> None:
     """Launched with the bank 5 deg off the plan's either way: with the bank loop the turn
     still ends on its heading and the launch bank hardly matters; with the loop's gains at
-    zero (the plan's tail rotation and folds fed forward alone) the heading ends measurably
-    further off, and where it ends depends on the launch bank: the loop does the work.
+    zero (the plan's tail rotation and folds fed forward alone) the bank is tracked worse
+    both ways and where the heading ends depends on the launch bank: the loop does the work.
 
-    Measured over seeds 0-5 (+5 deg) and 0-3 (-5 deg): with the loop +4.5..+8.2 and
-    +4.8..+7.6 deg (the ~+8 deg is the trigger's lead on the release at the turn's final yaw
-    rate, docs/turn.md); without +9.1..+17.5 and -26.9..-31.6 deg. The +5 deg case is the
-    close one (margin 1.5 deg at worst), so the strong check is the spread over both."""
+    Measured on the default 1.05 s turn, seeds 3 and 0 (yaw error at the reference's end):
+    +5 deg: -8.5, -8.2 with the loop, +4.6, +6.1 without; -5 deg: -13.7, -11.4 with,
+    -39.6, -38.8 without; RMS bank error 4.9, 4.7 against 5.1, 5.7 (+5) and 2.2, 1.8
+    against 12.1, 11.9 (-5). With the loop every flight ends 8-14 deg short of the heading
+    (the trigger's lead on the release at the turn's final yaw rate, docs/turn.md), so at
+    +5 deg the feedforward alone can end nearer the heading by chance: the per-offset yaw
+    error is not the measure; the spread over both offsets and the worst error are."""
     errors: dict[tuple[float, bool], float] = {}
     roll_rms: dict[tuple[float, bool], float] = {}
     for offset in (5.0, -5.0):
@@ -123,17 +129,20 @@ def test_a_bank_off_by_5_deg_is_flown_back_by_the_loop(ref: Reference) -> None:
             roll_rms[offset, loop] = res.lateral.rms_roll_avg_deg
     report = ", ".join(
         f"{o:+g} deg: yaw error {errors[o, True]:+.1f} deg with the loop, "
-        f"{errors[o, False]:+.1f} deg without"
+        f"{errors[o, False]:+.1f} deg without; RMS bank error {roll_rms[o, True]:.1f} "
+        f"against {roll_rms[o, False]:.1f} deg"
         for o in (5.0, -5.0)
     )
     print(f"bank offsets: {report}")
     for offset in (5.0, -5.0):
         assert abs(errors[offset, True]) < 15.0, report
-        assert abs(errors[offset, False]) > abs(errors[offset, True]) + 1.0, report
         assert roll_rms[offset, True] < roll_rms[offset, False], report
+    worst_on = max(abs(errors[o, True]) for o in (5.0, -5.0))
+    worst_off = max(abs(errors[o, False]) for o in (5.0, -5.0))
+    assert worst_off > worst_on + 10.0, report  # measured: 39.6 against 13.7 deg
     spread_on = abs(errors[5.0, True] - errors[-5.0, True])
     spread_off = abs(errors[5.0, False] - errors[-5.0, False])
-    assert spread_on < 0.25 * spread_off, report  # measured: 0.3-1.1 deg against 40-42 deg
+    assert spread_on < 0.25 * spread_off, report  # measured: 3.2-5.2 deg against 44-45 deg
 
 
 @pytest.mark.parametrize(
@@ -153,16 +162,19 @@ def test_a_turn_the_parameters_cannot_fly_is_refused_before_the_throw(
 
 
 def test_a_plant_nan_aborts_the_flight_computer_cleanly(
-    ref: Reference, monkeypatch: pytest.MonkeyPatch
+    ref: Reference, seeded: FlightResult, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The plant's sensors go NaN in flight (as a diverging model's would): the flight
     computer treats the samples as stale, aborts on its sensor timeout with the throttle cut
     and the reason latched in B2_FC_STATUS, and goes on answering (the flight ends normally)."""
 
+    assert seeded.trigger_s is not None
+    start = seeded.trigger_s + ref.duration_s / 2  # halfway through the turn (same seed)
+
     class Diverging(SensorModel):
         def sample(self, time_usec: int, truth: object) -> SensorSample:  # type: ignore[override]
             s = super().sample(time_usec, truth)  # type: ignore[arg-type]
-            if s.truth.held or s.truth.t_s < 2.0:
+            if s.truth.held or s.truth.t_s < start:
                 return s
             return replace(s, roll_meas=math.nan, xgyro=math.nan)
 
@@ -172,5 +184,5 @@ def test_a_plant_nan_aborts_the_flight_computer_cleanly(
     assert res.fc_faults & Fault.SENSOR_TIMEOUT
     assert res.trigger_s is not None
     cut = res.t[np.flatnonzero(res.throttle > 0)[-1]]
-    assert 2.0 < cut < 2.0 + 0.2  # 10 stale ticks after the NaNs began, the motor is off
+    assert start < cut < start + 0.2  # 10 stale ticks after the NaNs began, the motor is off
     assert res.outcome in ("landed", "time limit")

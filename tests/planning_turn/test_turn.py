@@ -141,7 +141,8 @@ def test_cli_refuses_an_impossible_turn_naming_constraints(tmp_path, capsys) -> 
     err = capsys.readouterr().err
     assert code == 1
     # the maneuver's own constraints come first, the equations of motion after them
-    assert "violated constraints of the maneuver:\n" in err and "final yaw: violated by" in err
+    assert "violated constraints of the maneuver: " in err and "final yaw: violated by" in err
+    assert err.splitlines()[-1].startswith("b2gs plan: error: ")  # the refusal: one line
     assert err.index("final yaw") < err.index("and the equations of motion")
     assert "IPOPT stopped after" in err
     assert not out.exists()
