@@ -7,29 +7,29 @@ workers and get discrete events as messages; live values (link status, 100 Hz te
 polled from the backend on a timer at ``refresh_hz``, so the UI never queues per-sample work.
 
 What the app itself owns: the message log (every record of the session) and the notice line
-that shows what needs attention now; the session rule (a new flight computer resets every
-pane); confirmations before disconnecting an armed robot; and the key gate (:mod:`keygate`),
-which holds keys typed while the focus moves to a new tab or dialog and replays them there.
+that shows what needs attention now (the words are :mod:`reports`'); the session rule (a new
+flight computer resets every pane); confirmations before disconnecting an armed robot; and,
+from its base :class:`~groundstation.tui.keygate.KeyGatedApp`, the key gate, which holds keys
+typed while the focus moves to a new tab or dialog and replays them there.
 """
 
 from __future__ import annotations
 
-import asyncio
 import time
 from collections.abc import Callable
 from typing import cast
 
-from textual import events, work
-from textual.app import App, ComposeResult
+from textual import work
+from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.notifications import SeverityLevel
-from textual.widget import Widget
 from textual.widgets import Footer, TabbedContent, TabPane
 
+from groundstation.tui import reports
 from groundstation.tui.config import TuiConfig
-from groundstation.tui.keygate import HANDLED_CYCLES, KeyGate
+from groundstation.tui.keygate import KeyGatedApp
 from groundstation.tui.messagelog import MessageLog, NoticeBoard
-from groundstation.tui.messages import BackendEvent, KeyHandled, PlanSaved
+from groundstation.tui.messages import BackendEvent, PlanSaved
 from groundstation.tui.model import (
     Backend,
     Event,
@@ -52,7 +52,7 @@ from groundstation.tui.screens.upload import UploadPane
 from groundstation.tui.widgets.connection_bar import ConnectionBar
 from groundstation.tui.widgets.message_view import LogPane
 from groundstation.tui.widgets.notice import NoticeLine
-from protocols.wire import Fault, MavSeverity
+from protocols.wire import MavSeverity
 
 #: (tab id, title, key) of the panes, in tab order.
 PANES: tuple[tuple[str, str, str], ...] = (
@@ -63,52 +63,13 @@ PANES: tuple[tuple[str, str, str], ...] = (
     ("logs", "Logs", "f6"),
     ("messages", "Messages", "f7"),
 )
-_SEVERITY = {"error": MavSeverity.ERROR, "warning": MavSeverity.WARNING}
 #: Workers whose result (or refusal) quotes the STATUSTEXT the flight computer sends with it.
 COMMAND_WORKERS = frozenset(
     {"Arm", "Disarm", "Clear faults", "Upload", "Set parameter", "Load parameters to FC"}
 )
-#: What to do after a flight ends, shown when the flight computer reports it.
-NEXT_STEP = "c clears it, then a arms for the next flight"
 
 
-#: The longest a key waits for the one before it to be handled (a busy widget does not hold
-#: the keyboard longer than this).
-KEY_SETTLE_S = 0.5
-
-
-async def settle(widgets: list[Widget], timeout: float) -> bool:
-    """Wait until each of ``widgets`` has handled the messages queued to it now (one round;
-    what they post to each other meanwhile needs another). False on timeout."""
-    pending = 0
-    done = asyncio.Event()
-
-    def handled() -> None:
-        nonlocal pending
-        pending -= 1
-        if pending == 0:
-            done.set()
-
-    for widget in widgets:
-        if widget.is_attached and widget.call_later(handled):
-            pending += 1
-    if pending == 0:
-        return True
-    try:
-        await asyncio.wait_for(done.wait(), timeout)
-    except TimeoutError:
-        return False
-    return True
-
-
-def notify_severity(mav_severity: int) -> SeverityLevel:
-    """MAV_SEVERITY (0 emergency .. 7 debug) to a notification severity."""
-    if mav_severity <= MavSeverity.ERROR:
-        return "error"
-    return "warning" if mav_severity == MavSeverity.WARNING else "information"
-
-
-class B2App(App[int]):
+class B2App(KeyGatedApp[int]):
     """The terminal ground station."""
 
     TITLE = "B2 ground station"
@@ -152,7 +113,6 @@ class B2App(App[int]):
         self.refresh_count = 0
         self.message_log = MessageLog()
         self.board = NoticeBoard()
-        self.keys = KeyGate()
         self.session = 0
         #: every notice shown, as "title: message" (the notice line fades; this does not)
         self.notices: list[str] = []
@@ -168,6 +128,11 @@ class B2App(App[int]):
             self.notice_line.show(posted)
         self.log_pane.redraw()
 
+    def say(self, report: reports.Report) -> None:
+        """Log (and show) what :mod:`groundstation.tui.reports` says about an event."""
+        self.report(report.text, severity=report.severity, source=report.source,
+                    notice=report.notice)  # fmt: skip
+
     def notify(
         self,
         message: str,
@@ -180,7 +145,9 @@ class B2App(App[int]):
         """Every notification goes to the message log and the notice line (no toasts: they
         cover the plots). Markup is never used: messages quote the flight computer and file
         paths, whose brackets are not markup."""
-        self.report(message, severity=_SEVERITY.get(severity, MavSeverity.INFO), source=title)
+        self.report(
+            message, severity=reports.NOTIFY_SEVERITY.get(severity, MavSeverity.INFO), source=title
+        )
 
     def confirm(self, question: str, then: Callable[[], object], yes: str = "Yes") -> None:
         """Ask ``question``; run ``then`` only on yes."""
@@ -269,73 +236,6 @@ class B2App(App[int]):
         """Called from backend threads: hand the event to the event loop."""
         self.post_message(BackendEvent(event))
 
-    # ------------------------------------------------------------------ keys
-    async def on_event(self, event: events.Event) -> None:
-        """Keys one at a time, through the gate (see :mod:`groundstation.tui.keygate`)."""
-        if isinstance(event, events.Key) and not event.is_forwarded:
-            self.keys.add(event)
-            await self._pump_keys()
-            return
-        await super().on_event(event)
-
-    async def _pump_keys(self, *, force: bool = False) -> None:
-        """Deliver the next key if the gate lets it through; its handling is followed by
-        :class:`KeyHandled` (then the next one)."""
-        released = self.keys.next_key(self._focus_context(), self.focused is not None,
-                                      force=force)  # fmt: skip
-        if released is None:
-            if self.keys.pending and not self.keys.in_flight:
-                self.set_timer(self.keys.HOLD_S, self._release_keys)
-            return
-        key, settle_first = released
-        target = self.focused or self.screen
-        if settle_first:  # a new focus context: let it finish landing, then deliver
-            self._after_key(target, HANDLED_CYCLES, deliver=key)
-        else:
-            await self._deliver(key)
-
-    async def _deliver(self, key: events.Key) -> None:
-        target = self.focused or self.screen
-        await super().on_event(key)  # priority bindings run now; else to the focused widget
-        self._after_key(target, HANDLED_CYCLES)
-
-    def _after_key(self, target: Widget, cycles: int, deliver: events.Key | None = None) -> None:
-        """Let the widgets from ``target`` up to its screen handle what is queued to them,
-        then the app (where a key that bubbled up runs its binding): one cycle."""
-        chain = [target, *(a for a in target.ancestors if isinstance(a, Widget))]
-
-        async def rounds() -> None:
-            try:
-                for _round in range(len(chain) + 1):
-                    if not await settle(chain, KEY_SETTLE_S):
-                        break
-            finally:  # whatever happened, the keyboard goes on (an error is the worker's)
-                self.post_message(KeyHandled(target, cycles - 1, deliver))
-
-        self.run_worker(rounds(), group="keys", exit_on_error=True)
-
-    async def on_key_handled(self, message: KeyHandled) -> None:
-        if message.cycles > 0:
-            self._after_key(message.target, message.cycles, message.deliver)
-        elif message.deliver is not None:
-            await self._deliver(message.deliver)
-        else:
-            self.keys.handled()
-            await self._pump_keys()
-
-    async def _release_keys(self) -> None:
-        await self._pump_keys(force=True)
-
-    async def on_descendant_focus(self, _event: events.DescendantFocus) -> None:
-        if self.keys.pending:
-            await self._pump_keys()
-
-    def _focus_context(self) -> tuple[int, str]:
-        """Where keys go: the screen and, on the main screen, the tab."""
-        screen = self.screen
-        tabs = screen.query(TabbedContent) if screen is self.screen_stack[0] else None
-        return id(screen), str(tabs.first().active) if tabs else ""
-
     # ------------------------------------------------------------------ live refresh
     def refresh_live(self) -> None:
         """Timer (``refresh_hz``): pull the link status and the telemetry ring, redraw."""
@@ -363,35 +263,13 @@ class B2App(App[int]):
         if isinstance(event, LinkEvent):
             self._link_changed(event)
         elif isinstance(event, StatusTextEvent):
-            # every STATUSTEXT is logged; only what needs attention is a notice, and not
-            # while a command runs: its result quotes the STATUSTEXT sent with it (one notice
-            # for a refusal, not one per line of it and another for the refusal)
-            self.report(
-                event.text,
-                severity=event.severity,
-                source=event.source,
-                notice=event.severity <= MavSeverity.WARNING and not self.command_running(),
-            )
+            self.say(reports.statustext_report(event, command_running=self.command_running()))
         elif isinstance(event, ParamEvent):
             self.params_pane.confirmed(event.row)
         elif isinstance(event, FcStateEvent):
             self._state_changed(event)
         elif isinstance(event, FaultEvent):
-            raised = event.new & ~event.old
-            if raised:
-                self.report(
-                    f"fault {Fault.describe(raised)} latched (faults now "
-                    f"{Fault.describe(event.new)}, 0x{event.new:02x}); c clears them",
-                    severity=MavSeverity.ERROR,
-                    source="FC",
-                )
-            else:
-                self.report(
-                    f"faults now {Fault.describe(event.new)} (0x{event.new:02x})",
-                    severity=MavSeverity.INFO,
-                    source="FC",
-                    notice=False,
-                )
+            self.say(reports.fault_report(event))
         self.bar.show(self.backend.status())
 
     def on_plan_saved(self, message: PlanSaved) -> None:
@@ -405,33 +283,20 @@ class B2App(App[int]):
 
     def _link_changed(self, event: LinkEvent) -> None:
         if event.link == "lost":
-            self.report(event.detail or "link lost", severity=MavSeverity.ERROR, source="Link lost")
+            self.say(reports.link_report(event))
             self.flight_pane.link_lost()
             return
         if event.session != self.session:
             self.session = event.session
             for pane in self.panes.values():
                 pane.reset()
-        text = {
-            "connected": "connected",
-            "reconnected": "link back: the flight computer may have restarted, so every "
-            "screen shows only what it confirms from now on",
-            "disconnected": "disconnected",
-        }.get(event.link, event.link)
-        severity = MavSeverity.WARNING if event.link == "reconnected" else MavSeverity.INFO
-        self.report(f"{text} ({event.detail})", severity=severity, source="Link")
+        self.say(reports.link_report(event))
         if event.link in ("connected", "reconnected"):
             self.params_pane.action_fetch()  # what the flight computer holds, as QGC does
 
     def _state_changed(self, event: FcStateEvent) -> None:
         self.flight_pane.state_changed(event)
-        text = f"{event.old or '-'} -> {event.new}"
-        if event.new in ("DONE", "ABORT"):
-            ended = "flight ended" if event.new == "DONE" else "flight ABORTED"
-            severity = MavSeverity.WARNING if event.new == "DONE" else MavSeverity.ERROR
-            self.report(f"{ended} ({text}): {NEXT_STEP}", severity=severity, source="FC")
-        else:
-            self.report(text, severity=MavSeverity.INFO, source="FC state", notice=False)
+        self.say(reports.state_report(event))
 
     # ------------------------------------------------------------------ actions
     def action_help(self) -> None:
@@ -457,7 +322,9 @@ class B2App(App[int]):
     def action_toggle_connection(self) -> None:
         status = self.backend.status()
         if status.link != "disconnected":
-            question = self._disconnect_question()
+            question = reports.disconnect_question(
+                status, hil=self.config.hil, changed=self.params_pane.changed_this_session()
+            )
             if question is None:
                 self.disconnect_link()
             else:
@@ -485,29 +352,6 @@ class B2App(App[int]):
             ),
             chosen,
         )
-
-    def _disconnect_question(self) -> str | None:
-        """What disconnecting now would throw away (None: nothing; disconnect at once)."""
-        status = self.backend.status()
-        lost: list[str] = []
-        if status.armed:
-            lost.append(
-                f"The robot is {status.fc_state}: disconnecting leaves it armed with no ground "
-                "station to disarm it."
-            )
-        if self.config.hil:
-            changed = self.params_pane.changed_this_session()
-            parts = []
-            if status.ref_id:
-                parts.append(f"the uploaded plan (table {status.ref_id:08x})")
-            if changed:
-                parts.append(f"{len(changed)} parameter change(s) ({', '.join(changed[:4])})")
-            if parts:
-                lost.append(
-                    "This stops the HIL flight computer (b2fc); the next connect starts a fresh "
-                    f"one, so {' and '.join(parts)} will be gone."
-                )
-        return " ".join(lost) + " Disconnect?" if lost else None
 
     def action_toggle_recording(self) -> None:
         self.toggle_recording()

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from textual.events import Key
 from textual.message import Message
-from textual.widget import Widget
 
 from groundstation.tui.model import Event, PlanProgress
 
@@ -54,15 +52,3 @@ class PlanSaved(Message):
     def __init__(self, path: Path) -> None:
         super().__init__()
         self.path = path
-
-
-class KeyHandled(Message):
-    """Internal to the key gate: the widgets up from ``target`` handled what was queued to
-    them for one more cycle (``cycles`` still to go); then ``deliver`` is delivered, or, when
-    None, the next key."""
-
-    def __init__(self, target: Widget, cycles: int, deliver: Key | None = None) -> None:
-        super().__init__()
-        self.target = target
-        self.cycles = cycles
-        self.deliver = deliver
