@@ -27,11 +27,11 @@ from textual.widgets import Footer, TabbedContent, TabPane
 
 from groundstation.tui import reports
 from groundstation.tui.config import TuiConfig
+from groundstation.tui.interface import Backend
 from groundstation.tui.keygate import KeyGatedApp
 from groundstation.tui.messagelog import MessageLog, NoticeBoard
 from groundstation.tui.messages import BackendEvent, PlanSaved
 from groundstation.tui.model import (
-    Backend,
     Event,
     FaultEvent,
     FcStateEvent,

@@ -13,9 +13,8 @@ from pathlib import Path
 
 from groundstation.errors import CommandRefused
 from groundstation.tui import paramfile
+from groundstation.tui.interface import Backend, BytesProgressFn, ProgressFn, Sink
 from groundstation.tui.model import (
-    Backend,
-    BytesProgressFn,
     ConnectionStatus,
     FlightInfo,
     FlightTrace,
@@ -26,10 +25,8 @@ from groundstation.tui.model import (
     PlanOptions,
     PlanSummary,
     PortInfo,
-    ProgressFn,
     ReferenceInfo,
     Ring,
-    Sink,
     TelemetryRing,
     TelemetrySample,
     UploadOutcome,

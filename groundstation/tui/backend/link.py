@@ -45,10 +45,9 @@ from groundstation.tui.backend import planner as planner_adapter
 from groundstation.tui.backend import telemetry as telemetry_adapter
 from groundstation.tui.backend.health import HealthMeter
 from groundstation.tui.config import TuiConfig
+from groundstation.tui.interface import Backend, BytesProgressFn, ProgressFn, Sink
 from groundstation.tui.model import (
     FC_STATES,
-    Backend,
-    BytesProgressFn,
     ConnectionStatus,
     FaultEvent,
     FcStateEvent,
@@ -62,10 +61,8 @@ from groundstation.tui.model import (
     PlanOptions,
     PlanSummary,
     PortInfo,
-    ProgressFn,
     ReferenceInfo,
     Ring,
-    Sink,
     StatusTextEvent,
     TelemetryRing,
     TelemetrySample,

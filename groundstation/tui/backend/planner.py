@@ -23,13 +23,8 @@ from groundstation.planning.maneuver import Plan
 from groundstation.planning.params import load_params
 from groundstation.planning.registry import MANEUVERS, maneuver
 from groundstation.trajopt.result import ProgressEvent, Step
-from groundstation.tui.model import (
-    ManeuverInfo,
-    PlanOptions,
-    PlanProgress,
-    PlanSummary,
-    ProgressFn,
-)
+from groundstation.tui.interface import ProgressFn
+from groundstation.tui.model import ManeuverInfo, PlanOptions, PlanProgress, PlanSummary
 
 #: the states the Plan screen draws, when the plan has them
 PLOTTED = {"pitch": "q_y", "alt": "p_z", "tail": "q_DV", "roll": "q_x", "yaw": "q_z",

@@ -15,7 +15,8 @@ from textual.widgets import Input, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
 from groundstation.fileio import write_atomic
-from groundstation.tui.model import Backend, PortInfo
+from groundstation.tui.interface import Backend
+from groundstation.tui.model import PortInfo
 
 RECENT_MAX = 8
 

@@ -22,9 +22,9 @@ from textual.binding import Binding
 from textual.containers import Horizontal
 from textual.widgets import Button, Static
 
+from groundstation.tui.interface import Backend
 from groundstation.tui.model import (
     ARMED_STATES,
-    Backend,
     ConnectionStatus,
     FcStateEvent,
     LateralSample,

@@ -21,7 +21,8 @@ from textual.containers import Horizontal, Vertical
 from textual.coordinate import Coordinate
 from textual.widgets import DataTable, Select, Static
 
-from groundstation.tui.model import Backend, FlightTrace, LogEntry
+from groundstation.tui.interface import Backend
+from groundstation.tui.model import FlightTrace, LogEntry
 from groundstation.tui.screens.pane import Pane
 from groundstation.tui.widgets.plot import MEAS_COLOR, REF_COLOR, BraillePlot, Series
 from protocols.wire import Fault, MavSeverity

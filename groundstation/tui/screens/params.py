@@ -24,7 +24,8 @@ from textual.validation import Integer, Number, Validator
 from textual.widgets import DataTable, Input, Label, Static
 
 from groundstation.tui import paramfile
-from groundstation.tui.model import Backend, ParamRow
+from groundstation.tui.interface import Backend
+from groundstation.tui.model import ParamRow
 from groundstation.tui.screens.pane import Pane
 from groundstation.tui.widgets.status_line import StatusLine
 from protocols.wire import MavSeverity

@@ -16,8 +16,9 @@ from textual.containers import Horizontal, Vertical
 from textual.validation import Function, Integer, Number
 from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Static
 
+from groundstation.tui.interface import Backend
 from groundstation.tui.messages import PlanProgressed, PlanSaved
-from groundstation.tui.model import Backend, PlanOptions, PlanProgress, PlanSummary
+from groundstation.tui.model import PlanOptions, PlanProgress, PlanSummary
 from groundstation.tui.screens.pane import Pane
 from groundstation.tui.widgets.plot import BraillePlot, Series
 from groundstation.tui.widgets.status_line import StatusLine

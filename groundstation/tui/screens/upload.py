@@ -18,8 +18,9 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, Checkbox, DirectoryTree, Input, Label, ProgressBar, Static
 
+from groundstation.tui.interface import Backend
 from groundstation.tui.messages import UploadProgressed
-from groundstation.tui.model import Backend, ConnectionStatus, ReferenceInfo, UploadOutcome
+from groundstation.tui.model import ConnectionStatus, ReferenceInfo, UploadOutcome
 from groundstation.tui.screens.pane import Pane
 from groundstation.tui.widgets.connection_bar import ref_text
 from groundstation.tui.widgets.status_line import StatusLine
