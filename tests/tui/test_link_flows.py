@@ -13,7 +13,7 @@ from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.screens.connect import ConnectScreen
 from groundstation.tui.screens.help import HelpScreen
-from groundstation.tui.screens.params import EditParamScreen
+from groundstation.tui.screens.param_dialogs import EditParamScreen
 from groundstation.tui.widgets.connection_bar import render_status
 from protocols import b2r
 from protocols.ftp import file_crc32

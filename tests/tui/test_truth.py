@@ -13,7 +13,7 @@ from textual.widgets import Input, RichLog
 from groundstation.tui import paramfile
 from groundstation.tui.app import B2App
 from groundstation.tui.screens.confirm import ConfirmScreen
-from groundstation.tui.screens.params import PathScreen
+from groundstation.tui.screens.param_dialogs import PathScreen
 from groundstation.tui.widgets.connection_bar import render_status
 from protocols import b2r
 from tests.tui.conftest import (
