@@ -10,6 +10,9 @@ is true of one flight computer since one connection. Every connect, every reconn
 LOST (the flight computer may have rebooted, or be another one) and every disconnect starts a
 new :attr:`ConnectionStatus.session`: the confirmed state is dropped here and the app resets
 every screen on the :class:`LinkEvent` that carries the new session.
+
+The messages become the TUI's records in :mod:`groundstation.tui.backend.convert`; a ``.b2r``
+is read, checked and sent by :mod:`groundstation.tui.backend.upload`.
 """
 
 from __future__ import annotations
@@ -25,9 +28,8 @@ from typing import TYPE_CHECKING
 from serial.tools import list_ports
 
 from groundstation.errors import B2Error, CommandRefused, LinkError
-from groundstation.fileio import read_input
 from groundstation.link import param_metadata
-from groundstation.link.client import FlightComputer, validate_reference
+from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
 from groundstation.link.events import Event as LinkEventT
 from groundstation.link.events import LinkState, LinkStateEvent, MessageEvent, Subscription
@@ -43,6 +45,8 @@ from groundstation.telemetry.tlog import TlogWriter, open_flight_log
 from groundstation.tui import paramfile
 from groundstation.tui.backend import planner as planner_adapter
 from groundstation.tui.backend import telemetry as telemetry_adapter
+from groundstation.tui.backend import upload as upload_adapter
+from groundstation.tui.backend.convert import lateral_from, row_from, sample_from
 from groundstation.tui.backend.health import HealthMeter
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.interface import Backend, BytesProgressFn, ProgressFn, Sink
@@ -65,63 +69,16 @@ from groundstation.tui.model import (
     Ring,
     StatusTextEvent,
     TelemetryRing,
-    TelemetrySample,
     UploadOutcome,
 )
 from groundstation.tui.model import Event as UiEvent
 from groundstation.tui.model import LinkState as LinkStateName
-from protocols import b2r
-from protocols.ftp import file_crc32
-from protocols.wire import FC_COMPID, FC_SYSID, REF_STORE_BYTES, MavSeverity
+from protocols.wire import FC_COMPID, FC_SYSID, MavSeverity
 
 if TYPE_CHECKING:
     from groundstation.tui.backend.hil import HilSession
 
 log = logging.getLogger(__name__)
-
-
-def sample_from(msg: B2Control) -> TelemetrySample:
-    si = msg.si
-    return TelemetrySample(
-        t=si.time_boot_s,
-        pitch=si.pitch_meas,
-        pitch_ref=si.pitch_ref,
-        alt=si.alt_meas,
-        alt_ref=si.alt_ref,
-        tail=si.tail_cmd,
-        tail_rot=si.tail_rot_cmd,
-        servo_left=si.servo_left,
-        servo_right=si.servo_right,
-        throttle=si.throttle,
-        state=FC_STATES.get(si.state, str(si.state)),
-        t_ref=si.t_ref_s,
-    )
-
-
-def lateral_from(msg: B2Lateral) -> LateralSample:
-    si = msg.si
-    return LateralSample(si.time_boot_s, si.roll_meas, si.roll_ref, si.yaw_meas, si.yaw_ref,
-                         si.active)  # fmt: skip
-
-
-def row_from(name: str, value: float, meta: ParamMeta | None = None) -> ParamRow:
-    """A parameter as the flight computer sent it (REAL32, engineering units), with what its
-    component metadata says about it."""
-    if meta is None:
-        return ParamRow(name, float(value))
-    return ParamRow(
-        name,
-        float(value),
-        is_int=meta.is_integer,
-        minimum=meta.minimum,
-        maximum=meta.maximum,
-        description=meta.short_desc or meta.long_desc,
-        units=meta.units,
-        default=meta.default,
-        decimals=meta.decimal_places,
-        read_only=meta.read_only,
-        reboot_required=meta.reboot_required,
-    )
 
 
 class LinkBackend(Backend):
@@ -338,35 +295,14 @@ class LinkBackend(Backend):
 
     # ------------------------------------------------------------------ upload
     def reference_info(self, path: Path) -> ReferenceInfo:
-        data = self._read_reference(path)
-        table = validate_reference(data, str(path))
-        return ReferenceInfo(
-            path,
-            len(data),
-            table.identity,
-            tuple(c.name for c in table.channels),
-            table.duration_s,
-        )
-
-    @staticmethod
-    def _read_reference(path: Path) -> bytes:
-        return read_input(path, what="reference", max_bytes=REF_STORE_BYTES,
-                          limit="the flight computer's reference store")  # fmt: skip
+        return upload_adapter.reference_info(path)
 
     def upload(self, path: Path, progress: BytesProgressFn, activate: bool = True) -> UploadOutcome:
-        data = self._read_reference(path)
-        validate_reference(data, str(path))
-        fc = self._require()
-        local_crc = file_crc32(data)
-        if activate:
-            crc = fc.upload_reference(data, on_progress=progress).upload.crc32
-        else:
-            crc = fc.stage_reference(data, on_progress=progress).crc32
-        if crc != local_crc:  # the FTP service checks this too; never show a wrong "verified"
-            raise CommandRefused(f"CRC32 mismatch: file 0x{local_crc:08x}, FC 0x{crc:08x}")
+        data, _table = upload_adapter.read_reference(path)
+        outcome = upload_adapter.send(self._require(), path, data, progress, activate)
         if activate and self._hil is not None:
             self._hil.set_reference(data, str(path))
-        return UploadOutcome(path, len(data), crc, b2r.identity(data), activate)
+        return outcome
 
     # ------------------------------------------------------------------ parameters
     def params(self) -> Sequence[ParamRow]:
