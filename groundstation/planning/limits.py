@@ -7,8 +7,9 @@ maneuver, with margins for what the plan cannot know:
   flown pitch runs about +-12 deg around the planned one (the wingbeat ripple out of phase
   with the plan's: the motor spins up at the trigger, docs/hil.md) and the PD loop adds its
   slow tracking error; with 60, 12 and 3 deg the plan may pitch to 45 deg.
-* **bank** (the turn): ``|q_x| <= roll abort - bank margin`` (the bank loop's tracking error
-  and a hand launch's roll error: 60 - 8 = 52 deg).
+* **bank** (the turn): ``|q_x| <= roll abort - bank margin``: the flown bank overshoots the
+  plan's by up to 18 deg (the bank loop's answer to a 5 deg launch roll error; with an 8 deg
+  margin 2 of 8 perturbed turns aborted on roll), so 60 - 20 = 40 deg.
 * **servo travel**: each hindlimb servo turns +-60 deg about neutral (``protocols.hil``:
   500 us of pulse at 477 us/rad); the tail is their mean and the tail rotation half their
   difference, so ``|q_DV| + |q_RO| <= 60 deg``. The planner's bounds must keep inside it

@@ -302,8 +302,9 @@ class FlightComputer:
         3.0, "assumed: the PD loop's slow pitch tracking error", 0, 45
     )
     bank_margin_deg: float = _angle(
-        8.0,
-        "assumed: the bank loop's tracking error (3 deg) and a hand launch's roll error (5 deg)",
+        20.0,
+        "measured: the flown bank runs up to 18 deg past the plan's (the bank loop's overshoot "
+        "with a 5 deg launch roll error, docs/turn.md)",
         0,
         45,
     )

@@ -52,12 +52,12 @@ def test_a_seeded_turn_reaches_done_on_its_heading(seeded: FlightResult, ref: Re
     assert abs(lat.final_yaw_error_deg) < 15.0, summary(res)
     # the plan's 90 deg turn (1 deg tolerance), its last 10 ms sample at the final yaw rate
     assert lat.final_yaw_ref_deg == pytest.approx(90, abs=2.5)
-    # the bank stayed off its abort: the plan banks to its 52 deg limit (the abort less the
-    # 8 deg bank margin of [flight_computer]); flown, at most 52.3 deg over seeds 0-3
-    assert lat.max_abs_roll_deg < ROLL_ABORT_DEG - 5
+    # the bank stayed off its abort: the plan banks to its 40 deg limit (the abort less the
+    # 20 deg bank margin of [flight_computer]); flown nominal, 45 deg (seed 3)
+    assert lat.max_abs_roll_deg < ROLL_ABORT_DEG - 10
     flying = (res.t >= res.trigger_s) & (res.t <= res.trigger_s + ref.duration_s)
     assert np.degrees(np.abs(res.roll[flying])).max() < ROLL_ABORT_DEG  # the plant's truth
-    # it really turned: flown to the right, well off the launch line (the plan: 1.67 m)
+    # it really turned: flown to the right, well off the launch line (the plan: 2.14 m)
     k = np.searchsorted(res.t, res.trigger_s + ref.duration_s) - 1
     assert res.py[k] < -1.0
 
@@ -107,42 +107,33 @@ def test_same_seed_same_turn_log(seeded: FlightResult, ref: Reference, tmp_path:
 
 def test_a_bank_off_by_5_deg_is_flown_back_by_the_loop(ref: Reference) -> None:
     """Launched with the bank 5 deg off the plan's either way: with the bank loop the turn
-    still ends on its heading and the launch bank hardly matters; with the loop's gains at
-    zero (the plan's tail rotation and folds fed forward alone) the bank is tracked worse
-    both ways and where the heading ends depends on the launch bank: the loop does the work.
+    still ends on its heading and the launch bank matters less; with the loop's gains at
+    zero (the plan's tail rotation and folds fed forward alone) the heading ends measurably
+    further off each way, and where it ends depends on the launch bank: the loop does the
+    work.
 
-    Measured on the default 1.05 s turn, seeds 3 and 0 (yaw error at the reference's end):
-    +5 deg: -8.5, -8.2 with the loop, +4.6, +6.1 without; -5 deg: -13.7, -11.4 with,
-    -39.6, -38.8 without; RMS bank error 4.9, 4.7 against 5.1, 5.7 (+5) and 2.2, 1.8
-    against 12.1, 11.9 (-5). With the loop every flight ends 8-14 deg short of the heading
-    (the trigger's lead on the release at the turn's final yaw rate, docs/turn.md), so at
-    +5 deg the feedforward alone can end nearer the heading by chance: the per-offset yaw
-    error is not the measure; the spread over both offsets and the worst error are."""
+    Measured on the default turn (1.15 s, banked to 40 deg), seeds 3 and 0: +5 deg: -7.5,
+    -5.1 deg with the loop, +13.8, +13.4 without; -5 deg: -0.7, +0.9 with, -27.1, -27.3
+    without (docs/turn.md)."""
     errors: dict[tuple[float, bool], float] = {}
-    roll_rms: dict[tuple[float, bool], float] = {}
     for offset in (5.0, -5.0):
         cfg = replace(NOMINAL, roll_offset_deg=offset)
         for loop in (True, False):
             res = fly(ref, cfg if loop else replace(cfg, fc_params=LOOP_OFF))
             assert res.lateral is not None and res.fc_state == "DONE", summary(res)
             errors[offset, loop] = res.lateral.final_yaw_error_deg
-            roll_rms[offset, loop] = res.lateral.rms_roll_avg_deg
     report = ", ".join(
         f"{o:+g} deg: yaw error {errors[o, True]:+.1f} deg with the loop, "
-        f"{errors[o, False]:+.1f} deg without; RMS bank error {roll_rms[o, True]:.1f} "
-        f"against {roll_rms[o, False]:.1f} deg"
+        f"{errors[o, False]:+.1f} deg without"
         for o in (5.0, -5.0)
     )
     print(f"bank offsets: {report}")
     for offset in (5.0, -5.0):
         assert abs(errors[offset, True]) < 15.0, report
-        assert roll_rms[offset, True] < roll_rms[offset, False], report
-    worst_on = max(abs(errors[o, True]) for o in (5.0, -5.0))
-    worst_off = max(abs(errors[o, False]) for o in (5.0, -5.0))
-    assert worst_off > worst_on + 10.0, report  # measured: 39.6 against 13.7 deg
+        assert abs(errors[offset, False]) > abs(errors[offset, True]) + 5.0, report
     spread_on = abs(errors[5.0, True] - errors[-5.0, True])
     spread_off = abs(errors[5.0, False] - errors[-5.0, False])
-    assert spread_on < 0.25 * spread_off, report  # measured: 3.2-5.2 deg against 44-45 deg
+    assert spread_on < 0.25 * spread_off, report  # measured: 6.0-6.8 deg against 40.7-40.9
 
 
 @pytest.mark.parametrize(

@@ -63,9 +63,13 @@ def test_the_flight_computers_limits_constrain_the_plan(plan: Plan) -> None:
     """The unconstrained turn launched at 61 deg and pitched to 75 (PITCH_ABORT is 60): the
     plan now stays within the abort less the wingbeat ripple and tracking margins, and the
     limit is what shapes it (it is reached)."""
+    # held at the knots and midpoints (where the bound is imposed) to IPOPT's tolerance
+    knots = np.abs(plan.result.x[:, STATE_NAMES.index("q_y")]) / DEG
+    assert knots.max() <= pitch_limit_deg(P) + 1e-4
+    # and between them, on the plan's cubic spline, within its O(h^4) interpolation error
     pitch = np.abs(_dense(plan, "q_y")) / DEG
     roll = np.abs(_dense(plan, "q_x")) / DEG
-    assert pitch.max() <= pitch_limit_deg(P) + 0.05
+    assert pitch.max() <= pitch_limit_deg(P) + 0.1
     assert pitch.max() >= pitch_limit_deg(P) - 1.0  # active: the limit constrains the turn
     assert roll.max() <= roll_limit_deg(P) + 0.05
     names = {g.name for g in plan.problem.groups}
