@@ -24,7 +24,8 @@ import casadi as ca
 import numpy as np
 
 from groundstation.trajopt.collocation import HermiteSimpson, LinearGuess
-from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
+from groundstation.trajopt.constraints import Window
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem
 from groundstation.trajopt.verify import verify
 
 RHO = 1.1839

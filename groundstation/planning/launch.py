@@ -67,7 +67,8 @@ from groundstation.planning.pfl import CONTROL_NAMES, STATE_NAMES, reduced_dynam
 from groundstation.planning.reach import Reach, launch_reach
 from groundstation.planning.search import minimize_tf
 from groundstation.trajopt.collocation import HermiteSimpson, LinearGuess
-from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
+from groundstation.trajopt.constraints import Window
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem
 from groundstation.trajopt.result import ProgressFn, Result, Step
 from groundstation.trajopt.verify import Verification, verify
 

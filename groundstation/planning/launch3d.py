@@ -23,7 +23,8 @@ from groundstation.planning.params import B2Params
 from groundstation.planning.pfl import STATE_NAMES as LONG_STATES
 from groundstation.planning.pfl3d import STATE_NAMES, TurnDynamics
 from groundstation.planning.turn_problem import base_problem
-from groundstation.trajopt.ocp import ConstraintGroup, CostTerm, OptimalControlProblem
+from groundstation.trajopt.constraints import ConstraintGroup
+from groundstation.trajopt.ocp import CostTerm, OptimalControlProblem
 from groundstation.trajopt.result import Result
 
 #: Where each longitudinal state sits in the 3D reduced state.

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from groundstation.errors import ParameterError
-from groundstation.trajopt.ocp import OptimalControlProblem, checked_values
+from groundstation.trajopt.bounds import checked_values
+from groundstation.trajopt.ocp import OptimalControlProblem
 from groundstation.trajopt.result import Result
 
 

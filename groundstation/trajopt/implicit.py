@@ -30,20 +30,18 @@ import casadi as ca
 import numpy as np
 
 from groundstation.errors import ParameterError
+from groundstation.trajopt.bounds import checked_values
 from groundstation.trajopt.collocation import HermiteSimpson
 from groundstation.trajopt.layout import (
-    GroupSplit,
     IntervalSymbols,
     Layout,
-    NamedRows,
     boundary_block,
-    bounds_vectors,
     column,
     interval_params,
     knot_params,
-    name_groups,
 )
-from groundstation.trajopt.ocp import OptimalControlProblem, checked_values
+from groundstation.trajopt.ocp import OptimalControlProblem
+from groundstation.trajopt.rows import GroupSplit, NamedRows, bounds_vectors, name_groups
 from groundstation.trajopt.sparse_nlp import Block
 
 

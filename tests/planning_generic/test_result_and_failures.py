@@ -12,8 +12,9 @@ import pytest
 from groundstation.errors import PlanInfeasible
 from groundstation.trajopt import sparse_nlp
 from groundstation.trajopt.collocation import ArrayGuess, HermiteSimpson, LinearGuess
+from groundstation.trajopt.constraints import Window
 from groundstation.trajopt.layout import build_layout
-from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem
 from groundstation.trajopt.result import Progress, format_violations
 from tests.planning_generic.problems import double_integrator, van_der_pol
 

@@ -12,8 +12,9 @@ import pytest
 
 from groundstation.errors import ParameterError
 from groundstation.trajopt.collocation import ArrayGuess, HermiteSimpson, LinearGuess
+from groundstation.trajopt.constraints import Window
 from groundstation.trajopt.implicit import ImplicitProblem
-from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem, Window
+from groundstation.trajopt.ocp import FreeTime, OptimalControlProblem
 from tests.planning_generic.problems import double_integrator
 
 
