@@ -36,13 +36,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from groundstation.planning.launch import (
-    LaunchOptions,
-    launch_problem,
-    linear_guess,
-    plan_launch,
-    reach,
-)
+from groundstation.planning.launch import plan_launch, reach
+from groundstation.planning.launch_problem import LaunchOptions, launch_problem, linear_guess
 from groundstation.planning.params import B2Params
 from groundstation.trajopt.collocation import HermiteSimpson
 from groundstation.trajopt.guesses import knot_guess

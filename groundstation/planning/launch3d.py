@@ -3,12 +3,12 @@ implicit transcription.
 
 :func:`embed_longitudinal` takes any problem on the longitudinal reduced state
 (:data:`groundstation.planning.pfl.STATE_NAMES`, control ``nu_DV``), for instance
-:func:`groundstation.planning.launch.launch_problem`, and states it on the 3D model: the same
-bounds, the same named constraint groups and costs (their functions see the longitudinal
-sub-vector of the 3D state), with the lateral motion started at zero (roll, yaw, ``p_y`` and
-their rates) and the lateral inputs pinned (both wings fully open, no tail rotation). The
-lateral states stay free: the symmetric model must keep them at zero by itself. Solved, it
-must reproduce the longitudinal plan.
+:func:`groundstation.planning.launch_problem.launch_problem`, and states it on the 3D model:
+the same bounds, the same named constraint groups and costs (their functions see the
+longitudinal sub-vector of the 3D state), with the lateral motion started at zero (roll, yaw,
+``p_y`` and their rates) and the lateral inputs pinned (both wings fully open, no tail
+rotation). The lateral states stay free: the symmetric model must keep them at zero by
+itself. Solved, it must reproduce the longitudinal plan.
 """
 
 from __future__ import annotations

@@ -39,14 +39,17 @@ from groundstation.trajopt.result import ProgressFn, Result, Step
 from protocols.dialect import cache_dir
 
 if TYPE_CHECKING:
-    from groundstation.planning.launch import LaunchOptions
+    from groundstation.planning.launch_problem import LaunchOptions
 
 #: bump when what the profile means changes
 FORMAT = 1
 #: profile points every this many flap periods
 PROFILE_PERIODS = 2
 #: the planner modules the reach depends on (their source is part of the cache key)
-SOURCES = ("launch", "reach", "longitudinal", "pfl", "aero", "kinematics", "lagrangian")
+SOURCES = (
+    "launch", "launch_problem", "reach", "longitudinal", "pfl", "aero", "kinematics",
+    "lagrangian",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)

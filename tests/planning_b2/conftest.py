@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from groundstation.planning.launch import LaunchOptions, plan_launch
+from groundstation.planning.launch import plan_launch
+from groundstation.planning.launch_problem import LaunchOptions
 from groundstation.planning.maneuver import Plan
 
 

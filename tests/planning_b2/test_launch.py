@@ -13,7 +13,8 @@ from scipy.integrate import solve_ivp
 
 from groundstation.errors import PlanInfeasible
 from groundstation.planning import launch as launch_module
-from groundstation.planning.launch import LaunchOptions, plan_launch, reach
+from groundstation.planning.launch import plan_launch, reach
+from groundstation.planning.launch_problem import LaunchOptions
 from groundstation.planning.limits import pitch_limit_deg
 from groundstation.planning.longitudinal import build_model
 from groundstation.planning.maneuver import Plan, PlanInaccurate

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from groundstation.planning.launch import LaunchOptions, launch_problem, linear_guess
 from groundstation.planning.launch3d import LONG_INDEX, embed_longitudinal
+from groundstation.planning.launch_problem import LaunchOptions, launch_problem, linear_guess
 from groundstation.planning.model3d import build_model3d
 from groundstation.planning.params import B2Params
 from groundstation.planning.pfl3d import STATE_NAMES, turn_dynamics
@@ -15,7 +15,7 @@ from groundstation.trajopt.collocation import HermiteSimpson
 from groundstation.trajopt.guesses import LinearGuess
 
 KNOTS = 61
-TF = 1.0  # fixed: at a free t_f the launch is degenerate in the flap phase (see launch.py)
+TF = 1.0  # fixed: at a free t_f the launch is degenerate in the flap phase (see launch_problem.py)
 
 
 def test_3d_launch_reproduces_the_longitudinal_launch() -> None:
