@@ -13,7 +13,7 @@ import struct
 from dataclasses import fields
 
 from firmware_emulator.core.baro import MAX_WINDOW, BaroState
-from firmware_emulator.core.controller import CoreConfig, CoreState, TickInputs, TickOutputs
+from firmware_emulator.core.core_types import CoreConfig, CoreState, TickInputs, TickOutputs
 from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig, PdState
 from firmware_emulator.core.prearm import PrearmFailure

@@ -37,13 +37,8 @@ from firmware_emulator.arm.build import build
 from firmware_emulator.arm.cycles import CycleModel
 from firmware_emulator.arm.elf import ElfImage, read_elf
 from firmware_emulator.arm.machine import ArmFaultError, ArmMachine
-from firmware_emulator.core.controller import (
-    CoreConfig,
-    CoreState,
-    TickInputs,
-    TickOutputs,
-    core_step,
-)
+from firmware_emulator.core.controller import core_step
+from firmware_emulator.core.core_types import CoreConfig, CoreState, TickInputs, TickOutputs
 from firmware_emulator.core.reference import RefView
 
 SYSCLK_HZ = 180_000_000

@@ -4,6 +4,7 @@ Public API, re-exported from the block modules:
 
 * ``core_init(cfg) -> CoreState``, ``core_step(cfg, state, inputs, ref) -> (CoreState,
   TickOutputs)``, ``core_reset(cfg)``, ``core_reconfigure(cfg, state)``  (controller.py)
+* ``CoreConfig``, ``CoreState``, ``TickInputs``, ``TickOutputs``  (core_types.py)
 * ``ref_view(table) -> RefView``  (reference.py)
 * ``convert_sensors(pitch, ygyro, xacc, abs_pressure_hpa) -> SensorSample``, ``vn100_pitch``
   (driver.py)
@@ -12,16 +13,8 @@ Public API, re-exported from the block modules:
 """
 
 from firmware_emulator.core.baro import BaroConfig, BaroState, altitude_from_pressure
-from firmware_emulator.core.controller import (
-    CoreConfig,
-    CoreState,
-    TickInputs,
-    TickOutputs,
-    core_init,
-    core_reconfigure,
-    core_reset,
-    core_step,
-)
+from firmware_emulator.core.controller import core_init, core_reconfigure, core_reset, core_step
+from firmware_emulator.core.core_types import CoreConfig, CoreState, TickInputs, TickOutputs
 from firmware_emulator.core.driver import SensorSample, convert_sensors, vn100_pitch
 from firmware_emulator.core.lateral import LateralConfig
 from firmware_emulator.core.pd import PdConfig

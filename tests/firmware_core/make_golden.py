@@ -27,13 +27,8 @@ from firmware_emulator.core.baro import (
     baro_start_zeroing,
     baro_step,
 )
-from firmware_emulator.core.controller import (
-    CoreConfig,
-    TickInputs,
-    TickOutputs,
-    core_init,
-    core_step,
-)
+from firmware_emulator.core.controller import core_init, core_step
+from firmware_emulator.core.core_types import CoreConfig, TickInputs, TickOutputs
 from firmware_emulator.core.lateral import LateralConfig, LateralInputs, lateral_step
 from firmware_emulator.core.pd import PdConfig, PdInputs, pd_reset, pd_step
 from firmware_emulator.core.reference import RefView
