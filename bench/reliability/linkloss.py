@@ -27,6 +27,7 @@ from groundstation.hil import refsim
 from groundstation.hil.flight import shared_plant
 from groundstation.hil.launch_profile import HandLaunch
 from groundstation.hil.realtime import RealtimePlant
+from groundstation.link.b2_messages import B2Control, B2FcStatus
 from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
 from groundstation.link.events import (
@@ -36,7 +37,6 @@ from groundstation.link.events import (
     LinkStateEvent,
     MessageEvent,
 )
-from groundstation.link.messages import B2Control, B2FcStatus
 from groundstation.telemetry.tlog import ReadReport, TlogWriter, read_frames
 
 

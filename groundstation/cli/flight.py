@@ -9,10 +9,10 @@ from collections.abc import Callable
 
 from groundstation.cli.connect import add_port_arguments, connect
 from groundstation.errors import B2Error
+from groundstation.link.b2_messages import B2Control, B2FcStatus
 from groundstation.link.client import FlightComputer
 from groundstation.link.clock import SYSTEM_CLOCK
 from groundstation.link.events import Event, MessageEvent
-from groundstation.link.messages import B2Control, B2FcStatus
 from groundstation.telemetry.tlog import DEFAULT_LOG_DIR, TlogWriter, open_flight_log
 from protocols.wire import Fault, FcState
 

@@ -58,7 +58,7 @@ from groundstation.hil.sensors import SensorModel, SensorParams
 from groundstation.hil.session import HilSession
 from groundstation.hil.vehicle import HAND_HEIGHT_M, Vehicle
 from groundstation.link import commands
-from groundstation.link.messages import B2FcStatus
+from groundstation.link.b2_messages import B2FcStatus
 from protocols.wire import Fault, FcState
 
 _FINAL = (FcState.DONE, FcState.ABORT)

@@ -25,10 +25,11 @@ from typing import Any, Protocol, TypeVar
 
 from groundstation.errors import HilError, LinkError, LinkTimeout
 from groundstation.hil.port import FdPort
+from groundstation.link.b2_messages import B2Control, B2FcStatus
 from groundstation.link.codec import FC_COMPID, FC_SYSID, MavCodec
 from groundstation.link.connection import GCS_HEARTBEAT
 from groundstation.link.events import MessageEvent
-from groundstation.link.messages import B2Control, B2FcStatus, Heartbeat, Message, StatusText
+from groundstation.link.messages import Heartbeat, Message, StatusText
 from groundstation.link.monitor import SequenceLoss
 from groundstation.link.service import Outgoing, Service
 from groundstation.telemetry.tlog import LINK_RX, LINK_TX

@@ -39,9 +39,9 @@ from groundstation.hil.reference import Reference
 from groundstation.hil.sensors import SensorModel
 from groundstation.hil.vehicle import Vehicle
 from groundstation.link import commands
+from groundstation.link.b2_messages import B2FcStatus
 from groundstation.link.commands import CommandService
 from groundstation.link.ftp import FtpUpload
-from groundstation.link.messages import B2FcStatus
 from groundstation.link.params import CONFIRM_TOLERANCE, Param, ParamReadAll, ParamWrite
 from groundstation.telemetry.tlog import TlogWriter
 from protocols.hil import TELEMETRY_BAUD

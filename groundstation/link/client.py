@@ -13,11 +13,11 @@ from typing import Any
 
 from groundstation.errors import CommandRefused, LinkError, LinkTimeout
 from groundstation.link import commands, ftp
+from groundstation.link.b2_messages import B2FcStatus
 from groundstation.link.commands import CommandResult, CommandService
 from groundstation.link.connection import Connection
 from groundstation.link.events import MessageEvent
 from groundstation.link.ftp import DownloadResult, FtpDownload, FtpList, FtpUpload, UploadResult
-from groundstation.link.messages import B2FcStatus
 from groundstation.link.params import Param, ParamRead, ParamReadAll, ParamWrite
 from groundstation.link.service import run_service
 from groundstation.link.signing import setup_signing_message

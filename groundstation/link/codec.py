@@ -18,7 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from groundstation.link.messages import Message, from_mavlink, to_mavlink
+from groundstation.link.messages import Message
+from groundstation.link.translate import from_mavlink, to_mavlink
 from protocols import dialect
 from protocols.wire import FC_COMPID, FC_SYSID, GCS_COMPID, GCS_SYSID
 

@@ -55,8 +55,8 @@ from groundstation.fileio import (
     read_input,
     shown,
 )
+from groundstation.link.b2_messages import B2Control
 from groundstation.link.messages import (
-    B2Control,
     FileTransferProtocol,
     Message,
     OtherMessage,

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from groundstation.link.messages import B2Control, B2FcStatus, B2Lateral
+from groundstation.link.b2_messages import B2Control, B2FcStatus, B2Lateral
 from groundstation.telemetry.tlog import read_frames
 from protocols.wire import FcState
 

@@ -17,8 +17,8 @@ from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_pla
 from groundstation.hil.ground import VIRTUAL_EPOCH_US
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.lockstep import TickRecord
+from groundstation.link.b2_messages import B2Control
 from groundstation.link.codec import MavCodec
-from groundstation.link.messages import B2Control
 from groundstation.telemetry.tlog import read_records
 from protocols import b2r
 from protocols.errors import ReferenceFormatError

@@ -10,12 +10,7 @@ import pytest
 from groundstation.hil.hilframes import ActuatorReader, FrameWriter
 from groundstation.hil.lockstep import PLANT_COMPID, PLANT_SYSID, Actuators, LockstepDriver
 from groundstation.link.codec import MavCodec
-from groundstation.link.messages import (
-    HilActuatorControls,
-    HilSensor,
-    HilStateQuaternion,
-    Message,
-)
+from groundstation.link.messages import HilActuatorControls, HilSensor, HilStateQuaternion, Message
 
 
 def _sensor(t: int, x: float) -> HilSensor:

@@ -17,8 +17,8 @@ from groundstation.hil.flight import FlightConfig, FlightResult, fly, summary
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.reference import Reference
 from groundstation.hil.sensors import SensorModel, SensorSample
+from groundstation.link.b2_messages import B2Lateral
 from groundstation.link.codec import MavCodec
-from groundstation.link.messages import B2Lateral
 from groundstation.telemetry.tlog import read_records
 from protocols import dialect
 from protocols.wire import Fault

@@ -15,11 +15,11 @@ import pytest
 from groundstation.errors import CommandRefused, LinkError, LinkTimeout
 from groundstation.hil.line import FaultConfig
 from groundstation.link import commands
+from groundstation.link.b2_messages import B2FcStatus
 from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
 from groundstation.link.events import LinkState, LinkStateEvent
 from groundstation.link.ftp import FtpUpload
-from groundstation.link.messages import B2FcStatus
 from groundstation.link.service import run_service
 from protocols import b2r
 from protocols.ftp import file_crc32

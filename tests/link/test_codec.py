@@ -8,9 +8,9 @@ from typing import Any
 
 import pytest
 
+from groundstation.link.b2_messages import B2Control
 from groundstation.link.codec import MavCodec
 from groundstation.link.messages import (
-    B2Control,
     CommandLong,
     FileTransferProtocol,
     Heartbeat,
@@ -21,8 +21,8 @@ from groundstation.link.messages import (
     ServoOutputRaw,
     SetupSigning,
     StatusText,
-    from_mavlink,
 )
+from groundstation.link.translate import from_mavlink
 from tests.link.peer import pym
 
 

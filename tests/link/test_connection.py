@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 
 from firmware_emulator.board.pty import PtyPair, open_pty_pair
+from groundstation.link.b2_messages import B2Control
 from groundstation.link.clock import ManualClock
 from groundstation.link.connection import Connection
 from groundstation.link.events import (
@@ -23,7 +24,7 @@ from groundstation.link.events import (
     LinkStateEvent,
     MessageEvent,
 )
-from groundstation.link.messages import B2Control, Heartbeat, StatusText
+from groundstation.link.messages import Heartbeat, StatusText
 from groundstation.telemetry.tlog import TlogWriter, read_frames
 from tests.link.peer import pym
 

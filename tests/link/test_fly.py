@@ -14,9 +14,9 @@ from groundstation.hil import refsim
 from groundstation.hil.flight import shared_plant
 from groundstation.hil.launch_profile import HandLaunch
 from groundstation.hil.realtime import RealtimePlant
+from groundstation.link.b2_messages import B2Control
 from groundstation.link.client import FlightComputer
 from groundstation.link.connection import Connection
-from groundstation.link.messages import B2Control
 from groundstation.telemetry.export import load_tables
 from groundstation.telemetry.tlog import read_frames
 

@@ -14,7 +14,8 @@ import pymavlink
 import pytest
 from pymavlink import mavutil
 
-from groundstation.link.messages import B2Control, Heartbeat
+from groundstation.link.b2_messages import B2Control
+from groundstation.link.messages import Heartbeat
 from groundstation.telemetry.tlog import (
     ReadReport,
     TlogFormatError,

@@ -30,7 +30,7 @@ from pathlib import Path
 import pyte
 import pytest
 
-from groundstation.link.messages import B2Control, B2FcStatus
+from groundstation.link.b2_messages import B2Control, B2FcStatus
 from groundstation.telemetry.tlog import read_frames
 from protocols import b2r
 from tests.tui.conftest import FlightComputerProcess, reference_bytes

@@ -27,17 +27,12 @@ from serial.tools import list_ports
 from groundstation.errors import B2Error, CommandRefused, LinkError
 from groundstation.fileio import read_input
 from groundstation.link import param_metadata
+from groundstation.link.b2_messages import B2Control, B2FcStatus, B2Lateral
 from groundstation.link.client import FlightComputer, validate_reference
 from groundstation.link.connection import Connection
 from groundstation.link.events import Event as LinkEventT
 from groundstation.link.events import LinkState, LinkStateEvent, MessageEvent, Subscription
-from groundstation.link.messages import (
-    B2Control,
-    B2FcStatus,
-    B2Lateral,
-    ParamValue,
-    StatusText,
-)
+from groundstation.link.messages import ParamValue, StatusText
 from groundstation.link.param_metadata import MetadataError, ParamMeta
 from groundstation.telemetry.tlog import TlogWriter, open_flight_log
 from groundstation.tui import paramfile
