@@ -31,6 +31,7 @@ from pathlib import Path
 
 from groundstation.errors import HilError
 from groundstation.hil import flight, plan_source, reference, refsim
+from groundstation.hil.flight_result import FlightResult
 from groundstation.hil.launch_profile import LaunchSpread
 
 
@@ -44,7 +45,7 @@ def _reference() -> tuple[reference.Reference, str]:
 
 def _measure(
     ref: reference.Reference, plant: flight.Plant | flight.Plant3D, runs: int
-) -> list[flight.FlightResult]:
+) -> list[FlightResult]:
     with tempfile.TemporaryDirectory() as tmp:
         return [
             flight.fly(
@@ -58,7 +59,7 @@ def _measure(
 
 
 def _section(
-    results: list[flight.FlightResult], which: str, goal: float, build_s: float, integrator: str
+    results: list[FlightResult], which: str, goal: float, build_s: float, integrator: str
 ) -> dict[str, object]:
     med = statistics.median
     ticks = [r.t.size for r in results]

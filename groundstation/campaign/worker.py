@@ -29,7 +29,8 @@ from groundstation.campaign import plants
 from groundstation.campaign.space import FlightSpec
 from groundstation.campaign.table import Row, Trace
 from groundstation.errors import CommandRefused, HilError, LinkError
-from groundstation.hil.flight import FlightResult, fly
+from groundstation.hil.flight import fly
+from groundstation.hil.flight_result import FlightResult
 from groundstation.hil.reference import Reference, from_bytes
 from groundstation.hil.session import HilSession
 

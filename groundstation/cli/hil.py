@@ -32,7 +32,8 @@ from pathlib import Path
 
 from groundstation.errors import HilError
 from groundstation.fileio import atomic_directory, check_output, check_output_directory, shown
-from groundstation.hil.flight import FlightConfig, FlightResult, fly, summary
+from groundstation.hil.flight import FlightConfig, fly
+from groundstation.hil.flight_result import FlightResult, summary
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.reference import Reference, load
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.hil.analysis import reference_at
-from groundstation.hil.flight import FlightResult
+from groundstation.hil.flight_result import FlightResult
 from groundstation.hil.reference import Reference
 
 COLUMNS = (

@@ -21,7 +21,7 @@ from groundstation.hil.reference import Reference
 
 
 class Flown(Protocol):
-    """What Fig. 6 reads of a flight (a :class:`~groundstation.hil.flight.FlightResult`, or
+    """What Fig. 6 reads of a flight (a :class:`~groundstation.hil.flight_result.FlightResult`, or
     a campaign's trace): per-tick time, true pitch and altitude, and the trigger time."""
 
     @property

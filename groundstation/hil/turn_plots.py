@@ -24,7 +24,7 @@ from groundstation.hil.reference import Reference
 
 
 class FlownTurn(Protocol):
-    """What Fig. 5 reads of a flight (a :class:`~groundstation.hil.flight.FlightResult`, or
+    """What Fig. 5 reads of a flight (a :class:`~groundstation.hil.flight_result.FlightResult`, or
     a campaign's trace): per-tick time, CoM position, roll and yaw, the trigger time and the
     lateral tracking."""
 

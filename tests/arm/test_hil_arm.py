@@ -16,7 +16,8 @@ import pytest
 from firmware_emulator.arm.build import build
 from groundstation.hil import reference, refsim
 from groundstation.hil.fcproc import FcProcess
-from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.hil.flight import FlightConfig, fly, shared_plant
+from groundstation.hil.flight_result import FlightResult
 from groundstation.telemetry.tlog import read_records
 from tests.arm.toolchains import TOOLCHAINS, require
 

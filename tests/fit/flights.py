@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from groundstation.hil.flight import FlightResult
+from groundstation.hil.flight_result import FlightResult
 from groundstation.hil.plant import Truth
 
 #: The plant flown: the model's aerodynamics changed by known amounts.

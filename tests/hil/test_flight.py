@@ -13,7 +13,8 @@ import pytest
 from groundstation.errors import HilError
 from groundstation.hil import plan_source, reference, refsim
 from groundstation.hil.fcproc import FcProcess
-from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.hil.flight import FlightConfig, fly, shared_plant
+from groundstation.hil.flight_result import FlightResult
 from groundstation.hil.ground import VIRTUAL_EPOCH_US
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.lockstep import TickRecord

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from groundstation.hil import reference, refsim
-from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.hil.flight import FlightConfig, fly, shared_plant
+from groundstation.hil.flight_result import FlightResult
 from groundstation.hil.session import HilSession, UnknownParameter, holds
 from groundstation.link.params import Param
 from protocols.wire import MavParamType

@@ -13,7 +13,8 @@ import pytest
 
 from groundstation.errors import CommandRefused
 from groundstation.hil import flight as flight_mod
-from groundstation.hil.flight import FlightConfig, FlightResult, fly, summary
+from groundstation.hil.flight import FlightConfig, fly
+from groundstation.hil.flight_result import FlightResult, summary
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.reference import Reference
 from groundstation.hil.sensors import SensorModel, SensorSample
