@@ -13,12 +13,13 @@ import pytest
 from groundstation.errors import HilError
 from groundstation.hil import plan_source, reference, refsim
 from groundstation.hil.fcproc import FcProcess
-from groundstation.hil.flight import FlightConfig, FlightResult, fly, shared_plant
+from groundstation.hil.flight import FlightConfig, fly, shared_plant
+from groundstation.hil.flight_result import FlightResult
 from groundstation.hil.ground import VIRTUAL_EPOCH_US
 from groundstation.hil.launch_profile import LaunchSpread
 from groundstation.hil.lockstep import TickRecord
+from groundstation.link.b2_messages import B2Control
 from groundstation.link.codec import MavCodec
-from groundstation.link.messages import B2Control
 from groundstation.telemetry.tlog import read_records
 from protocols import b2r
 from protocols.errors import ReferenceFormatError

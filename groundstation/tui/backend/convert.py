@@ -5,7 +5,7 @@ telemetry samples in SI units, a parameter (with what its component metadata say
 
 from __future__ import annotations
 
-from groundstation.link.messages import B2Control, B2Lateral
+from groundstation.link.b2_messages import B2Control, B2Lateral
 from groundstation.link.param_metadata import ParamMeta
 from groundstation.tui.model import FC_STATES, LateralSample, ParamRow, TelemetrySample
 
