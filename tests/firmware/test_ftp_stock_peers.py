@@ -143,11 +143,14 @@ def test_mavproxy_ftp_put_get_and_crc(b2fc: B2fc, tmp_path: Path) -> None:
         mp.expect(rf"Sent file of length {len(table)} ")
         assert (flash / "ref" / "t.b2r").read_bytes() == table
         mp.send("ftp get /ref/t.b2r back.b2r")
-        mp.expect(r"Wrote \d+ bytes to back.b2r")
-        assert (work / "back.b2r").read_bytes() == table
+        wrote = mp.expect(r"Wrote (\d+) bytes to back.b2r")
+        assert int(wrote.group(1)) == len(table)
         mp.send("ftp crccmp t.b2r /ref")  # MAVProxy's CRC of its file against CalcFileCRC32
         done = mp.expect(r"crccmp: (\d+) match, (\d+) differ, (\d+) missing, (\d+) errors")
         assert done.groups() == ("1", "0", "0", "0"), mp.text()
+        # read only now: MAVProxy prints "Wrote" before it drops (and so flushes) the file,
+        # and it ran the crccmp after that, in the same loop
+        assert (work / "back.b2r").read_bytes() == table
         mp.send("ftp put t.b2r /ref/active.b2r")
         mp.expect(r"Create failed")
         assert not (flash / "ref" / "active.b2r").exists()
