@@ -17,8 +17,8 @@ from groundstation.errors import InputError, OutputError
 from groundstation.fileio import check_output, shown, write_atomic
 from groundstation.link.client import FlightComputer, FlightLogInfo
 from groundstation.telemetry.flightlog import decode_flight_log
+from groundstation.telemetry.flightlog import describe_flight_log as describe
 from protocols import flightlog
-from protocols.wire import FcState
 
 
 def _flight_number(text: str) -> int:
@@ -29,21 +29,6 @@ def _flight_number(text: str) -> int:
     if not 0 <= n < 1_000_000:
         raise argparse.ArgumentTypeError(f"flight numbers are 0..999999, not {n}")
     return n
-
-
-def describe(log: flightlog.FlightLog) -> str:
-    """One line: duration, states, reference, what could not be read."""
-    h = log.header
-    t = log.si("t_us")
-    states = sorted({FcState.name_of(int(s)) for s in log.records["state"]}) if len(log) else []
-    text = (
-        f"flight {h.flight} of {h.vehicle} ({h.firmware}): {len(log)} records, "
-        f"{t[-1] + h.tick_us / 1e6 if len(log) else 0.0:.2f} s, {'/'.join(states) or 'empty'}, "
-        f"reference 0x{h.ref_identity:08x}"
-    )
-    if log.bad_records or log.trailing_bytes:
-        text += f"; {log.bad_records} corrupt records, {log.trailing_bytes} bytes cut"
-    return text
 
 
 def _list(args: argparse.Namespace) -> int:

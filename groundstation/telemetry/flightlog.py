@@ -80,3 +80,19 @@ def flight_log_tables(log: fl.FlightLog) -> dict[str, dict[str, list[Any]]]:
         "value": [p.value for p in h.params],
     }
     return {"FLIGHT_LOG": rows, "FLIGHT_LOG_HEADER": header, "FLIGHT_LOG_PARAMS": params}
+
+
+def describe_flight_log(log: fl.FlightLog) -> str:
+    """One line (``b2gs logs download``, the TUI's Logs screen): duration, states,
+    reference, what could not be read."""
+    h = log.header
+    t = log.si("t_us")
+    states = sorted({FcState.name_of(int(s)) for s in log.records["state"]}) if len(log) else []
+    text = (
+        f"flight {h.flight} of {h.vehicle} ({h.firmware}): {len(log)} records, "
+        f"{t[-1] + h.tick_us / 1e6 if len(log) else 0.0:.2f} s, {'/'.join(states) or 'empty'}, "
+        f"reference 0x{h.ref_identity:08x}"
+    )
+    if log.bad_records or log.trailing_bytes:
+        text += f"; {log.bad_records} corrupt records, {log.trailing_bytes} bytes cut"
+    return text

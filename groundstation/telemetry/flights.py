@@ -7,6 +7,12 @@ not, and ends at the first B2_CONTROL (or B2_FC_STATUS) in DONE or ABORT after i
 its outcome. A log that ends while FLYING ends an ``unfinished`` flight. B2_LATERAL (the bank
 loop, 10 Hz) of the same board times goes with the flight. Time is time since the trigger
 (``t_ref_ms``, the flight computer's own); tracking errors are measured minus reference.
+
+An on-board flight log (``.b2l``, recognized by its magic: :mod:`protocols.flightlog`) is
+split the same way from its control-rate records: a flight is a run of FLYING ticks, its time
+is time since the run's first tick, its outcome the state of the tick after the run, its
+faults the records' latched faults. It logs no roll or yaw reference, so its flights have no
+lateral trace.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.link.messages import B2Control, B2FcStatus, B2Lateral
+from groundstation.telemetry.flightlog import is_flight_log, read_flight_log
 from groundstation.telemetry.tlog import read_frames
 from protocols.wire import FcState
 
@@ -89,8 +96,41 @@ def _close(f: _Open, index: int, outcome: str, end_board_s: float | None) -> Fli
     return Flight(index, outcome, f.start_board_s, duration, f.faults, **arr)
 
 
+def _flight_log_flights(path: str | Path) -> list[Flight]:
+    """The flights of an on-board ``.b2l`` (one per file as the flight computer writes it)."""
+    log = read_flight_log(path)
+    rec = log.records
+    t = log.si("t_us")  # since the first record, board time log.header.start_us
+    board0 = log.header.start_us / 1e6
+    flying = rec["state"] == FcState.FLYING
+    # the runs of FLYING ticks: [start, stop) index pairs
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], flying.astype(np.int8), [0]))))
+    pitch, pitch_ref, alt, alt_ref = (log.si(k) for k in ("pitch", "pitch_ref", "alt", "alt_ref"))
+    empty = np.zeros(0)
+    flights: list[Flight] = []
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        after = int(rec["state"][stop]) if stop < len(rec) else None
+        outcome = UNFINISHED if after is None else OUTCOMES.get(after, UNFINISHED)
+        end = t[stop] if after is not None else t[stop - 1]
+        flights.append(Flight(
+            len(flights) + 1, outcome, board0 + float(t[start]), float(end - t[start]),
+            int(np.bitwise_or.reduce(rec["faults"][start : stop + 1])),
+            t[start:stop] - t[start], pitch[start:stop], pitch_ref[start:stop],
+            alt[start:stop], alt_ref[start:stop],
+            empty, empty, empty, empty, empty,
+        ))  # fmt: skip
+    return flights
+
+
 def split_flights(path: str | Path) -> list[Flight]:
     """The flights of ``path`` in log order (an empty list for a log without a launch)."""
+    try:
+        with Path(path).open("rb") as f:
+            head = f.read(4)
+    except OSError:
+        head = b""  # not readable: read_frames' InputError names the file and why
+    if is_flight_log(head):
+        return _flight_log_flights(path)
     flights: list[Flight] = []
     cur: _Open | None = None
     for _rec, frame in read_frames(path):

@@ -66,3 +66,16 @@ class KeyHandled(Message):
         self.target = target
         self.cycles = cycles
         self.deliver = deliver
+
+
+class DownloadProgressed(Message):
+    """Bytes of an on-board flight log received so far."""
+
+    def __init__(self, flight: int, received: int, total: int) -> None:
+        super().__init__()
+        self.flight = flight
+        self.received = received
+        self.total = total
+
+    def can_replace(self, message: Message) -> bool:
+        return isinstance(message, DownloadProgressed)

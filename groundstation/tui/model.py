@@ -24,6 +24,7 @@ from itertools import islice
 from pathlib import Path
 from typing import Generic, Literal, TypeVar
 
+from groundstation.tui.onboard import OnboardLogs
 from protocols.wire import FcState
 
 LinkState = Literal["disconnected", "connecting", "connected", "lost", "reconnected"]
@@ -362,7 +363,7 @@ ProgressFn = Callable[[PlanProgress], None]
 BytesProgressFn = Callable[[int, int], None]
 
 
-class Backend(ABC):
+class Backend(OnboardLogs, ABC):
     """What the screens may ask of the layers below. Blocking methods run in thread workers and
     raise :class:`groundstation.errors.B2Error` subclasses (or ``OSError``) with a message the
     UI shows as it is. Methods that write a file refuse an existing one unless ``force``

@@ -7,7 +7,7 @@ is the same on every run.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -34,6 +34,8 @@ from groundstation.tui.model import (
     TelemetrySample,
     UploadOutcome,
 )
+from groundstation.tui.onboard import OnboardDownload, OnboardLog
+from protocols import flightlog
 
 PARAMS = (
     ParamRow("PD_KP_PITCH", 2.5, False, 0.0, 20.0, "pitch P gain", "1", 1.0, 3),
@@ -217,3 +219,14 @@ class FakeBackend(Backend):
 
     def plot(self, log: Path, *, force: bool = False) -> Path:
         return self.plot_target(log)
+
+    def onboard_logs(self) -> Sequence[OnboardLog]:
+        return (OnboardLog(0, "/log/000000.b2l", 19_712), OnboardLog(1, "/log/000001.b2l", 25_012))
+
+    def onboard_log_target(self, flight: int) -> Path:
+        return Path("logs") / flightlog.log_name(flight)
+
+    def download_onboard_log(
+        self, flight: int, progress: Callable[[int, int], None], *, force: bool = False
+    ) -> OnboardDownload:
+        raise CommandRefused("the fake backend downloads nothing")

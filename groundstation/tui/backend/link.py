@@ -44,6 +44,7 @@ from groundstation.tui import paramfile
 from groundstation.tui.backend import planner as planner_adapter
 from groundstation.tui.backend import telemetry as telemetry_adapter
 from groundstation.tui.backend.health import HealthMeter
+from groundstation.tui.backend.onboard import OnboardLogsLink
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.model import (
     FC_STATES,
@@ -127,7 +128,7 @@ def row_from(name: str, value: float, meta: ParamMeta | None = None) -> ParamRow
     )
 
 
-class LinkBackend(Backend):
+class LinkBackend(OnboardLogsLink, Backend):
     """The real backend: a :class:`Connection` to the flight computer (and in HIL mode the
     ``b2fc`` process and the plant simulator)."""
 

@@ -17,10 +17,12 @@ DEG = 180.0 / math.pi
 
 
 def recordings(log_dir: Path) -> Sequence[LogEntry]:
-    """The ``.tlog`` files in ``log_dir``, newest name first, with their size now."""
+    """The ``.tlog`` recordings and the downloaded on-board logs (``.b2l``) in ``log_dir``,
+    newest name first, with their size now."""
     if not log_dir.is_dir():
         return ()
-    logs = sorted(log_dir.glob("*.tlog"), key=lambda p: p.name, reverse=True)
+    found = [p for p in log_dir.iterdir() if p.suffix in (".tlog", ".b2l") and p.is_file()]
+    logs = sorted(found, key=lambda p: p.name, reverse=True)
     return tuple(LogEntry(p, p.stat().st_size) for p in logs)
 
 

@@ -1,11 +1,19 @@
-"""Logs: the recorded ``.tlog`` files and, for the chosen one, its flights (launch trigger to
+"""Logs: the recorded ``.tlog`` files and the downloaded on-board logs (``.b2l``) and, for the
+chosen one, its flights (launch trigger to
 DONE or ABORT) with outcome, duration and tracking errors; plot one flight or overlay several
 against the reference (each on its own time since its trigger); export to CSV / Parquet / MAT
 and a PNG plot beside the log.
 
+The flight computer's own flight logs (``/log``, listed by MAVLink FTP as ``b2gs logs list``
+does) are listed while connected: on every new session and by ``r``; ``d`` (or Enter on one)
+downloads the chosen one into the logs directory as ``NNNNNN.b2l``, asking before replacing a
+file of that name; it then appears among the local logs. Disconnected, the list is empty and
+says so (what a flight computer listed is never shown after its session).
+
 Keys: Enter on a log lists its flights; in the flights, space marks flights to overlay (the
 cursor's flight is plotted when none is marked); ``e`` exports, ``p`` writes the PNG (asking
-before replacing an earlier one), ``r`` reloads. Sizes follow the files while the tab is shown.
+before replacing an earlier one), ``r`` reloads, ``d`` downloads an on-board log. Sizes follow
+the files while the tab is shown.
 """
 
 from __future__ import annotations
@@ -21,8 +29,10 @@ from textual.containers import Horizontal, Vertical
 from textual.coordinate import Coordinate
 from textual.widgets import DataTable, Select, Static
 
+from groundstation.tui.messages import DownloadProgressed
 from groundstation.tui.model import Backend, FlightTrace, LogEntry
-from groundstation.tui.screens.pane import Pane
+from groundstation.tui.onboard import OnboardDownload, OnboardLog
+from groundstation.tui.screens.pane import Pane, describe
 from groundstation.tui.widgets.plot import MEAS_COLOR, REF_COLOR, BraillePlot, Series
 from protocols.wire import Fault, MavSeverity
 
@@ -68,6 +78,7 @@ class LogsPane(Pane):
     LogsPane #logs-left { width: 46; }
     LogsPane #logs-table { height: 1fr; }
     LogsPane #flights-table { height: 1fr; }
+    LogsPane #onboard-table { height: auto; max-height: 7; }
     LogsPane #logs-plots { width: 1fr; }
     LogsPane BraillePlot { min-height: 4; }
     LogsPane #plot-log-lat { display: none; }
@@ -76,6 +87,7 @@ class LogsPane(Pane):
         Binding("e", "export", "Export"),
         Binding("p", "plot", "PNG"),
         Binding("r", "reload", "Reload"),
+        Binding("d", "download", "Download"),
         Binding("space", "mark", "Mark", show=False),
     ]
 
@@ -89,6 +101,9 @@ class LogsPane(Pane):
         self.marked: set[int] = set()
         self.plotted: tuple[int, ...] = ()
         self._sizes_at = 0.0
+        #: the on-board logs the flight computer listed in this session (flight: log)
+        self.onboard: dict[int, OnboardLog] = {}
+        self.downloaded: OnboardDownload | None = None
 
     def compose(self) -> ComposeResult:
         yield Static("recorded flights (ctrl+r starts and stops the recorder)", id="logs-top")
@@ -106,6 +121,13 @@ class LogsPane(Pane):
                 for label, key, width in FLIGHT_COLUMNS:
                     flights.add_column(label, key=key, width=width)
                 yield flights
+                yield Static("", id="onboard-top")
+                onboard: DataTable[str] = DataTable(id="onboard-table", cursor_type="row",
+                                                    zebra_stripes=True)  # fmt: skip
+                onboard.add_column("On board", key="flight", width=8)
+                onboard.add_column("Size", key="size", width=9)
+                onboard.add_column("File", key="path")
+                yield onboard
             with Vertical(id="logs-plots"):
                 yield BraillePlot("pitch", "deg", id="plot-log-pitch")
                 yield BraillePlot("altitude", "m", id="plot-log-alt")
@@ -114,6 +136,7 @@ class LogsPane(Pane):
 
     def on_mount(self) -> None:
         self.reload()
+        self.reset()
 
     def focus_first(self) -> None:
         self.query_one("#logs-table", DataTable).focus()
@@ -140,6 +163,8 @@ class LogsPane(Pane):
 
     def action_reload(self) -> None:
         self.reload()
+        if self.backend.status().connected:
+            self.list_onboard()
         if self.flights_of is not None:
             self.background("Flights", self._flights, self.flights_of)
 
@@ -153,7 +178,9 @@ class LogsPane(Pane):
         return self.entries[str(key)]
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
-        if event.data_table.id == "logs-table":
+        if event.data_table.id == "onboard-table":
+            self.action_download()
+        elif event.data_table.id == "logs-table":
             entry = self.selected()
             if entry is not None:
                 self.query_one("#logs-result", Static).update(f"reading {entry.path.name}...")
@@ -258,8 +285,114 @@ class LogsPane(Pane):
     def _plot_png(self, log: Path, force: bool) -> Path:
         return self.backend.plot(log, force=force)
 
+    # ------------------------------------------------------------------ on-board logs
+    def reset(self) -> None:
+        """A new session: forget the previous flight computer's logs; list this one's."""
+        self.onboard = {}
+        self.query_one("#onboard-table", DataTable).clear()
+        if self.backend.status().connected:
+            self.list_onboard()
+        else:
+            self._onboard_top("on board: not connected (ctrl+o connects)")
+
+    def _onboard_top(self, text: str) -> None:
+        self.query_one("#onboard-top", Static).update(text)
+
+    def list_onboard(self) -> None:
+        self._onboard_top("on board: listing /log...")
+        self.background("List on-board logs", self._list_onboard, self.backend.status().session)
+
+    def _list_onboard(self, session: int) -> tuple[int, list[OnboardLog]]:
+        return session, list(self.backend.onboard_logs())
+
+    def _show_onboard(self, session: int, logs: list[OnboardLog]) -> None:
+        status = self.backend.status()
+        if session != status.session or not status.connected:
+            return  # listed for a session that has ended: reset() has cleared the list
+        table = self.query_one("#onboard-table", DataTable)
+        cursor = table.cursor_row
+        table.clear()
+        self.onboard = {i.flight: i for i in logs}
+        for i in logs:
+            table.add_row(f"{i.flight:6d}", size_text(i.size), i.path, key=str(i.flight))
+        if logs:
+            table.move_cursor(row=min(max(cursor, 0), len(logs) - 1))
+        total = size_text(sum(i.size for i in logs))
+        self._onboard_top(
+            f"on board: {len(logs)} log{'' if len(logs) == 1 else 's'}, {total}; d downloads"
+            if logs
+            else "on board: no flight log yet (fly first)"
+        )
+
+    def selected_onboard(self) -> OnboardLog | None:
+        table = self.query_one("#onboard-table", DataTable)
+        if not self.backend.status().connected:
+            self.report("not connected: connect first (ctrl+o) to download a flight log",
+                        MavSeverity.WARNING, source="Logs")  # fmt: skip
+            return None
+        if not self.onboard or table.cursor_row < 0:
+            self.report("no on-board flight log listed (r lists the flight computer's /log)",
+                        MavSeverity.WARNING, source="Logs")  # fmt: skip
+            return None
+        key = table.coordinate_to_cell_key(table.cursor_coordinate).row_key.value
+        return self.onboard[int(str(key))]
+
+    def action_download(self) -> None:
+        info = self.selected_onboard()
+        if info is None:
+            return
+        if "Download" in self.busy:
+            self.report("a download is running: wait for it", MavSeverity.WARNING,
+                        source="Logs")  # fmt: skip
+            return
+        target = self.backend.onboard_log_target(info.flight)
+
+        def run(force: bool) -> None:
+            self.query_one("#logs-result", Static).update(
+                f"downloading {info.path} ({size_text(info.size)}) to {target}..."
+            )
+            self.background("Download", self._download, info, force)
+
+        self._target_then(target, f"download of flight {info.flight}", run)
+
+    def _download(self, info: OnboardLog, force: bool) -> OnboardDownload:
+        def progress(received: int, total: int) -> None:  # FTP thread: post only
+            self.post_message(DownloadProgressed(info.flight, received, total))
+
+        return self.backend.download_onboard_log(info.flight, progress, force=force)
+
+    def on_download_progressed(self, message: DownloadProgressed) -> None:
+        if "Download" not in self.busy:
+            return  # a late progress message after the result
+        total = max(message.total, 1)
+        self.query_one("#logs-result", Static).update(
+            f"downloading flight {message.flight}: {size_text(message.received)} of "
+            f"{size_text(message.total)} ({100 * message.received // total} %)"
+        )
+
+    def _downloaded(self, done: OnboardDownload) -> None:
+        self.downloaded = done
+        self.query_one("#logs-result", Static).update(f"downloaded {done.target}: {done.summary}")
+        self.report(
+            f"downloaded {done.target}: {done.summary}; {done.size} bytes in "
+            f"{done.elapsed_s:.2f} s (CRC32 0x{done.crc32:08x}, {done.retransmissions} re-sent)",
+            source="Download",
+        )
+        self.reload()
+
+    def worker_failed(self, name: str, error: BaseException) -> None:
+        if name == "Download":
+            self.query_one("#logs-result", Static).update(f"download failed: {describe(error)}")
+        elif name == "List on-board logs":
+            why = describe(error)
+            self._onboard_top(f"on board: listing failed (r tries again): {why}")
+
     def worker_done(self, name: str, result: Any) -> None:
-        if name == "List logs":
+        if name == "List on-board logs":
+            self._show_onboard(*result)
+        elif name == "Download":
+            self._downloaded(result)
+        elif name == "List logs":
             self._show_logs(list(result))
         elif name == "Flights":
             self._show_flights(*result)
