@@ -36,13 +36,14 @@ from groundstation.tui.model import (
     TelemetryRing,
     UploadOutcome,
 )
+from groundstation.tui.onboard import OnboardLogs
 
 Sink = Callable[[Event], None]
 ProgressFn = Callable[[PlanProgress], None]
 BytesProgressFn = Callable[[int, int], None]
 
 
-class Backend(ABC):
+class Backend(OnboardLogs, ABC):
     """What the screens may ask of the layers below. Blocking methods run in thread workers and
     raise :class:`groundstation.errors.B2Error` subclasses (or ``OSError``) with a message the
     UI shows as it is. Methods that write a file refuse an existing one unless ``force``

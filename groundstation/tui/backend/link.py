@@ -43,6 +43,7 @@ from groundstation.tui.backend import telemetry as telemetry_adapter
 from groundstation.tui.backend import upload as upload_adapter
 from groundstation.tui.backend.convert import lateral_from, row_from, sample_from
 from groundstation.tui.backend.health import HealthMeter
+from groundstation.tui.backend.onboard import OnboardLogsLink
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.interface import Backend, BytesProgressFn, ProgressFn, Sink
 from groundstation.tui.model import (
@@ -76,7 +77,7 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
-class LinkBackend(Backend):
+class LinkBackend(OnboardLogsLink, Backend):
     """The real backend: a :class:`Connection` to the flight computer (and in HIL mode the
     ``b2fc`` process and the plant simulator)."""
 
