@@ -61,6 +61,9 @@ class ConnectionStatus:
     signing: bool = False  # the flight computer reports signing on (B2_FC_STATUS)
     recording: Path | None = None
     hil: bool = False
+    #: in HIL, where the simulated robot is: "held" (in the hand), "throw", "free" (in the
+    #: air) or "landed" (on the floor); None without a plant
+    robot: str | None = None
     session: int = 0
     health: LinkHealth = field(default_factory=LinkHealth)
 

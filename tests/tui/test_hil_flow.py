@@ -17,6 +17,7 @@ from groundstation.telemetry.plots import load_flights
 from groundstation.tui.app import B2App, make_app
 from groundstation.tui.config import TuiConfig
 from groundstation.tui.screens.confirm import ConfirmScreen
+from groundstation.tui.widgets.connection_bar import render_status
 from groundstation.tui.widgets.plot import BraillePlot
 from protocols import b2r
 from tests.tui.conftest import notifications, run_async, wait_until
@@ -85,10 +86,12 @@ async def test_hil_session_upload_arm_fly_record_export(plan_dir: Path, tmp_path
         assert min(steps) >= 0.0099 and sorted(steps)[len(steps) // 2] <= 0.021
         # the plots were redrawn during the flight and show the newest sample (not behind)
         assert app.flight_pane.draw_count >= draws + 5
-        await wait_until(pilot, lambda: app.flight_pane.drawn_seq == ring.seq, "caught up", 5)
+        # (telemetry goes on at 100 Hz, so: caught up with what had arrived when we looked)
+        arrived, (newest,) = ring.snapshot(1)
+        await wait_until(pilot, lambda: app.flight_pane.drawn_seq >= arrived, "caught up", 5)
         plot = app.flight_pane.query_one("#plot-flight-pitch", BraillePlot)
-        assert plot.x_range is not None
-        assert abs(plot.x_range[1] - ring.snapshot(1)[1][-1].t) < 1e-9
+        assert plot.x_range is not None  # its right edge is a sample at least that new
+        assert newest.t - 1e-9 <= plot.x_range[1] <= ring.snapshot(1)[1][-1].t + 1e-9
         # the next step is said; arming now is refused with what to do
         assert any("c clears it, then a arms" in n for n in notifications(pilot))
         await pilot.press("a")
@@ -98,11 +101,16 @@ async def test_hil_session_upload_arm_fly_record_export(plan_dir: Path, tmp_path
         assert "c clears it, then a arms" in notifications(pilot)[-1]
 
         # a second flight in the same log: clear, arm, throw
+        # the robot glides on after DONE (a throw now is refused: "in the air"); once it is
+        # down the bar says so, and the next throw picks it up off the floor
+        await wait_until(pilot, lambda: app.backend.status().robot in ("landed", "held"), "down")
+        bar = render_status(app.backend.status()).plain
+        assert "landed" in bar or "in hand" in bar, bar
         await pilot.press("c")
         await wait_until(pilot, lambda: status(app) == "REFERENCE_LOADED", "cleared")
         await pilot.press("a")
         await wait_until(pilot, lambda: status(app) == "ARMED", "armed for the second")
-        await pilot.press("l")
+        await pilot.press("l")  # picked up off the floor (or from the hand) and thrown
         await wait_until(pilot, lambda: history.count("FLYING") == 2, "the second trigger", 20)
         await wait_until(pilot, lambda: status(app) in ("DONE", "ABORT"), "its end", 20)
         # zoom onto the last flight: the plot spans it, from its trigger

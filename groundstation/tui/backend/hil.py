@@ -5,7 +5,8 @@
 time), in a thread of its own. The vehicle sits in the hand at the active reference's launch
 pitch (and, for a banked turn, its first roll) until the user throws it
 (:meth:`HilSession.throw`); after it lands, a fresh vehicle is put back in the hand so the
-next flight can follow. The plant is the one ``b2gs hil`` flies the reference on
+next flight can follow (at once when it is thrown again sooner); a throw while it is still
+in the air is refused, never dropped. The plant is the one ``b2gs hil`` flies the reference on
 (:func:`groundstation.hil.flight.plant_for`): the 3D plant for a reference with roll and yaw
 channels, the longitudinal one for a launch. The ground station talks to the flight computer
 over the telemetry pty like it would over USB.
@@ -110,8 +111,12 @@ class HilSession:
         self._new_reference = from_bytes(data, source)
 
     def throw(self) -> None:
+        """Throw the robot; one that has landed is picked up off the floor first. Refused
+        while it is in the air."""
         if self._thread is None or not self._thread.is_alive():
             raise HilError("the HIL plant is not running (the flight computer stopped?)")
+        if self.phase in ("throw", "free"):
+            raise HilError(f"the robot is in the air ({self.phase}): throw it again once it lands")
         self._throw.set()
 
     @property
@@ -129,6 +134,8 @@ class HilSession:
             driver.vehicle = self._vehicle()
         if self._throw.is_set():
             self._throw.clear()
+            if driver.vehicle.landed_at is not None:  # picked up off the floor, thrown at once
+                driver.vehicle = self._vehicle()
             if driver.vehicle.throw_at is None:
                 driver.vehicle.schedule_throw(driver.vehicle.t)
                 self.flights += 1

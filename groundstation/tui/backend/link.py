@@ -143,8 +143,9 @@ class LinkBackend(OnboardLogsLink, Backend):
             heartbeat_s=None if hb is None else hb.time_s,
             signing_ours=conn.codec.signing_enabled,
         )
+        robot = None if self._hil is None else self._hil.phase
         with self._lock:
-            self._status = replace(self._status, health=health)
+            self._status = replace(self._status, health=health, robot=robot)
             return self._status
 
     def _require(self) -> FlightComputer:

@@ -23,6 +23,14 @@ _LINK_STYLE = {
     "lost": "bold white on red",
 }
 _SHORT = {"REFERENCE_LOADED": "REF LOADED"}
+#: the HIL robot's whereabouts (ConnectionStatus.robot), short
+_ROBOT = {
+    "held": "in hand",
+    "throw": "throw",
+    "free": "in air",
+    "landed": "landed",
+    "stopped": "no plant",
+}
 _STATE_STYLE = {
     "ARMED": "bold black on yellow",
     "FLYING": "bold white on blue",
@@ -95,6 +103,8 @@ def render_status(status: ConnectionStatus, width: int = 80) -> Text:
     out.append(f" {status.link.upper()} ", style=_LINK_STYLE[status.link])
     if status.hil:
         out.append(" HIL ", style="bold black on magenta")
+        if status.robot is not None:
+            out.append(f" {_ROBOT.get(status.robot, status.robot)}")
     out.append(" FC")
     state = _SHORT.get(status.fc_state or "-", status.fc_state or "-")
     if status.link == "lost" and status.fc_state:
