@@ -270,3 +270,14 @@ def test_unknown_names_and_indexes_get_does_not_exist(tmp_path: Path) -> None:
 
 def test_index_order_is_the_table_order() -> None:
     assert [INDEX[p.name] for p in PARAMS] == list(range(len(PARAMS)))
+
+
+def test_the_planners_flight_computer_limits_are_the_flight_computers_defaults() -> None:
+    """The planner states the flight computer's aborts (``[flight_computer]``) without
+    importing the firmware; this holds the two in step."""
+    from groundstation.planning.params import B2Params  # noqa: PLC0415
+
+    fc = B2Params().flight_computer
+    si = {p.name: p.si(p.default) for p in PARAMS}
+    assert math.degrees(si["PITCH_ABORT"]) == pytest.approx(fc.pitch_abort_deg, abs=1e-3)
+    assert math.degrees(si["ROLL_ABORT"]) == pytest.approx(fc.roll_abort_deg, abs=1e-3)
