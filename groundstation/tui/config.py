@@ -29,7 +29,7 @@ class TuiConfig:
     log_dir: Path = field(default_factory=lambda: Path.cwd() / "flights")
     flash_dir: Path | None = None
     autoconnect: bool = True
-    refresh_hz: float = 15.0
+    refresh_hz: float = 20.0  # the live screens redraw at >= 15 Hz with the timer's jitter
     record_on_connect: bool = False
     heartbeat_timeout_s: float = 10.0
     b2fc: tuple[str, ...] | None = None

@@ -66,7 +66,7 @@ class Terminal:
 
     def wait_for(self, what: str, predicate: Callable[[], bool]) -> None:
         """Read the app's output until ``predicate()`` holds: the app redraws its connection
-        bar at 15 Hz while telemetry flows, so each wake-up is its own output, not a sleep."""
+        bar at 20 Hz while telemetry flows, so each wake-up is its own output, not a sleep."""
         deadline = time.monotonic() + TIMEOUT_S
         while not predicate():
             if self.proc.poll() is not None:
