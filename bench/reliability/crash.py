@@ -196,7 +196,10 @@ def flight_kill_trial(seed: int, work: Path, *, after_s: float = 0.5) -> dict[st
     except HilError as exc:
         error = str(exc)[:120]
     if "killed" not in state:
-        raise RuntimeError("the flight ended before the kill")
+        raise RuntimeError(  # say why: a flight that ended early, or the link's error
+            f"the flight ended before the kill (FLYING from t = {state.get('t_fly')} us; "
+            f"error: {error})"
+        )
     result = _restart_check(copy, data, data, {"TRIG_COUNT": 3})
     return {"seed": seed, "killed_after_s": after_s, "fly_error": error, **result}
 
