@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-from collections.abc import Iterator
+import sys
+from collections.abc import Callable, Iterator
 
 from groundstation.errors import LinkTimeout
 from groundstation.fileio import shown
@@ -64,3 +65,17 @@ def add_port_arguments(p: argparse.ArgumentParser, *, signing: bool = True) -> N
         g = p.add_mutually_exclusive_group()
         g.add_argument("--key-file", help="MAVLink 2 signing key file (from 'b2gs signing setup')")
         g.add_argument("--passphrase-env", metavar="VAR", help="signing passphrase in env VAR")
+
+
+def transfer_progress(quiet: bool) -> Callable[[int, int], None]:
+    """An FTP transfer's ``on_progress``: a line on stderr every 10 %, none when ``quiet``."""
+    last = -1
+
+    def progress(done: int, total: int) -> None:
+        nonlocal last
+        pct = 100 * done // max(total, 1)
+        if pct // 10 != last // 10 and not quiet:
+            print(f"  {pct:3d} % ({done}/{total} bytes)", file=sys.stderr)
+        last = pct
+
+    return progress

@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import argparse
 import posixpath
-import sys
 
-from groundstation.cli.connect import add_port_arguments, connect
+from groundstation.cli.connect import add_port_arguments, connect, transfer_progress
 from groundstation.errors import B2Error
 from groundstation.fileio import check_output, write_atomic
 from groundstation.link.client import FlightComputer
@@ -67,13 +66,7 @@ def _rm(args: argparse.Namespace) -> int:
 def _get(args: argparse.Namespace) -> int:
     path = ref_path(args.name)
     out = check_output(args.out or posixpath.basename(path), force=args.force)
-    last = [-1]
-
-    def progress(done: int, total: int) -> None:
-        pct = 100 * done // max(total, 1)
-        if pct // 10 != last[0] // 10 and not args.quiet:
-            print(f"  {pct:3d} % ({done}/{total} bytes)", file=sys.stderr)
-        last[0] = pct
+    progress = transfer_progress(args.quiet)
 
     with connect(args) as conn:
         res = FlightComputer(conn).download(path, on_progress=progress)

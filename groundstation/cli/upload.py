@@ -9,9 +9,8 @@ computer needs.
 from __future__ import annotations
 
 import argparse
-import sys
 
-from groundstation.cli.connect import add_port_arguments, connect
+from groundstation.cli.connect import add_port_arguments, connect, transfer_progress
 from groundstation.fileio import read_input, shown
 from groundstation.link.client import FlightComputer, validate_reference
 from protocols.wire import REF_STORE_BYTES
@@ -26,13 +25,7 @@ def _upload(args: argparse.Namespace) -> int:
         limit="the flight computer's reference store",
     )
     table = validate_reference(data, f"reference {name}")  # before anything is sent
-    last = [-1]
-
-    def progress(done: int, total: int) -> None:
-        pct = 100 * done // max(total, 1)
-        if pct // 10 != last[0] // 10 and not args.quiet:
-            print(f"  {pct:3d} % ({done}/{total} bytes)", file=sys.stderr)
-        last[0] = pct
+    progress = transfer_progress(args.quiet)
 
     with connect(args) as conn:
         result = FlightComputer(conn).upload_reference(data, on_progress=progress)
